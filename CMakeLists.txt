@@ -1,0 +1,41 @@
+cmake_minimum_required(VERSION 3.25)
+project(rle VERSION 0.1.0 DESCRIPTION "a plugin-architecture reinforcement-learning engine" LANGUAGES CXX)
+
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_CXX_VISIBILITY_PRESET hidden)
+set(CMAKE_VISIBILITY_INLINES_HIDDEN ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+# -ffp-contract=off: the environments are bit-exact ports of Gymnasium; an FMA would change bits.
+add_compile_options(-Wall -Wextra -ffp-contract=off)
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+endif()
+
+# The build tree has the install tree's shape: bin/engine finds ../lib/rle/plugins either way.
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/bin")
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/lib")
+set(RLE_PLUGIN_OUTPUT_DIR "${CMAKE_BINARY_DIR}/lib/rle/plugins")
+include(GNUInstallDirs)
+set(RLE_PLUGIN_INSTALL_DIR "${CMAKE_INSTALL_LIBDIR}/rle/plugins")
+
+find_package(Torch REQUIRED)
+find_package(fmt REQUIRED)
+find_package(tomlplusplus REQUIRED)
+find_package(Boost 1.74 REQUIRED COMPONENTS filesystem)
+
+add_subdirectory(sdk)
+add_subdirectory(engine)
+add_subdirectory(plugins)
+
+option(RLE_BUILD_TESTS "build the tests" ON)
+if(RLE_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

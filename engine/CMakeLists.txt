@@ -1,0 +1,10 @@
+# The engine's parts live in a static library so the tests can link them; main.cpp is the CLI.
+add_library(rle_engine STATIC src/config.cpp src/output.cpp src/progress.cpp src/registry.cpp src/trainer.cpp)
+target_include_directories(rle_engine PUBLIC src)
+target_link_libraries(rle_engine PUBLIC rle::sdk PRIVATE ${TORCH_LIBRARIES} fmt::fmt tomlplusplus::tomlplusplus
+  Boost::filesystem ${CMAKE_DL_LIBS})
+
+add_executable(engine src/main.cpp)
+target_link_libraries(engine PRIVATE rle_engine fmt::fmt)
+set_target_properties(engine PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
+install(TARGETS engine RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

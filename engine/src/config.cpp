@@ -1,0 +1,300 @@
+#include "config.hpp"
+
+#include <toml++/toml.h>
+
+#include <algorithm>
+#include <set>
+
+#include "rle/error.hpp"
+#include "rle/plugin.hpp"
+
+namespace fs = std::filesystem;
+
+namespace rle::engine {
+namespace {
+
+struct RoleTable {
+  const char* table;
+  Kind kind;
+  const char* default_plugin;  // nullptr: the table must name one
+};
+constexpr RoleTable kRoles[] = {{"env", Kind::environment, nullptr},
+                                {"network", Kind::network, "mlp"},
+                                {"replay", Kind::replay, "uniform"},
+                                {"explorer", Kind::explorer, "epsilon_greedy"}};
+const std::vector<std::string> kTables = {"experiment", "env", "network", "replay", "explorer", "agent", "plugins"};
+
+std::string origin_of(const toml::source_region& source) {
+  std::string path = source.path ? *source.path : "<config>";
+  if (path.rfind("--set", 0) == 0) return path;
+  return path + ":" + std::to_string(source.begin.line) + ":" + std::to_string(source.begin.column);
+}
+
+Error error_at(const std::string& origin, const std::string& message) { return Error(origin + ": " + message); }
+
+Value to_value(const toml::node& node, const std::string& where) {
+  if (auto v = node.as_boolean()) return v->get();
+  if (auto v = node.as_integer()) return v->get();
+  if (auto v = node.as_floating_point()) return v->get();
+  if (auto v = node.as_string()) return v->get();
+  if (auto array = node.as_array()) {
+    IntList list;
+    for (const auto& item : *array) {
+      if (!item.is_integer())
+        throw error_at(origin_of(node.source()), where + ": only lists of integers are supported");
+      list.push_back(item.as_integer()->get());
+    }
+    return list;
+  }
+  throw error_at(origin_of(node.source()), where + ": unsupported value (expected a boolean, number, string or list of integers)");
+}
+
+toml::table parse_file(const fs::path& file) {
+  if (!fs::is_regular_file(file)) throw Error(file.string() + ": no such config file");
+  try {
+    return toml::parse_file(file.string());
+  } catch (const toml::parse_error& e) {
+    throw error_at(origin_of(e.source()), std::string(e.description()));
+  }
+}
+
+void merge_file(const fs::path& file, RawConfig& out, std::vector<fs::path>& stack) {
+  const fs::path canonical = fs::weakly_canonical(file);
+  if (std::find(stack.begin(), stack.end(), canonical) != stack.end())
+    throw Error(file.string() + ": 'extends' forms a cycle");
+  stack.push_back(canonical);
+  toml::table doc = parse_file(file);
+
+  if (auto* extends = doc.get("extends")) {
+    auto base = extends->value<std::string>();
+    if (!base) throw error_at(origin_of(extends->source()), "extends must be a string (a path to another config)");
+    fs::path base_path = file.parent_path() / *base;
+    if (!fs::is_regular_file(base_path))
+      throw error_at(origin_of(extends->source()), "extends '" + *base + "': no such file");
+    merge_file(base_path, out, stack);
+  }
+
+  std::vector<fs::path> paths;
+  for (const auto& [key, node] : doc) {
+    const std::string name(key.str());
+    if (name == "extends") continue;
+    const auto* table = node.as_table();
+    if (!table) {
+      throw error_at(origin_of(node.source()), std::find(kTables.begin(), kTables.end(), name) != kTables.end()
+                                                   ? "'" + name + "' must be a table ([" + name + "])"
+                                                   : "unknown top-level key '" + name + "'" + did_you_mean(name, kTables));
+    }
+    if (std::find(kTables.begin(), kTables.end(), name) == kTables.end())
+      throw error_at(origin_of(node.source()), "unknown table [" + name + "]" + did_you_mean(name, kTables));
+    out.table_origins[name] = origin_of(node.source());
+    if (name == "plugins") {
+      for (const auto& [pkey, pnode] : *table) {
+        if (pkey.str() != "paths")
+          throw error_at(origin_of(pnode.source()), "unknown key plugins." + std::string(pkey.str()) +
+                                                        did_you_mean(pkey.str(), {"paths"}));
+        const auto* array = pnode.as_array();
+        if (!array) throw error_at(origin_of(pnode.source()), "plugins.paths must be a list of strings");
+        for (const auto& item : *array) {
+          auto s = item.value<std::string>();
+          if (!s) throw error_at(origin_of(item.source()), "plugins.paths must be a list of strings");
+          paths.push_back(fs::absolute(file.parent_path() / *s).lexically_normal());
+        }
+      }
+      continue;
+    }
+    auto& target = out.tables[name];
+    for (const auto& [k, v] : *table) {
+      const std::string key_name(k.str());
+      target[key_name] = {to_value(v, name + "." + key_name), origin_of(v.source())};
+    }
+  }
+  // The more specific file's paths come first.
+  out.plugin_paths.insert(out.plugin_paths.begin(), paths.begin(), paths.end());
+  stack.pop_back();
+}
+
+// Binds `given` against `keys`, reporting a ConfigError at the offending value's origin.
+ConfigView bind(const std::string& table, const Keys& keys, const std::map<std::string, Entry>& given,
+                const RawConfig& config) {
+  std::map<std::string, Value> values;
+  for (const auto& [k, e] : given) values[k] = e.value;
+  try {
+    return ConfigView(table, keys, values);
+  } catch (const ConfigError& e) {
+    const std::string key = e.key().substr(e.key().find('.') + 1);
+    auto it = given.find(key);
+    const auto origin = it != given.end() ? it->second.origin : config.file.string();
+    throw error_at(origin, e.what());
+  }
+}
+
+std::vector<std::string> names_of(const Keys& keys) {
+  std::vector<std::string> names;
+  for (const auto& k : keys) names.push_back(k.name());
+  return names;
+}
+
+}  // namespace
+
+Keys experiment_keys() {
+  return {
+      Key("name", std::string(), "run name; the run directory is OUT/NAME/seed_SEED (default: the config file's stem)"),
+      Key("seed", std::int64_t{0}, "seeds the first env reset, exploration, replay sampling and network init").min(0),
+      Key("total_timesteps", std::int64_t{100'000}, "environment steps to train for").min(1),
+      Key("eval_episodes", std::int64_t{20}, "greedy episodes of the final model at the end of the run").min(0),
+      Key("progress_interval", 10.0, "seconds between progress lines when stderr is not a terminal").greater_than(0),
+  };
+}
+
+Keys agent_keys() {
+  return {
+      Key("learning_rate", 1e-4, "Adam step size").greater_than(0),
+      Key("adam_eps", 1e-8, "Adam epsilon").greater_than(0),
+      Key("batch_size", std::int64_t{32}, "transitions per gradient step").min(1),
+      Key("gamma", 0.99, "discount factor").min(0).max(1),
+      Key("tau", 1.0, "target update coefficient: 1 copies (hard update), < 1 is Polyak averaging").greater_than(0).max(1),
+      Key("train_freq", std::int64_t{4}, "train every train_freq environment steps").min(1),
+      Key("gradient_steps", std::int64_t{1}, "gradient steps per training round; -1: as many as env steps since the last").min(-1),
+      Key("learning_starts", std::int64_t{100}, "environment steps before training starts").min(0),
+      Key("target_update_interval", std::int64_t{10'000}, "environment steps between target updates").min(1),
+      Key("max_grad_norm", 10.0, "gradient clipping by global norm").greater_than(0),
+      Key("loss", std::string("mse"), "TD loss: mse (the paper) or huber (SB3)").one_of({"mse", "huber"}),
+      Key("double_q", true, "double DQN target (online argmax, target value); false: max over the target network"),
+      Key("bootstrap_on_truncation", true, "bootstrap from the last state of a time-limited episode; false treats it as terminal (the paper's code)"),
+  };
+}
+
+Keys env_engine_keys() {
+  return {Key("max_episode_steps", std::int64_t{0}, "time limit (truncation); 0: the environment's own default").min(0)};
+}
+
+RawConfig load_config(const fs::path& file) {
+  RawConfig config;
+  config.file = file;
+  std::vector<fs::path> stack;
+  merge_file(file, config, stack);
+  return config;
+}
+
+void set_value(RawConfig& config, const std::string& table, const std::string& key, Value value, std::string origin) {
+  config.tables[table][key] = {std::move(value), std::move(origin)};
+}
+
+void apply_override(RawConfig& config, std::string_view assignment) {
+  const std::string origin = "--set " + std::string(assignment);
+  const auto eq = assignment.find('=');
+  const auto dot = assignment.substr(0, eq).find('.');
+  if (eq == std::string_view::npos || dot == std::string_view::npos || dot == 0 || dot + 1 == eq)
+    throw Error(origin + ": expected table.key=value");
+  const std::string table(assignment.substr(0, dot)), key(assignment.substr(dot + 1, eq - dot - 1));
+  const std::string text(assignment.substr(eq + 1));
+  if (std::find(kTables.begin(), kTables.end(), table) == kTables.end())
+    throw Error(origin + ": unknown table [" + table + "]" + did_you_mean(table, kTables));
+  if (table == "plugins") throw Error(origin + ": use --plugin-path to add plugin directories");
+  Value value = text;
+  try {
+    toml::table parsed = toml::parse("v = " + text, origin);
+    value = to_value(*parsed.get("v"), table + "." + key);
+  } catch (const toml::parse_error&) {
+    // Not a TOML value: a bare word such as --set env.plugin=acrobot is a string.
+  }
+  set_value(config, table, key, std::move(value), origin);
+}
+
+std::string Plan::name() const {
+  const auto& n = experiment.get_string("name");
+  return n.empty() ? config_file.stem().string() : n;
+}
+
+Plan resolve(const RawConfig& config, const Registry& registry) {
+  Plan plan;
+  plan.config_file = config.file;
+  plan.plugin_paths = config.plugin_paths;
+  static const std::map<std::string, Entry> empty;
+  auto table = [&](const std::string& name) -> const std::map<std::string, Entry>& {
+    auto it = config.tables.find(name);
+    return it == config.tables.end() ? empty : it->second;
+  };
+  plan.experiment = bind("experiment", experiment_keys(), table("experiment"), config);
+  plan.agent = bind("agent", agent_keys(), table("agent"), config);
+
+  for (const auto& role : kRoles) {
+    const auto& given = table(role.table);
+    auto plugin_entry = given.find("plugin");
+    std::string plugin_name = role.default_plugin ? role.default_plugin : "";
+    std::string origin = config.table_origins.count(role.table) ? config.table_origins.at(role.table) : config.file.string();
+    if (plugin_entry != given.end()) {
+      origin = plugin_entry->second.origin;
+      const auto* s = std::get_if<std::string>(&plugin_entry->second.value);
+      if (!s) throw error_at(origin, std::string(role.table) + ".plugin must be a string");
+      plugin_name = *s;
+    } else if (!role.default_plugin) {
+      throw error_at(origin, "[" + std::string(role.table) + "] needs plugin = \"...\" (an " +
+                                 std::string(kind_name(role.kind)) + " plugin)");
+    }
+    const Component* component;
+    try {
+      component = &registry.find(role.kind, plugin_name);
+    } catch (const PluginError& e) {
+      throw error_at(origin, std::string(role.table) + ".plugin: " + e.what());
+    }
+    // The plugin's keys; [env] also carries the engine's time limit.
+    const Keys plugin_keys = component->factory->keys();
+    const Keys engine_keys = role.kind == Kind::environment ? env_engine_keys() : Keys{};
+    std::map<std::string, Entry> for_plugin, for_engine;
+    std::vector<std::string> known = names_of(plugin_keys);
+    for (const auto& n : names_of(engine_keys)) known.push_back(n);
+    for (const auto& [k, e] : given) {
+      if (k == "plugin") continue;
+      if (std::find(known.begin(), known.end(), k) == known.end())
+        throw error_at(e.origin, "unknown key " + std::string(role.table) + "." + k + " for " +
+                                     std::string(kind_name(role.kind)) + " plugin '" + plugin_name + "'" +
+                                     did_you_mean(k, known));
+      (std::find_if(engine_keys.begin(), engine_keys.end(), [&](const Key& key) { return key.name() == k; }) !=
+               engine_keys.end()
+           ? for_engine
+           : for_plugin)[k] = e;
+    }
+    Role bound{component, bind(role.table, plugin_keys, for_plugin, config)};
+    switch (role.kind) {
+      case Kind::environment:
+        plan.env = std::move(bound);
+        plan.env_engine = bind("env", engine_keys, for_engine, config);
+        break;
+      case Kind::network: plan.network = std::move(bound); break;
+      case Kind::replay: plan.replay = std::move(bound); break;
+      case Kind::explorer: plan.explorer = std::move(bound); break;
+    }
+  }
+  return plan;
+}
+
+std::string Plan::to_toml(std::int64_t max_episode_steps) const {
+  std::string out = "# Resolved by rle " RLE_SDK_VERSION " from " + config_file.string() +
+                    ": every key, defaults included.\n";
+  auto table = [&](const std::string& name, const Role* role, const std::vector<const ConfigView*>& views) {
+    out += "\n[" + name + "]\n";
+    if (role) out += "plugin = " + rle::to_toml(Value(role->component->name)) + "\n";
+    for (const auto* view : views)
+      for (const auto& [k, v] : view->values()) {
+        Value value = v;
+        if (view == &env_engine && k == "max_episode_steps") value = max_episode_steps;
+        out += k + " = " + rle::to_toml(value) + "\n";
+      }
+  };
+  table("experiment", nullptr, {&experiment});
+  table("env", &env, {&env_engine, &env.config});
+  table("network", &network, {&network.config});
+  table("replay", &replay, {&replay.config});
+  table("explorer", &explorer, {&explorer.config});
+  table("agent", nullptr, {&agent});
+  if (!plugin_paths.empty()) {
+    out += "\n[plugins]\npaths = [";
+    for (std::size_t i = 0; i < plugin_paths.size(); ++i)
+      out += (i ? ", " : "") + rle::to_toml(Value(plugin_paths[i].string()));
+    out += "]\n";
+  }
+  return out;
+}
+
+}  // namespace rle::engine

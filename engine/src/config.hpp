@@ -1,0 +1,64 @@
+// Experiment configs: TOML files, one table per role, `extends` for ablations, `--set` overrides.
+// load_config() reads and merges files into plain values that remember where they came from;
+// resolve() binds every table against the keys the engine and the chosen plugins declare.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "registry.hpp"
+#include "rle/config.hpp"
+
+namespace rle::engine {
+
+struct Entry {
+  Value value;
+  std::string origin;  // "file:line:column" or "--set table.key"
+};
+
+struct RawConfig {
+  std::filesystem::path file;
+  std::map<std::string, std::map<std::string, Entry>> tables;
+  std::map<std::string, std::string> table_origins;
+  std::vector<std::filesystem::path> plugin_paths;  // [plugins] paths, absolute
+};
+
+// Reads `file` and the files it extends; throws rle::Error naming the file, line and column.
+RawConfig load_config(const std::filesystem::path& file);
+// Applies "table.key=value"; the value is parsed as TOML, or taken as a string if it is not TOML.
+void apply_override(RawConfig& config, std::string_view assignment);
+void set_value(RawConfig& config, const std::string& table, const std::string& key, Value value,
+               std::string origin);
+
+// One role's component and its bound config.
+struct Role {
+  const Component* component = nullptr;
+  ConfigView config;
+};
+
+struct Plan {
+  std::filesystem::path config_file;
+  std::vector<std::filesystem::path> plugin_paths;
+  ConfigView experiment, agent, env_engine;
+  Role env, network, replay, explorer;
+
+  std::string name() const;
+  std::uint64_t seed() const { return static_cast<std::uint64_t>(experiment.get_int("seed")); }
+  // The fully resolved config, every key with its value, loadable by `engine run`.
+  std::string to_toml(std::int64_t max_episode_steps) const;
+};
+
+// Keys the engine itself reads: [experiment], [agent], and [env] besides the plugin's own.
+Keys experiment_keys();
+Keys agent_keys();
+Keys env_engine_keys();
+
+// Validates every table of `config` against the registry's components; throws rle::Error with
+// the origin of the offending value.
+Plan resolve(const RawConfig& config, const Registry& registry);
+
+}  // namespace rle::engine

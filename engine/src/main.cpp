@@ -1,0 +1,260 @@
+// engine: the rle command line. Bad input of any kind ends in one line on stderr and exit code 2.
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+
+#include "config.hpp"
+#include "registry.hpp"
+#include "rle/error.hpp"
+#include "trainer.hpp"
+
+namespace fs = std::filesystem;
+using namespace rle;
+using namespace rle::engine;
+
+namespace {
+
+constexpr int kBadInput = 2;
+
+class UsageError : public Error {
+ public:
+  using Error::Error;
+};
+
+constexpr const char* kMainHelp = R"(usage: engine COMMAND [ARGS]
+
+rle trains DQN-family agents whose environment, Q-network, replay buffer and explorer are
+plugins chosen by name in a TOML config.
+
+commands:
+  run CONFIG        train one run and write its run directory
+  validate CONFIG   check a config and the plugins it names, write nothing
+  plugins           list the plugins found (and files rejected), or --describe NAME
+
+engine COMMAND --help shows a command's options. Exit codes: 0 ok, 1 runtime failure,
+2 bad input (config, plugin, command line).
+)";
+
+constexpr const char* kRunHelp = R"(usage: engine run CONFIG [options]
+
+Trains one run of CONFIG and writes OUT/NAME/seed_SEED/: config.toml (resolved), episodes.csv,
+updates.csv, eval.csv, summary.json, model_best.pt, model_final.pt.
+
+options:
+  --set TABLE.KEY=VALUE   override one config value (repeatable); VALUE is TOML, or a bare string
+  --seed N                override experiment.seed
+  --out DIR               parent of the run directories (default: runs)
+  --overwrite             replace an existing run directory
+  --threads N             intra-op threads (default: 1; run seeds in parallel processes instead)
+  --plugin-path PATH      a plugin file or directory searched first (repeatable)
+)";
+
+constexpr const char* kValidateHelp = R"(usage: engine validate CONFIG [options]
+
+Loads CONFIG (following `extends`), applies overrides, finds every plugin it names, checks every
+key against what the engine and the plugins declare, and builds the components. Writes nothing.
+
+options:
+  --set TABLE.KEY=VALUE   override one config value (repeatable)
+  --seed N                override experiment.seed
+  --print                 print the resolved config
+  --plugin-path PATH      a plugin file or directory searched first (repeatable)
+)";
+
+constexpr const char* kPluginsHelp = R"(usage: engine plugins [options]
+
+Lists every component found on the plugin search path (kind, name, version, file) and every
+file that was rejected, with the reason. Search order: --plugin-path, $RLE_PLUGIN_PATH
+(colon-separated), then the plugins installed with the engine.
+
+options:
+  --describe NAME         show NAME's description and declared config keys with defaults
+  --plugin-path PATH      a plugin file or directory searched first (repeatable)
+)";
+
+struct Args {
+  std::vector<std::string> positional;
+  std::vector<std::string> sets;
+  std::vector<fs::path> plugin_paths;
+  std::optional<std::string> seed, out, threads, describe;
+  bool overwrite = false, print = false, help = false;
+};
+
+Args parse_args(const std::string& command, int argc, char** argv, const std::vector<std::string>& allowed) {
+  Args args;
+  for (int i = 0; i < argc; ++i) {
+    std::string arg = argv[i];
+    if (arg.size() < 2 || arg.substr(0, 2) != "--") {
+      args.positional.push_back(arg);
+      continue;
+    }
+    std::optional<std::string> inline_value;
+    if (auto eq = arg.find('='); eq != std::string::npos) inline_value = arg.substr(eq + 1), arg = arg.substr(0, eq);
+    const std::string name = arg.substr(2);
+    if (std::find(allowed.begin(), allowed.end(), name) == allowed.end() && name != "help")
+      throw UsageError("engine " + command + ": unknown option '" + arg + "'" +
+                       did_you_mean(name, allowed) + "; see engine " + command + " --help");
+    auto value = [&]() -> std::string {
+      if (inline_value) return *inline_value;
+      if (i + 1 >= argc) throw UsageError("engine " + command + ": option '" + arg + "' needs a value");
+      return argv[++i];
+    };
+    if (name == "help") args.help = true;
+    else if (name == "overwrite") args.overwrite = true;
+    else if (name == "print") args.print = true;
+    else if (name == "set") args.sets.push_back(value());
+    else if (name == "plugin-path") args.plugin_paths.emplace_back(value());
+    else if (name == "seed") args.seed = value();
+    else if (name == "out") args.out = value();
+    else if (name == "threads") args.threads = value();
+    else if (name == "describe") args.describe = value();
+  }
+  return args;
+}
+
+std::int64_t parse_count(const std::string& option, const std::string& text, std::int64_t min) {
+  std::size_t used = 0;
+  long long v = 0;
+  try {
+    v = std::stoll(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != text.size() || text.empty() || v < min)
+    throw UsageError(option + " must be an integer >= " + std::to_string(min) + ", got '" + text + "'");
+  return v;
+}
+
+struct Loaded {
+  Plan plan;
+  Registry registry;
+};
+
+// Config, overrides and plugins: everything `validate` and `run` share.
+Loaded load(const std::string& command, const Args& args) {
+  if (args.positional.size() != 1)
+    throw UsageError("engine " + command + ": expected one CONFIG file; see engine " + command + " --help");
+  RawConfig raw = load_config(args.positional[0]);
+  for (const auto& s : args.sets) apply_override(raw, s);
+  if (args.seed) set_value(raw, "experiment", "seed", parse_count("--seed", *args.seed, 0), "--seed");
+  Registry registry(plugin_search_path(args.plugin_paths, raw.plugin_paths));
+  registry.require_no_rejected();
+  Plan plan = resolve(raw, registry);
+  return {std::move(plan), std::move(registry)};
+}
+
+int cmd_run(const Args& args) {
+  const int threads = args.threads ? static_cast<int>(parse_count("--threads", *args.threads, 1)) : 1;
+  configure_torch(threads);
+  auto [plan, registry] = load("run", args);
+  const fs::path run_dir = fs::path(args.out.value_or("runs")) / plan.name() / ("seed_" + std::to_string(plan.seed()));
+  Trainer trainer(std::move(plan), threads);
+  std::error_code ec;
+  if (fs::exists(run_dir, ec) && !fs::is_empty(run_dir, ec)) {
+    if (!args.overwrite)
+      throw UsageError("run directory " + run_dir.string() + " already exists (use --overwrite or another --out)");
+    fs::remove_all(run_dir);
+  }
+  fs::create_directories(run_dir, ec);
+  if (ec) throw Error(run_dir.string() + ": cannot create run directory: " + ec.message());
+  trainer.run(run_dir);
+  return 0;
+}
+
+int cmd_validate(const Args& args) {
+  configure_torch(1);
+  auto [plan, registry] = load("validate", args);
+  const std::string summary =
+      fmt::format("{}: ok: env {}, network {}, replay {}, explorer {}; {} steps, seed {}", args.positional[0],
+                  plan.env.component->name, plan.network.component->name, plan.replay.component->name,
+                  plan.explorer.component->name, plan.experiment.get_int("total_timesteps"), plan.seed());
+  const Plan copy = plan;
+  Trainer trainer(std::move(plan), 1);
+  if (args.print) std::cout << copy.to_toml(trainer.max_episode_steps());
+  std::cout << summary << "\n";
+  return 0;
+}
+
+int cmd_plugins(const Args& args) {
+  if (!args.positional.empty()) throw UsageError("engine plugins: unexpected argument '" + args.positional[0] + "'");
+  Registry registry(plugin_search_path(args.plugin_paths, {}));
+  if (args.describe) {
+    auto found = registry.find_any_kind(*args.describe);
+    if (found.empty()) {
+      std::vector<std::string> names;
+      for (const auto& c : registry.components()) names.push_back(c.name);
+      throw PluginError("unknown plugin '" + *args.describe + "'" + did_you_mean(*args.describe, names));
+    }
+    for (const Component* c : found) {
+      std::cout << fmt::format("{} plugin '{}' {}: {}\n  file: {} (plugin {} {})\n", kind_name(c->kind), c->name,
+                               c->version, c->description, c->file.string(), c->plugin, c->plugin_version);
+      const Keys keys = c->factory->keys();
+      std::cout << (keys.empty() ? "  keys: none\n" : "  keys:\n");
+      for (const auto& k : keys) {
+        const std::string constraint = k.constraint();
+        std::cout << fmt::format("    {} = {}\n        {}{}\n", k.name(), to_toml(k.default_value()), k.doc(),
+                                 constraint.empty() ? "" : " (" + constraint + ")");
+      }
+    }
+    return 0;
+  }
+  std::cout << fmt::format("{:<12} {:<16} {:<9} {}\n", "KIND", "NAME", "VERSION", "FILE");
+  for (const auto& c : registry.components())
+    std::cout << fmt::format("{:<12} {:<16} {:<9} {}\n", kind_name(c.kind), c.name, c.version, c.file.string());
+  if (!registry.rejected().empty()) {
+    std::cout << "\nrejected:\n";
+    for (const auto& r : registry.rejected()) std::cout << "  " << r.file.string() << ": " << r.reason << "\n";
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const std::string command = argc > 1 ? argv[1] : "";
+  try {
+    if (command.empty() || command == "--help" || command == "-h" || command == "help") {
+      std::cout << kMainHelp;
+      return command.empty() ? kBadInput : 0;
+    }
+    if (command == "--version") {
+      std::cout << "rle " RLE_SDK_VERSION " (plugin ABI " << RLE_ABI_VERSION << ", " RLE_BUILD_FINGERPRINT ")\n";
+      return 0;
+    }
+    struct Command {
+      const char* name;
+      const char* help;
+      std::vector<std::string> options;
+      int (*run)(const Args&);
+    };
+    const Command commands[] = {
+        {"run", kRunHelp, {"set", "seed", "out", "overwrite", "threads", "plugin-path"}, cmd_run},
+        {"validate", kValidateHelp, {"set", "seed", "print", "plugin-path"}, cmd_validate},
+        {"plugins", kPluginsHelp, {"describe", "plugin-path"}, cmd_plugins},
+    };
+    for (const auto& c : commands) {
+      if (command != c.name) continue;
+      const Args args = parse_args(command, argc - 2, argv + 2, c.options);
+      if (args.help) {
+        std::cout << c.help;
+        return 0;
+      }
+      return c.run(args);
+    }
+    throw UsageError("unknown command '" + command + "'" + did_you_mean(command, {"run", "validate", "plugins"}) +
+                     "; see engine --help");
+  } catch (const Error& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return kBadInput;
+  } catch (const std::exception& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return 1;
+  }
+}

@@ -1,0 +1,5 @@
+rle_add_plugin(NAME cartpole SOURCES env/cartpole/cartpole.cpp)
+rle_add_plugin(NAME acrobot SOURCES env/acrobot/acrobot.cpp)
+rle_add_plugin(NAME mlp SOURCES network/mlp/mlp.cpp TORCH)
+rle_add_plugin(NAME uniform SOURCES replay/uniform/uniform.cpp)
+rle_add_plugin(NAME epsilon_greedy SOURCES explorer/epsilon_greedy/epsilon_greedy.cpp)

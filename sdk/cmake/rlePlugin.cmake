@@ -1,0 +1,27 @@
+# rle_add_plugin(NAME name SOURCES file... [TORCH] [LIBRARIES lib...])
+# Builds rle_<name>.so: hidden visibility, no undefined symbols, linked to the SDK (and to
+# LibTorch with TORCH, which network plugins need; environment plugins must not use it).
+function(rle_add_plugin)
+  cmake_parse_arguments(PLUGIN "TORCH" "NAME" "SOURCES;LIBRARIES" ${ARGN})
+  if(NOT PLUGIN_NAME OR NOT PLUGIN_SOURCES)
+    message(FATAL_ERROR "rle_add_plugin: NAME and SOURCES are required")
+  endif()
+  set(target rle_${PLUGIN_NAME})
+  add_library(${target} MODULE ${PLUGIN_SOURCES})
+  target_link_libraries(${target} PRIVATE rle::sdk ${PLUGIN_LIBRARIES})
+  if(PLUGIN_TORCH)
+    if(NOT TORCH_LIBRARIES)
+      find_package(Torch REQUIRED)
+    endif()
+    target_link_libraries(${target} PRIVATE ${TORCH_LIBRARIES})
+  endif()
+  target_compile_features(${target} PRIVATE cxx_std_20)
+  target_compile_options(${target} PRIVATE -ffp-contract=off)
+  target_link_options(${target} PRIVATE -Wl,--no-undefined)
+  set_target_properties(${target} PROPERTIES PREFIX "" CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+  if(RLE_PLUGIN_OUTPUT_DIR)  # inside rle's own tree
+    set_target_properties(${target} PROPERTIES LIBRARY_OUTPUT_DIRECTORY "${RLE_PLUGIN_OUTPUT_DIR}"
+      INSTALL_RPATH "$ORIGIN/../..")
+    install(TARGETS ${target} LIBRARY DESTINATION ${RLE_PLUGIN_INSTALL_DIR})
+  endif()
+endfunction()

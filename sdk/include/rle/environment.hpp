@@ -1,0 +1,81 @@
+// Environment: Gymnasium's reset/step, minus the time limit (the engine applies it).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "rle/config.hpp"
+#include "rle/error.hpp"
+#include "rle/plugin.hpp"
+#include "rle/random.hpp"
+
+namespace rle {
+
+// A box of float32 observations (Gymnasium's spaces.Box).
+struct Box {
+  std::vector<std::int64_t> shape;
+  std::vector<float> low, high;  // flattened, one entry per element
+  std::int64_t size() const {
+    std::int64_t n = 1;
+    for (auto d : shape) n *= d;
+    return n;
+  }
+};
+
+// n actions, 0..n-1 (Gymnasium's spaces.Discrete).
+struct Discrete {
+  std::int64_t n = 0;
+};
+
+struct EnvSpec {
+  std::string id;                          // e.g. "CartPole-v1"
+  Box observation;
+  Discrete action;
+  std::optional<double> reward_threshold;  // Gymnasium's "solved" return, if it has one
+  std::int64_t max_episode_steps = 0;      // Gymnasium's TimeLimit default
+};
+
+struct Step {
+  std::span<const float> observation;  // valid until the next reset/step
+  double reward = 0;
+  bool terminated = false;
+};
+
+// Deterministic given its reset seed and the actions played. As in Gymnasium, a seed reseeds the
+// environment's generator; reset() without one continues its stream.
+class Environment {
+ public:
+  virtual ~Environment() = default;
+  virtual const EnvSpec& spec() const = 0;
+  virtual std::span<const float> reset(std::optional<std::uint64_t> seed) = 0;
+  virtual Step step(std::int64_t action) = 0;
+
+  // Optional: the small physical state (Gymnasium's `env.unwrapped.state`), empty when the
+  // environment does not expose one. set_state() returns the observation of the new state.
+  virtual std::vector<double> state() const { return {}; }
+  virtual std::span<const float> set_state(std::span<const double> state);
+};
+
+inline std::span<const float> Environment::set_state(std::span<const double>) {
+  throw EnvironmentError(spec().id + " does not support set_state()");
+}
+
+using EnvironmentFactory = Factory<std::unique_ptr<Environment>>;
+
+template <class Env>
+inline constexpr EnvironmentFactory environment_factory{
+    {&Env::keys}, [](const ConfigView& config) -> std::unique_ptr<Environment> {
+      return std::make_unique<Env>(config);
+    }};
+
+// A manifest entry for environment class Env (Env(const ConfigView&), static Keys keys()).
+template <class Env>
+constexpr rle_component environment(const char* name, const char* version, const char* description) {
+  return {RLE_KIND_ENVIRONMENT, name, version, description, static_cast<const ComponentFactory*>(&environment_factory<Env>)};
+}
+
+}  // namespace rle

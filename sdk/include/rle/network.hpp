@@ -1,0 +1,49 @@
+// QNetwork: observations [B, obs] -> Q-values [B, n_actions]. The only SDK header that needs
+// LibTorch; environment, replay and explorer plugins never include it.
+#pragma once
+
+#include <torch/nn/module.h>
+#include <torch/types.h>
+#include <torch/version.h>
+
+#include <cstdint>
+#include <memory>
+#include <string_view>
+
+#include "rle/config.hpp"
+#include "rle/plugin.hpp"
+
+
+namespace rle {
+
+struct NetworkContext {
+  std::int64_t observation_size = 0;
+  std::int64_t n_actions = 0;
+};
+
+// The engine builds the online and the target network with two calls of the same factory and
+// copies parameters and buffers from one to the other, so both must be registered.
+class QNetwork : public torch::nn::Module {
+ public:
+  virtual torch::Tensor forward(torch::Tensor observations) = 0;
+};
+
+using NetworkFactory = Factory<std::shared_ptr<QNetwork>, NetworkContext>;
+
+template <class Net>
+inline constexpr NetworkFactory network_factory{
+    {&Net::keys}, [](const ConfigView& config, const NetworkContext& context) -> std::shared_ptr<QNetwork> {
+      return std::make_shared<Net>(config, context);
+    }};
+
+// A manifest entry for network class Net (Net(const ConfigView&, const NetworkContext&)).
+template <class Net>
+constexpr rle_component network(const char* name, const char* version, const char* description) {
+  return {RLE_KIND_NETWORK, name, version, description, static_cast<const ComponentFactory*>(&network_factory<Net>)};
+}
+
+}  // namespace rle
+
+static_assert(std::string_view(RLE_TORCH_VERSION) ==
+                  RLE_STRINGIFY(TORCH_VERSION_MAJOR) "." RLE_STRINGIFY(TORCH_VERSION_MINOR),
+              "this LibTorch is not the one the rle SDK was built against");

@@ -1,0 +1,92 @@
+// The plugin ABI. A plugin is a shared library exporting one C function, `rle_plugin_manifest`,
+// that returns a plain, versioned manifest. The engine reads `abi_version` first and the
+// fingerprint second, and only then touches the C++ factories behind `factory`.
+//
+//   RLE_PLUGIN("cartpole", "1.0.0",
+//              rle::environment<CartPole>("cartpole", "1.0.0", "CartPole-v1 (Gymnasium)"))
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "rle/config.hpp"
+#include "rle/error.hpp"
+#include "rle/version.hpp"
+
+// Bumped whenever a manifest, factory or interface layout changes.
+#define RLE_ABI_VERSION 1u
+
+#define RLE_STRINGIFY_(x) #x
+#define RLE_STRINGIFY(x) RLE_STRINGIFY_(x)
+#if defined(__clang__)
+#define RLE_COMPILER "clang-" RLE_STRINGIFY(__clang_major__)
+#elif defined(__GNUC__)
+#define RLE_COMPILER "gcc-" RLE_STRINGIFY(__GNUC__)
+#else
+#error "rle plugins are built with GCC or Clang"
+#endif
+// What must match between the engine and a plugin for C++ objects to cross between them.
+#define RLE_BUILD_FINGERPRINT                                                                 \
+  RLE_COMPILER ";cxx11abi-" RLE_STRINGIFY(_GLIBCXX_USE_CXX11_ABI) ";torch-" RLE_TORCH_VERSION \
+               ";sdk-" RLE_SDK_VERSION
+
+#define RLE_EXPORT extern "C" __attribute__((visibility("default")))
+
+extern "C" {
+
+enum rle_kind : std::uint32_t {
+  RLE_KIND_ENVIRONMENT = 1,
+  RLE_KIND_NETWORK = 2,
+  RLE_KIND_REPLAY = 3,
+  RLE_KIND_EXPLORER = 4,
+};
+
+struct rle_component {
+  std::uint32_t kind;       // rle_kind
+  const char* name;         // what a config's `plugin = "..."` names
+  const char* version;
+  const char* description;  // one line
+  const void* factory;      // rle::Factory<...> of the kind; used only after the checks pass
+};
+
+struct rle_manifest {
+  std::uint32_t abi_version;  // RLE_ABI_VERSION; must stay the first member
+  const char* fingerprint;    // RLE_BUILD_FINGERPRINT
+  const char* plugin_name;
+  const char* plugin_version;
+  std::uint32_t component_count;
+  const rle_component* components;
+};
+
+// The one entry point; declared here so that a definition with another signature fails to compile.
+RLE_EXPORT const rle_manifest* rle_plugin_manifest(void);
+
+}  // extern "C"
+
+#define RLE_ENTRY_POINT "rle_plugin_manifest"
+
+// Defines the entry point. The manifest is constant data: loading a plugin runs none of its code
+// until the engine has checked it.
+#define RLE_PLUGIN(NAME, VERSION, ...)                                                         \
+  RLE_EXPORT const rle_manifest* rle_plugin_manifest(void) {                                   \
+    static constexpr rle_component components[] = {__VA_ARGS__};                              \
+    static constexpr rle_manifest manifest{RLE_ABI_VERSION, RLE_BUILD_FINGERPRINT, NAME, VERSION, \
+                                           sizeof(components) / sizeof(components[0]), components}; \
+    return &manifest;                                                                          \
+  }
+
+namespace rle {
+
+// What every component's factory starts with: its declared config keys. `rle_component::factory`
+// points at this base, so the engine can read any component's keys without knowing its kind.
+struct ComponentFactory {
+  Keys (*keys)();
+};
+
+// How a plugin builds one component of a kind: keys, and a constructor taking the bound view.
+template <class Made, class... Context>
+struct Factory : ComponentFactory {
+  Made (*make)(const ConfigView& config, const Context&... context);
+};
+
+}  // namespace rle
