@@ -1,1 +1,39 @@
+find_package(doctest REQUIRED)
 
+# The shared reference data lives beside the checkout (../shared), as in CI.
+get_filename_component(RLE_SHARED_DIR "${PROJECT_SOURCE_DIR}/../shared" ABSOLUTE)
+set(RLE_BAD_PLUGIN_DIR "${CMAKE_CURRENT_BINARY_DIR}/bad_plugins")
+
+# Deliberately broken plugins, one per directory, for the loader's rejections.
+foreach(bad wrong_abi wrong_fingerprint no_entry)
+  add_library(rle_${bad} MODULE plugins/${bad}.cpp)
+  target_link_libraries(rle_${bad} PRIVATE rle::sdk)
+  set_target_properties(rle_${bad} PROPERTIES PREFIX "" LIBRARY_OUTPUT_DIRECTORY "${RLE_BAD_PLUGIN_DIR}/${bad}")
+  list(APPEND RLE_BAD_PLUGINS rle_${bad})
+endforeach()
+
+function(rle_test name)
+  cmake_parse_arguments(T "" "LABEL;TIMEOUT" "SOURCES" ${ARGN})
+  add_executable(${name} unit/main.cpp ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE rle_engine doctest::doctest)
+  target_compile_definitions(${name} PRIVATE
+    RLE_TEST_ENGINE="$<TARGET_FILE:engine>"
+    RLE_TEST_PLUGIN_DIR="${RLE_PLUGIN_OUTPUT_DIR}"
+    RLE_TEST_BAD_PLUGIN_DIR="${RLE_BAD_PLUGIN_DIR}"
+    RLE_TEST_CONFIG_DIR="${PROJECT_SOURCE_DIR}/configs"
+    RLE_TEST_REFERENCE_DIR="${RLE_SHARED_DIR}/reference")
+  add_dependencies(${name} engine rle_cartpole rle_acrobot rle_mlp rle_uniform rle_epsilon_greedy ${RLE_BAD_PLUGINS})
+  add_test(NAME ${name} COMMAND ${name})
+  set_tests_properties(${name} PROPERTIES LABELS "${T_LABEL}" TIMEOUT ${T_TIMEOUT})
+endfunction()
+
+rle_test(unit_sdk LABEL unit TIMEOUT 60 SOURCES unit/test_random.cpp unit/test_config.cpp)
+rle_test(unit_engine LABEL unit TIMEOUT 120 SOURCES unit/test_engine_config.cpp unit/test_components.cpp)
+rle_test(parity_classic_control LABEL parity TIMEOUT 120 SOURCES parity/test_classic_control.cpp)
+rle_test(integration_cli LABEL integration TIMEOUT 600 SOURCES integration/test_cli.cpp)
+rle_test(integration_runs LABEL integration TIMEOUT 900 SOURCES integration/test_runs.cpp)
+rle_test(learning_cartpole LABEL learning TIMEOUT 1200 SOURCES integration/test_learning.cpp)
+
+add_test(NAME integration_sdk_template
+  COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/integration/sdk_template.sh" "${PROJECT_BINARY_DIR}" "${PROJECT_SOURCE_DIR}")
+set_tests_properties(integration_sdk_template PROPERTIES LABELS integration TIMEOUT 900)

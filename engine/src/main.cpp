@@ -98,9 +98,12 @@ Args parse_args(const std::string& command, int argc, char** argv, const std::ve
     std::optional<std::string> inline_value;
     if (auto eq = arg.find('='); eq != std::string::npos) inline_value = arg.substr(eq + 1), arg = arg.substr(0, eq);
     const std::string name = arg.substr(2);
-    if (std::find(allowed.begin(), allowed.end(), name) == allowed.end() && name != "help")
-      throw UsageError("engine " + command + ": unknown option '" + arg + "'" +
-                       did_you_mean(name, allowed) + "; see engine " + command + " --help");
+    if (std::find(allowed.begin(), allowed.end(), name) == allowed.end() && name != "help") {
+      std::vector<std::string> options;
+      for (const auto& a : allowed) options.push_back("--" + a);
+      throw UsageError("engine " + command + ": unknown option '" + arg + "'" + did_you_mean(arg, options) +
+                       "; see engine " + command + " --help");
+    }
     auto value = [&]() -> std::string {
       if (inline_value) return *inline_value;
       if (i + 1 >= argc) throw UsageError("engine " + command + ": option '" + arg + "' needs a value");

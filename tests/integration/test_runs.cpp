@@ -1,0 +1,125 @@
+// What `engine run` writes, and that the same config and seed give the same records.
+#include <doctest/doctest.h>
+
+#include <filesystem>
+
+#include "../support/csv.hpp"
+#include "../support/process.hpp"
+
+namespace fs = std::filesystem;
+using rle::test::Csv;
+using rle::test::read_file;
+using rle::test::run_engine;
+using rle::test::TempDir;
+
+namespace {
+
+const std::string kConfigs = RLE_TEST_CONFIG_DIR;
+
+// A short CartPole run that trains from step 100 on: a few thousand steps, a few hundred updates.
+fs::path short_run(const TempDir& out, std::vector<std::string> extra = {}) {
+  std::vector<std::string> args = {"run", kConfigs + "/dqn_cartpole.toml", "--out", out.path().string(),
+                                   "--set", "experiment.total_timesteps=3000", "--set", "agent.learning_starts=100",
+                                   "--set", "agent.train_freq=4", "--set", "experiment.eval_episodes=3"};
+  args.insert(args.end(), extra.begin(), extra.end());
+  const auto r = run_engine(args);
+  CAPTURE(r.err);
+  REQUIRE(r.code == 0);
+  fs::path dir;
+  for (const auto& e : fs::recursive_directory_iterator(out.path()))
+    if (e.path().filename() == "summary.json") dir = e.path().parent_path();
+  REQUIRE(!dir.empty());
+  return dir;
+}
+
+}  // namespace
+
+TEST_CASE("a run directory holds the resolved config, records, summary and models") {
+  TempDir out;
+  const fs::path dir = short_run(out);
+  CHECK(dir == out.path() / "dqn_cartpole" / "seed_1693526400");
+  for (const char* f : {"config.toml", "episodes.csv", "updates.csv", "eval.csv", "summary.json", "model_best.pt",
+                        "model_final.pt"})
+    CHECK(fs::is_regular_file(dir / f));
+
+  // The resolved config is itself a valid config.
+  const auto v = run_engine({"validate", (dir / "config.toml").string()});
+  CHECK(v.code == 0);
+  CHECK(read_file(dir / "config.toml").find("learning_starts = 100\n") != std::string::npos);
+
+  const Csv episodes((dir / "episodes.csv").string());
+  REQUIRE(episodes.size() > 10);
+  std::int64_t previous_step = 0, steps = 0;
+  for (std::size_t i = 0; i < episodes.size(); ++i) {
+    CHECK(episodes.integer(i, "episode") == static_cast<long long>(i));
+    CHECK(episodes.number(i, "return") == episodes.number(i, "length"));  // CartPole pays 1 per step
+    CHECK(episodes.integer(i, "step") == previous_step + episodes.integer(i, "length"));
+    previous_step = episodes.integer(i, "step");
+    steps += episodes.integer(i, "length");
+  }
+  CHECK(steps <= 3000);
+
+  // Training rounds at t = 100, 104, ..., 3000 (t counts steps taken), one gradient step each.
+  const Csv updates((dir / "updates.csv").string());
+  CHECK(updates.size() == (3000 - 100) / 4 + 1);
+  CHECK(updates.integer(0, "step") == 100);
+  CHECK(updates.has("epsilon"));
+  CHECK(updates.number(updates.size() - 1, "epsilon") == doctest::Approx(0.04));
+
+  const std::string summary = read_file(dir / "summary.json");
+  for (const char* key : {"\"parameter_count\": 67586", "\"total_timesteps\": 3000", "\"steps_per_second\"",
+                          "\"wall_time_s\"", "\"sha256\"", "\"fingerprint\"", "\"best_model\"", "\"mean_return\""})
+    CHECK(summary.find(key) != std::string::npos);
+  CHECK(Csv((dir / "eval.csv").string()).size() == 3);
+}
+
+TEST_CASE("same config and seed: byte-identical records and models; another seed differs") {
+  TempDir a, b, c;
+  const fs::path da = short_run(a), db = short_run(b), dc = short_run(c, {"--seed", "7"});
+  for (const char* f : {"episodes.csv", "updates.csv", "eval.csv", "config.toml", "model_final.pt", "model_best.pt"}) {
+    CAPTURE(f);
+    CHECK(read_file(da / f) == read_file(db / f));
+  }
+  CHECK(read_file(da / "episodes.csv") != read_file(dc / "episodes.csv"));
+  CHECK(read_file(da / "updates.csv") != read_file(dc / "updates.csv"));
+}
+
+TEST_CASE("gradient_steps, learning_starts and train_freq set the number of updates") {
+  TempDir a, b, c;
+  // 128 gradient steps per round, rounds at t = 256, 512, ..., 2816 (>= learning_starts 200).
+  const Csv many((short_run(a, {"--set", "agent.gradient_steps=128", "--set", "agent.train_freq=256",
+                                "--set", "agent.learning_starts=200"}) / "updates.csv").string());
+  CHECK(many.size() == 11 * 128);
+  // -1: as many gradient steps as environment steps since the last round.
+  const Csv all((short_run(b, {"--set", "agent.gradient_steps=-1", "--set", "agent.train_freq=10"}) / "updates.csv").string());
+  CHECK(all.size() == ((3000 - 100) / 10 + 1) * 10);
+  // Training never starts.
+  const Csv none((short_run(c, {"--set", "agent.learning_starts=5000"}) / "updates.csv").string());
+  CHECK(none.size() == 0);
+}
+
+TEST_CASE("the engine's time limit truncates episodes") {
+  TempDir out;
+  const Csv episodes((short_run(out, {"--set", "env.max_episode_steps=12"}) / "episodes.csv").string());
+  bool saw_truncation = false;
+  for (std::size_t i = 0; i < episodes.size(); ++i) {
+    CHECK(episodes.integer(i, "length") <= 12);
+    if (episodes.integer(i, "truncated") == 1) {
+      CHECK(episodes.integer(i, "length") == 12);
+      saw_truncation = true;
+    }
+  }
+  CHECK(saw_truncation);
+}
+
+TEST_CASE("double_q, the loss and bootstrapping on truncation change the updates") {
+  TempDir a, b, c, d;
+  const auto plain = read_file(short_run(a) / "updates.csv");
+  CHECK(plain != read_file(short_run(b, {"--set", "agent.double_q=true"}) / "updates.csv"));
+  CHECK(plain != read_file(short_run(c, {"--set", "agent.loss=huber"}) / "updates.csv"));
+  // With a 12-step cap most CartPole episodes are truncated, so bootstrapping changes the targets.
+  TempDir e;
+  const auto capped = read_file(short_run(d, {"--set", "env.max_episode_steps=12"}) / "updates.csv");
+  CHECK(capped != read_file(short_run(e, {"--set", "env.max_episode_steps=12", "--set",
+                                           "agent.bootstrap_on_truncation=true"}) / "updates.csv"));
+}

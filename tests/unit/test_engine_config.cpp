@@ -1,0 +1,152 @@
+// Config files: extends, overrides, origins of errors; plugin loading and its rejections.
+#include <doctest/doctest.h>
+
+#include <functional>
+
+#include "../support/plugins.hpp"
+#include "../support/temp_dir.hpp"
+#include "config.hpp"
+#include "rle/error.hpp"
+
+using namespace rle;
+using namespace rle::engine;
+using rle::test::TempDir;
+
+namespace {
+
+std::string message_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "";
+}
+
+const char* kBase = R"(
+[experiment]
+seed = 5
+total_timesteps = 1000
+
+[env]
+plugin = "cartpole"
+
+[agent]
+batch_size = 16
+gamma = 0.9
+)";
+
+}  // namespace
+
+TEST_CASE("extends merges key by key, the extending file winning") {
+  TempDir dir;
+  dir.write("base.toml", kBase);
+  auto child = dir.write("sub/child.toml", "extends = \"../base.toml\"\n[agent]\nbatch_size = 64\n");
+  RawConfig raw = load_config(child);
+  CHECK(std::get<std::int64_t>(raw.tables["agent"]["batch_size"].value) == 64);
+  CHECK(std::get<double>(raw.tables["agent"]["gamma"].value) == 0.9);
+  CHECK(std::get<std::int64_t>(raw.tables["experiment"]["seed"].value) == 5);
+  CHECK(raw.tables["agent"]["batch_size"].origin == child.string() + ":3:14");
+
+  Plan plan = resolve(raw, test::registry());
+  CHECK(plan.name() == "child");
+  CHECK(plan.agent.get_int("batch_size") == 64);
+  CHECK(plan.agent.get_double("learning_rate") == 1e-4);  // a default
+  CHECK(plan.network.component->name == "mlp");           // the default network
+}
+
+TEST_CASE("--set parses TOML values, and bare words as strings") {
+  TempDir dir;
+  RawConfig raw = load_config(dir.write("c.toml", kBase));
+  apply_override(raw, "agent.gamma=0.5");
+  apply_override(raw, "network.hidden_sizes=[8, 8]");
+  apply_override(raw, "env.plugin=acrobot");
+  apply_override(raw, "agent.loss=\"huber\"");
+  Plan plan = resolve(raw, test::registry());
+  CHECK(plan.agent.get_double("gamma") == 0.5);
+  CHECK(plan.network.config.get_ints("hidden_sizes") == IntList{8, 8});
+  CHECK(plan.env.component->name == "acrobot");
+  CHECK(plan.agent.get_string("loss") == "huber");
+  CHECK(message_of([&] { apply_override(raw, "gamma=0.5"); }) == "--set gamma=0.5: expected table.key=value");
+  CHECK(message_of([&] { apply_override(raw, "agnet.gamma=0.5"); }) ==
+        "--set agnet.gamma=0.5: unknown table [agnet] (did you mean 'agent'?)");
+  apply_override(raw, "agent.batch_size=0");
+  CHECK(message_of([&] { resolve(raw, test::registry()); }) ==
+        "--set agent.batch_size=0: agent.batch_size = 0 is out of range: must be >= 1");
+}
+
+TEST_CASE("errors name the file, line and column") {
+  TempDir dir;
+  auto bad_syntax = dir.write("syntax.toml", "[agent]\nbatch_size = = 3\n");
+  CHECK(message_of([&] { load_config(bad_syntax); }).rfind(bad_syntax.string() + ":2:", 0) == 0);
+
+  auto missing = dir / "missing.toml";
+  CHECK(message_of([&] { load_config(missing); }) == missing.string() + ": no such config file");
+
+  auto unknown_table = dir.write("t.toml", std::string(kBase) + "[agnet]\nx = 1\n");
+  CHECK(message_of([&] { load_config(unknown_table); }) ==
+        unknown_table.string() + ":12:1: unknown table [agnet] (did you mean 'agent'?)");
+
+  auto unknown_key = dir.write("k.toml", std::string(kBase) + "batch_sise = 3\n");
+  CHECK(message_of([&] { resolve(load_config(unknown_key), test::registry()); }) ==
+        unknown_key.string() + ":12:14: unknown key agent.batch_sise (did you mean 'batch_size'?)");
+
+  auto env_key = dir.write("e.toml", "[env]\nplugin = \"cartpole\"\nmax_episode_step = 10\n");
+  CHECK(message_of([&] { resolve(load_config(env_key), test::registry()); }) ==
+        env_key.string() +
+            ":3:20: unknown key env.max_episode_step for environment plugin 'cartpole' (did you mean 'max_episode_steps'?)");
+
+  auto plugin = dir.write("p.toml", "[env]\nplugin = \"cartpol\"\n");
+  CHECK(message_of([&] { resolve(load_config(plugin), test::registry()); }) ==
+        plugin.string() + ":2:10: env.plugin: unknown environment plugin 'cartpol' (did you mean 'cartpole'?); "
+                          "available: acrobot, cartpole");
+
+  auto no_env = dir.write("n.toml", "[agent]\ngamma = 0.5\n");
+  CHECK(message_of([&] { resolve(load_config(no_env), test::registry()); }) ==
+        no_env.string() + ": [env] needs plugin = \"...\" (an environment plugin)");
+
+  auto cycle = dir.write("cycle.toml", "extends = \"cycle.toml\"\n");
+  CHECK(message_of([&] { load_config(cycle); }) == cycle.string() + ": 'extends' forms a cycle");
+
+  auto floats = dir.write("f.toml", "[network]\nhidden_sizes = [1.5]\n");
+  CHECK(message_of([&] { load_config(floats); }) == floats.string() + ":2:16: network.hidden_sizes: only lists of integers are supported");
+}
+
+TEST_CASE("the resolved config is a loadable config that resolves to the same values") {
+  TempDir dir;
+  RawConfig raw = load_config(dir.write("c.toml", kBase));
+  Plan plan = resolve(raw, test::registry());
+  auto resolved = dir.write("resolved.toml", plan.to_toml(500));
+  Plan again = resolve(load_config(resolved), test::registry());
+  CHECK(again.to_toml(500).substr(again.to_toml(500).find('\n')) == plan.to_toml(500).substr(plan.to_toml(500).find('\n')));
+  CHECK(again.env_engine.get_int("max_episode_steps") == 500);
+}
+
+TEST_CASE("plugin files are rejected with the reason: ABI, fingerprint, entry point, not a library") {
+  const std::string dir = RLE_TEST_BAD_PLUGIN_DIR;
+  auto reason = [](const std::filesystem::path& path) {
+    Registry r({path});
+    REQUIRE(r.rejected().size() == 1);
+    CHECK(r.components().empty());
+    return r.rejected().front().reason;
+  };
+  CHECK(reason(dir + "/wrong_abi") == "plugin ABI version 999, engine expects 1");
+  CHECK(reason(dir + "/wrong_fingerprint") ==
+        "build fingerprint 'gcc-0;cxx11abi-0;torch-0.0;sdk-0.0.0', engine expects '" RLE_BUILD_FINGERPRINT "'");
+  CHECK(reason(dir + "/no_entry") == "not an rle plugin (no rle_plugin_manifest entry point)");
+
+  TempDir tmp;
+  tmp.write("garbage.so", "this is not an ELF file\n");
+  CHECK(reason(tmp.path()).rfind("cannot be loaded: ", 0) == 0);
+  CHECK_THROWS_WITH(Registry({tmp.path()}).require_no_rejected(),
+                    doctest::Contains(((tmp.path() / "garbage.so").string() + "' rejected: cannot be loaded").c_str()));
+  CHECK_THROWS_WITH(Registry({tmp / "nope"}), doctest::Contains("does not exist"));
+}
+
+TEST_CASE("a name provided by two files is reported with both") {
+  TempDir tmp;
+  std::filesystem::copy_file(std::string(RLE_TEST_PLUGIN_DIR) + "/rle_cartpole.so", tmp / "copy_of_cartpole.so");
+  Registry r({tmp.path(), RLE_TEST_PLUGIN_DIR});
+  CHECK_THROWS_WITH(r.find(Kind::environment, "cartpole"),
+                    doctest::Contains("environment plugin 'cartpole' is provided by two files: "));
+}
