@@ -41,3 +41,6 @@ if(RLE_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+
+add_executable(bench_envs EXCLUDE_FROM_ALL tools/bench/bench_envs.cpp)
+target_link_libraries(bench_envs PRIVATE rle_engine)
