@@ -1,7 +1,11 @@
 find_package(doctest REQUIRED)
 
 # The shared reference data lives beside the checkout (../shared), as in CI.
-get_filename_component(RLE_SHARED_DIR "${PROJECT_SOURCE_DIR}/../shared" ABSOLUTE)
+get_filename_component(default_shared "${PROJECT_SOURCE_DIR}/../shared" ABSOLUTE)
+set(RLE_SHARED_DIR "${default_shared}" CACHE PATH "the shared reference data (reference/, paper/)")
+if(NOT EXISTS "${RLE_SHARED_DIR}/reference")
+  message(WARNING "no reference data at ${RLE_SHARED_DIR}/reference: the parity tests will fail")
+endif()
 set(RLE_BAD_PLUGIN_DIR "${CMAKE_CURRENT_BINARY_DIR}/bad_plugins")
 
 # Deliberately broken plugins, one per directory, for the loader's rejections.
@@ -37,3 +41,6 @@ rle_test(learning_cartpole LABEL learning TIMEOUT 1200 SOURCES integration/test_
 add_test(NAME integration_sdk_template
   COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/integration/sdk_template.sh" "${PROJECT_BINARY_DIR}" "${PROJECT_SOURCE_DIR}")
 set_tests_properties(integration_sdk_template PROPERTIES LABELS integration TIMEOUT 900)
+rle_test(unit_networks LABEL unit TIMEOUT 120 SOURCES unit/test_networks.cpp)
+target_link_libraries(unit_networks PRIVATE ${TORCH_LIBRARIES})
+add_dependencies(unit_networks rle_tqn rle_lunar_lander)

@@ -58,6 +58,17 @@ toml::table parse_file(const fs::path& file) {
   }
 }
 
+// A table that names another plugin than the file it extends drops the keys it inherited for the
+// old plugin: they belong to that plugin, and a same-named key of the new one must not inherit them.
+void switch_plugin(std::map<std::string, Entry>& table, const Value& plugin, const std::string& table_name) {
+  auto current = table.find("plugin");
+  if (current == table.end() || current->second.value == plugin) return;
+  const Keys engine_keys = table_name == "env" ? env_engine_keys() : Keys{};
+  std::erase_if(table, [&](const auto& item) {
+    return std::none_of(engine_keys.begin(), engine_keys.end(), [&](const Key& k) { return k.name() == item.first; });
+  });
+}
+
 void merge_file(const fs::path& file, RawConfig& out, std::vector<fs::path>& stack) {
   const fs::path canonical = fs::weakly_canonical(file);
   if (std::find(stack.begin(), stack.end(), canonical) != stack.end())
@@ -103,6 +114,7 @@ void merge_file(const fs::path& file, RawConfig& out, std::vector<fs::path>& sta
       continue;
     }
     auto& target = out.tables[name];
+    if (const auto* plugin = table->get("plugin")) switch_plugin(target, to_value(*plugin, name + ".plugin"), name);
     for (const auto& [k, v] : *table) {
       const std::string key_name(k.str());
       target[key_name] = {to_value(v, name + "." + key_name), origin_of(v.source())};
@@ -161,6 +173,7 @@ Keys agent_keys() {
       Key("loss", std::string("mse"), "TD loss: mse (the paper) or huber (SB3)").one_of({"mse", "huber"}),
       Key("double_q", true, "double DQN target (online argmax, target value); false: max over the target network"),
       Key("bootstrap_on_truncation", true, "bootstrap from the last state of a time-limited episode; false treats it as terminal (the paper's code)"),
+      Key("eval_mode", true, "networks in eval mode (dropout off) when acting and computing TD targets; false: train mode throughout (the paper's code)"),
   };
 }
 
@@ -198,6 +211,7 @@ void apply_override(RawConfig& config, std::string_view assignment) {
   } catch (const toml::parse_error&) {
     // Not a TOML value: a bare word such as --set env.plugin=acrobot is a string.
   }
+  if (key == "plugin") switch_plugin(config.tables[table], value, table);
   set_value(config, table, key, std::move(value), origin);
 }
 
@@ -215,6 +229,8 @@ Plan resolve(const RawConfig& config, const Registry& registry) {
     auto it = config.tables.find(name);
     return it == config.tables.end() ? empty : it->second;
   };
+  for (const auto& [name, entries] : config.tables)
+    for (const auto& [key, entry] : entries) plan.origins[name + "." + key] = entry.origin;
   plan.experiment = bind("experiment", experiment_keys(), table("experiment"), config);
   plan.agent = bind("agent", agent_keys(), table("agent"), config);
 
@@ -267,6 +283,11 @@ Plan resolve(const RawConfig& config, const Registry& registry) {
     }
   }
   return plan;
+}
+
+void Plan::rethrow_located(const ConfigError& error) const {
+  auto it = origins.find(error.key());
+  throw error_at(it != origins.end() ? it->second : config_file.string(), error.what());
 }
 
 std::string Plan::to_toml(std::int64_t max_episode_steps) const {

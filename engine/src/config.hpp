@@ -45,11 +45,14 @@ struct Plan {
   std::vector<std::filesystem::path> plugin_paths;
   ConfigView experiment, agent, env_engine;
   Role env, network, replay, explorer;
+  std::map<std::string, std::string> origins;  // "table.key" -> where its value was set
 
   std::string name() const;
   std::uint64_t seed() const { return static_cast<std::uint64_t>(experiment.get_int("seed")); }
   // The fully resolved config, every key with its value, loadable by `engine run`.
   std::string to_toml(std::int64_t max_episode_steps) const;
+  // A ConfigError raised while building a component, re-raised at its value's origin.
+  [[noreturn]] void rethrow_located(const ConfigError& error) const;
 };
 
 // Keys the engine itself reads: [experiment], [agent], and [env] besides the plugin's own.

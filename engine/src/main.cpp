@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <optional>
 #include <string>
@@ -11,6 +12,9 @@
 #include <fmt/format.h>
 
 #include "config.hpp"
+#include "json.hpp"
+#include "model_io.hpp"
+#include "output.hpp"
 #include "registry.hpp"
 #include "rle/error.hpp"
 #include "trainer.hpp"
@@ -37,6 +41,8 @@ commands:
   run CONFIG        train one run and write its run directory
   validate CONFIG   check a config and the plugins it names, write nothing
   plugins           list the plugins found (and files rejected), or --describe NAME
+  export RUN_DIR    write a run's model as a named-tensor JSON state dict (PyTorch names)
+  import RUN_DIR F  load a named-tensor JSON state dict into a model file of the run
 
 engine COMMAND --help shows a command's options. Exit codes: 0 ok, 1 runtime failure,
 2 bad input (config, plugin, command line).
@@ -79,11 +85,35 @@ options:
   --plugin-path PATH      a plugin file or directory searched first (repeatable)
 )";
 
+constexpr const char* kExportHelp = R"(usage: engine export RUN_DIR [options]
+
+Writes the run's model as JSON: {"n_parameters": N, "state_dict": {NAME: {"shape": [...],
+"values": [...]}}}, PyTorch parameter names and row-major float32 values in round-trip
+precision. In Python: net.load_state_dict({k: torch.tensor(v["values"]).view(v["shape"])
+for k, v in json.load(f)["state_dict"].items()}).
+
+options:
+  --model NAME            best, final (default) or any model_NAME.pt of the run
+  --out FILE              write there instead of stdout
+  --plugin-path PATH      a plugin file or directory searched first (repeatable)
+)";
+
+constexpr const char* kImportHelp = R"(usage: engine import RUN_DIR STATE_DICT.json [options]
+
+Loads a named-tensor JSON state dict (the form `engine export` writes, e.g. from PyTorch) into the
+run's network, checking every name and shape, and saves it as RUN_DIR/model_NAME.pt.
+
+options:
+  --model NAME            the model file to write (default: imported)
+  --overwrite             replace an existing model file
+  --plugin-path PATH      a plugin file or directory searched first (repeatable)
+)";
+
 struct Args {
   std::vector<std::string> positional;
   std::vector<std::string> sets;
   std::vector<fs::path> plugin_paths;
-  std::optional<std::string> seed, out, threads, describe;
+  std::optional<std::string> seed, out, threads, describe, model;
   bool overwrite = false, print = false, help = false;
 };
 
@@ -118,6 +148,7 @@ Args parse_args(const std::string& command, int argc, char** argv, const std::ve
     else if (name == "out") args.out = value();
     else if (name == "threads") args.threads = value();
     else if (name == "describe") args.describe = value();
+    else if (name == "model") args.model = value();
   }
   return args;
 }
@@ -153,12 +184,21 @@ Loaded load(const std::string& command, const Args& args) {
   return {std::move(plan), std::move(registry)};
 }
 
+std::unique_ptr<Trainer> build_trainer(Plan plan, int threads) {
+  const Plan located = plan;
+  try {
+    return std::make_unique<Trainer>(std::move(plan), threads);
+  } catch (const ConfigError& e) {
+    located.rethrow_located(e);
+  }
+}
+
 int cmd_run(const Args& args) {
   const int threads = args.threads ? static_cast<int>(parse_count("--threads", *args.threads, 1)) : 1;
   configure_torch(threads);
   auto [plan, registry] = load("run", args);
   const fs::path run_dir = fs::path(args.out.value_or("runs")) / plan.name() / ("seed_" + std::to_string(plan.seed()));
-  Trainer trainer(std::move(plan), threads);
+  auto trainer = build_trainer(std::move(plan), threads);
   std::error_code ec;
   if (fs::exists(run_dir, ec) && !fs::is_empty(run_dir, ec)) {
     if (!args.overwrite)
@@ -167,7 +207,7 @@ int cmd_run(const Args& args) {
   }
   fs::create_directories(run_dir, ec);
   if (ec) throw Error(run_dir.string() + ": cannot create run directory: " + ec.message());
-  trainer.run(run_dir);
+  trainer->run(run_dir);
   return 0;
 }
 
@@ -179,9 +219,53 @@ int cmd_validate(const Args& args) {
                   plan.env.component->name, plan.network.component->name, plan.replay.component->name,
                   plan.explorer.component->name, plan.experiment.get_int("total_timesteps"), plan.seed());
   const Plan copy = plan;
-  Trainer trainer(std::move(plan), 1);
-  if (args.print) std::cout << copy.to_toml(trainer.max_episode_steps());
+  auto trainer = build_trainer(std::move(plan), 1);
+  if (args.print) std::cout << copy.to_toml(trainer->max_episode_steps());
   std::cout << summary << "\n";
+  return 0;
+}
+
+// The network of a run directory, built from its resolved config.
+std::shared_ptr<QNetwork> run_network(const fs::path& run_dir, const Args& args) {
+  const fs::path config = run_dir / "config.toml";
+  if (!fs::is_regular_file(config)) throw Error(run_dir.string() + ": not a run directory (no config.toml)");
+  RawConfig raw = load_config(config);
+  Registry registry(plugin_search_path(args.plugin_paths, raw.plugin_paths));
+  registry.require_no_rejected();
+  return make_network(resolve(raw, registry));
+}
+
+int cmd_export(const Args& args) {
+  if (args.positional.size() != 1) throw UsageError("engine export: expected one RUN_DIR; see engine export --help");
+  configure_torch(1);
+  const fs::path run_dir = args.positional[0];
+  auto network = run_network(run_dir, args);
+  load_model(*network, run_dir / ("model_" + args.model.value_or("final") + ".pt"));
+  const std::string json = state_dict_json(*network);
+  if (args.out) write_file_atomic(*args.out, json);
+  else std::cout << json;
+  return 0;
+}
+
+int cmd_import(const Args& args) {
+  if (args.positional.size() != 2)
+    throw UsageError("engine import: expected RUN_DIR and STATE_DICT.json; see engine import --help");
+  configure_torch(1);
+  const fs::path run_dir = args.positional[0], source = args.positional[1];
+  const fs::path target = run_dir / ("model_" + args.model.value_or("imported") + ".pt");
+  if (fs::exists(target) && !args.overwrite)
+    throw UsageError(target.string() + " already exists (use --overwrite or another --model)");
+  auto network = run_network(run_dir, args);
+  std::ifstream in(source, std::ios::binary);
+  if (!in) throw Error(source.string() + ": cannot read");
+  const std::string text{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+  const Json document = parse_json(text, source.string());
+  if (!document.is_object()) throw Error(source.string() + ": expected a JSON object");
+  const auto& object = document.object();
+  const auto it = object.find("state_dict");
+  load_state_dict(*network, it != object.end() ? it->second : document, source.string());
+  save_model(*network, target);
+  std::cout << target.string() << "\n";
   return 0;
 }
 
@@ -241,6 +325,8 @@ int main(int argc, char** argv) {
         {"run", kRunHelp, {"set", "seed", "out", "overwrite", "threads", "plugin-path"}, cmd_run},
         {"validate", kValidateHelp, {"set", "seed", "print", "plugin-path"}, cmd_validate},
         {"plugins", kPluginsHelp, {"describe", "plugin-path"}, cmd_plugins},
+        {"export", kExportHelp, {"model", "out", "plugin-path"}, cmd_export},
+        {"import", kImportHelp, {"model", "overwrite", "plugin-path"}, cmd_import},
     };
     for (const auto& c : commands) {
       if (command != c.name) continue;
@@ -251,7 +337,7 @@ int main(int argc, char** argv) {
       }
       return c.run(args);
     }
-    throw UsageError("unknown command '" + command + "'" + did_you_mean(command, {"run", "validate", "plugins"}) +
+    throw UsageError("unknown command '" + command + "'" + did_you_mean(command, {"run", "validate", "plugins", "export", "import"}) +
                      "; see engine --help");
   } catch (const Error& e) {
     std::cerr << "error: " << e.what() << "\n";

@@ -10,11 +10,11 @@
 #include <cmath>
 #include <deque>
 #include <numeric>
-#include <sstream>
 
 #include <fmt/chrono.h>
 #include <fmt/format.h>
 
+#include "model_io.hpp"
 #include "output.hpp"
 #include "progress.hpp"
 #include "rle/environment.hpp"
@@ -64,32 +64,19 @@ struct Hyperparameters {
         max_grad_norm(a.get_double("max_grad_norm")),
         huber(a.get_string("loss") == "huber"),
         double_q(a.get_bool("double_q")),
-        bootstrap_on_truncation(a.get_bool("bootstrap_on_truncation")) {}
+        bootstrap_on_truncation(a.get_bool("bootstrap_on_truncation")),
+        eval_mode(a.get_bool("eval_mode")) {}
   double learning_rate, adam_eps;
   std::int64_t batch_size;
   double gamma, tau;
   std::int64_t train_freq, gradient_steps, learning_starts, target_update_interval;
   double max_grad_norm;
-  bool huber, double_q, bootstrap_on_truncation;
+  bool huber, double_q, bootstrap_on_truncation, eval_mode;
 };
 
 torch::Tensor as_tensor(std::span<const float> values, std::int64_t rows) {
   return torch::from_blob(const_cast<float*>(values.data()), {rows, static_cast<std::int64_t>(values.size()) / rows},
                           torch::kFloat32);
-}
-
-std::int64_t parameter_count(QNetwork& network) {
-  std::int64_t n = 0;
-  for (const auto& p : network.parameters()) n += p.numel();
-  return n;
-}
-
-std::string serialize(QNetwork& network) {
-  torch::serialize::OutputArchive archive;
-  network.save(archive);
-  std::ostringstream bytes;
-  archive.save_to(bytes);
-  return bytes.str();
 }
 
 std::string number(double x) { return fmt::format("{}", x); }
@@ -121,13 +108,10 @@ struct Trainer::Impl {
     total_timesteps = plan.experiment.get_int("total_timesteps");
 
     torch::manual_seed(streams.network_init);
-    const NetworkContext net_context{obs_size, n_actions};
-    const auto& make_network = factory<NetworkFactory>(*plan.network.component);
-    q = make_network.make(plan.network.config, net_context);
-    q_target = make_network.make(plan.network.config, net_context);
-    if (parameter_count(*q) == 0) throw Error("network plugin '" + plan.network.component->name + "' has no parameters");
+    q = make_network(plan, spec);
+    q_target = make_network(plan, spec);
     target_update(1.0);
-    q_target->eval();
+    q_target->train(!hp.eval_mode);
     optimizer = std::make_unique<torch::optim::Adam>(
         q->parameters(), torch::optim::AdamOptions(hp.learning_rate).eps(hp.adam_eps));
 
@@ -136,11 +120,11 @@ struct Trainer::Impl {
                    .make(plan.explorer.config, ExplorerContext{total_timesteps, n_actions});
   }
 
-  // Q(s, .) of the online network for one observation, in eval mode (acting).
-  std::span<const float> q_values(std::span<const float> obs) {
+  // Q(s, .) of the online network for one observation, for acting.
+  std::span<const float> q_values(std::span<const float> obs, bool greedy_eval = false) {
     c10::InferenceMode inference;
     FlushDenormals ftz;
-    q->eval();
+    q->train(!(hp.eval_mode || greedy_eval));
     acting_q = q->forward(as_tensor(obs, 1)).contiguous();
     return {acting_q.data_ptr<float>(), static_cast<std::size_t>(n_actions)};
   }
@@ -178,7 +162,7 @@ struct Trainer::Impl {
       auto next_q_target = q_target->forward(next_observations);
       torch::Tensor next_q;
       if (hp.double_q) {
-        q->eval();
+        q->train(!hp.eval_mode);
         auto best = q->forward(next_observations).argmax(1, /*keepdim=*/true);
         next_q = next_q_target.gather(1, best).squeeze(1);
       } else {
@@ -202,8 +186,6 @@ struct Trainer::Impl {
     return {loss.item<float>(), predicted.detach().mean().item<float>()};
   }
 
-  void save_model(const fs::path& path) { write_file_atomic(path, serialize(*q)); }
-
   // Greedy episodes of the online network on a fresh environment with its own seed.
   std::vector<std::pair<double, std::int64_t>> evaluate(std::int64_t episodes) {
     std::vector<std::pair<double, std::int64_t>> results;
@@ -216,7 +198,7 @@ struct Trainer::Impl {
       double ret = 0;
       std::int64_t length = 0;
       while (true) {
-        auto qv = q_values(obs);
+        auto qv = q_values(obs, /*greedy_eval=*/true);
         const auto action = std::max_element(qv.begin(), qv.end()) - qv.begin();
         const Step s = eval_env->step(action);
         ret += s.reward, ++length;
@@ -308,7 +290,7 @@ void Trainer::run(const fs::path& run_dir) {
       episodes.flush();
       if (episode_return > best_return) {  // the paper saves the best training episode's model
         best_return = episode_return, best_episode = episode, best_step = t;
-        m.save_model(run_dir / "model_best.pt");
+        save_model(*m.q, run_dir / "model_best.pt");
       }
       return_sum += episode_return, last_return = episode_return;
       recent.push_back(episode_return);
@@ -337,7 +319,7 @@ void Trainer::run(const fs::path& run_dir) {
   progress.finish();
   const double train_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - clock_start).count();
 
-  m.save_model(run_dir / "model_final.pt");
+  save_model(*m.q, run_dir / "model_final.pt");
   const auto eval = m.evaluate(m.plan.experiment.get_int("eval_episodes"));
   {
     CsvFile eval_csv(run_dir / "eval.csv", "episode,return,length");

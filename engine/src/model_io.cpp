@@ -1,0 +1,111 @@
+#include "model_io.hpp"
+
+#include <torch/serialize.h>
+#include <torch/torch.h>
+
+#include <sstream>
+
+#include <fmt/format.h>
+
+#include "output.hpp"
+#include "rle/environment.hpp"
+#include "rle/network.hpp"
+
+namespace rle::engine {
+namespace {
+
+// Parameters then buffers, each in registration order: PyTorch's state_dict order.
+std::vector<std::pair<std::string, torch::Tensor>> named_tensors(QNetwork& network) {
+  std::vector<std::pair<std::string, torch::Tensor>> out;
+  for (const auto& p : network.named_parameters()) out.emplace_back(p.key(), p.value());
+  for (const auto& b : network.named_buffers()) out.emplace_back(b.key(), b.value());
+  return out;
+}
+
+std::string shape_text(c10::IntArrayRef shape) {
+  std::string out = "[";
+  for (std::size_t i = 0; i < shape.size(); ++i) out += (i ? ", " : "") + std::to_string(shape[i]);
+  return out + "]";
+}
+
+}  // namespace
+
+std::shared_ptr<QNetwork> make_network(const Plan& plan, const EnvSpec& spec) {
+  auto network = factory<NetworkFactory>(*plan.network.component)
+                     .make(plan.network.config, NetworkContext{spec.observation.size(), spec.action.n});
+  if (parameter_count(*network) == 0)
+    throw Error("network plugin '" + plan.network.component->name + "' has no parameters");
+  return network;
+}
+
+std::shared_ptr<QNetwork> make_network(const Plan& plan) {
+  auto env = factory<EnvironmentFactory>(*plan.env.component).make(plan.env.config);
+  return make_network(plan, env->spec());
+}
+
+std::int64_t parameter_count(QNetwork& network) {
+  std::int64_t n = 0;
+  for (const auto& p : network.parameters()) n += p.numel();
+  return n;
+}
+
+void save_model(QNetwork& network, const std::filesystem::path& path) {
+  torch::serialize::OutputArchive archive;
+  network.save(archive);
+  std::ostringstream bytes;
+  archive.save_to(bytes);
+  write_file_atomic(path, bytes.str());
+}
+
+void load_model(QNetwork& network, const std::filesystem::path& path) {
+  if (!std::filesystem::is_regular_file(path)) throw Error(path.string() + ": no such model file");
+  try {
+    torch::serialize::InputArchive archive;
+    archive.load_from(path.string());
+    network.load(archive);
+  } catch (const c10::Error& e) {
+    throw Error(path.string() + ": not a model file for this network: " + e.what_without_backtrace());
+  }
+}
+
+std::string state_dict_json(QNetwork& network) {
+  std::string out = fmt::format("{{\"n_parameters\": {}, \"state_dict\": {{", parameter_count(network));
+  bool first = true;
+  for (const auto& [name, tensor] : named_tensors(network)) {
+    auto t = tensor.detach().to(torch::kFloat32).contiguous();
+    out += fmt::format("{}\n  \"{}\": {{\"shape\": {}, \"values\": [", first ? "" : ",", name, shape_text(t.sizes()));
+    const float* data = t.data_ptr<float>();
+    for (std::int64_t i = 0; i < t.numel(); ++i) out += fmt::format("{}{}", i ? ", " : "", data[i]);
+    out += "]}";
+    first = false;
+  }
+  return out + "\n}}\n";
+}
+
+void load_state_dict(QNetwork& network, const Json& state_dict, const std::string& source) {
+  const auto& entries = state_dict.object();
+  auto tensors = named_tensors(network);
+  for (const auto& [name, entry] : entries)
+    if (std::none_of(tensors.begin(), tensors.end(), [&](const auto& t) { return t.first == name; }))
+      throw Error(source + ": unexpected tensor '" + name + "' for this network");
+  torch::NoGradGuard no_grad;
+  for (auto& [name, tensor] : tensors) {
+    auto it = entries.find(name);
+    if (it == entries.end()) throw Error(source + ": missing tensor '" + name + "'");
+    std::vector<std::int64_t> shape;
+    for (const auto& d : it->second.at("shape").array()) shape.push_back(static_cast<std::int64_t>(d.number()));
+    if (c10::IntArrayRef(shape) != tensor.sizes())
+      throw Error(source + ": tensor '" + name + "' has shape " + shape_text(shape) + ", the network's is " +
+                  shape_text(tensor.sizes()));
+    const auto& values = it->second.at("values").array();
+    if (static_cast<std::int64_t>(values.size()) != tensor.numel())
+      throw Error(source + ": tensor '" + name + "' has " + std::to_string(values.size()) + " values, expected " +
+                  std::to_string(tensor.numel()));
+    std::vector<float> data;
+    data.reserve(values.size());
+    for (const auto& v : values) data.push_back(static_cast<float>(v.number()));
+    tensor.copy_(torch::from_blob(data.data(), tensor.sizes(), torch::kFloat32));
+  }
+}
+
+}  // namespace rle::engine

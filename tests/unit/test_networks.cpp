@@ -1,0 +1,142 @@
+// The mlp and tqn plugins against PyTorch 1.13: the reference state dicts load by PyTorch name and
+// reproduce PyTorch's forward passes; parameter counts; attention over the minibatch.
+#include <doctest/doctest.h>
+
+#include <torch/torch.h>
+
+#include <fstream>
+
+#include "../support/plugins.hpp"
+#include "../support/temp_dir.hpp"
+#include "json.hpp"
+#include "model_io.hpp"
+#include "rle/network.hpp"
+
+using namespace rle;
+using engine::Json;
+
+namespace {
+
+const Json& reference() {
+  static const Json doc = [] {
+    const std::string path = std::string(RLE_TEST_REFERENCE_DIR) + "/networks/acrobot_obs6_act3.json";
+    return engine::parse_json(test::read_file(path), path);
+  }();
+  return doc;
+}
+
+std::shared_ptr<QNetwork> make_network(const std::string& name, const std::map<std::string, Value>& config = {},
+                                       std::int64_t obs = 6, std::int64_t actions = 3) {
+  const auto& component = test::registry().find(engine::Kind::network, name);
+  return engine::factory<NetworkFactory>(component).make(ConfigView("network", component.factory->keys(), config),
+                                                          NetworkContext{obs, actions});
+}
+
+torch::Tensor matrix(const Json& rows) {
+  std::vector<float> data;
+  for (const auto& row : rows.array())
+    for (const auto& x : row.array()) data.push_back(static_cast<float>(x.number()));
+  const auto n = static_cast<std::int64_t>(rows.array().size());
+  return torch::from_blob(data.data(), {n, static_cast<std::int64_t>(data.size()) / n}, torch::kFloat32).clone();
+}
+
+void check_forward_identity(const std::string& plugin, const std::string& key) {
+  const Json& case_ = reference().at(key);
+  auto net = make_network(plugin);
+  CHECK(engine::parameter_count(*net) == static_cast<std::int64_t>(case_.at("n_parameters").number()));
+  engine::load_state_dict(*net, case_.at("state_dict"), key);
+  net->eval();
+  torch::NoGradGuard no_grad;
+  for (const std::string batch : {"128", "1"}) {
+    CAPTURE(batch);
+    const auto out = net->forward(matrix(case_.at("input_batch" + batch)));
+    const auto expected = matrix(case_.at("output_batch" + batch));
+    REQUIRE(out.sizes() == expected.sizes());
+    const double error = (out - expected).abs().max().item<double>();
+    MESSAGE(plugin << " batch " << batch << ": max |C++ - PyTorch| = " << error);
+    CHECK(error <= 1e-5);
+  }
+}
+
+}  // namespace
+
+TEST_CASE("mlp reproduces PyTorch's forward pass from the reference state dict") {
+  check_forward_identity("mlp", "dqn_mlp");
+}
+
+TEST_CASE("tqn reproduces PyTorch's forward pass from the reference state dict") {
+  check_forward_identity("tqn", "tqn");
+}
+
+TEST_CASE("parameter counts: Acrobot TQN 49,155, MLP 68,355; the tuning keys change them") {
+  CHECK(engine::parameter_count(*make_network("tqn")) == 49155);
+  CHECK(engine::parameter_count(*make_network("mlp")) == 68355);
+  // One encoder layer fewer (3,526 parameters at d_model 6, feed-forward 256).
+  CHECK(engine::parameter_count(*make_network("tqn", {{"encoder_layers", std::int64_t{1}}})) == 49155 - 3526);
+  CHECK(engine::parameter_count(*make_network("tqn", {{"heads", std::int64_t{3}}})) == 49155);  // heads share in_proj
+  CHECK(engine::parameter_count(*make_network("mlp", {{"hidden_sizes", IntList{64}}})) == 6 * 64 + 64 + 64 * 3 + 3);
+  CHECK_THROWS_WITH(make_network("tqn", {{"heads", std::int64_t{4}}}), "network.heads = 4 must divide the observation size 6");
+}
+
+TEST_CASE("tqn attends over the minibatch: a row's Q depends on the other rows, a single row on nothing else") {
+  torch::manual_seed(0);
+  auto net = make_network("tqn");
+  net->eval();
+  torch::NoGradGuard no_grad;
+  const auto batch = torch::randn({16, 6});
+  const auto full = net->forward(batch);
+  auto changed = batch.clone();
+  changed[5] += 1.0;
+  const auto other = net->forward(changed);
+  CHECK((full[0] - other[0]).abs().max().item<double>() > 1e-4);  // row 0 sees row 5
+  // A single row: its output is a function of that row alone.
+  CHECK(torch::allclose(net->forward(batch.slice(0, 0, 1)), net->forward(batch.slice(0, 0, 1).clone())));
+  // The MLP has no such coupling.
+  auto mlp = make_network("mlp");
+  CHECK(torch::equal(mlp->forward(batch)[0], mlp->forward(changed)[0]));
+}
+
+TEST_CASE("dropout is active in train mode only") {
+  torch::manual_seed(1);
+  auto net = make_network("tqn");
+  torch::NoGradGuard no_grad;
+  const auto x = torch::randn({8, 6});
+  net->eval();
+  CHECK(torch::equal(net->forward(x), net->forward(x)));
+  net->train();
+  CHECK_FALSE(torch::equal(net->forward(x), net->forward(x)));
+  auto no_dropout = make_network("tqn", {{"dropout", 0.0}});
+  no_dropout->train();
+  CHECK(torch::allclose(no_dropout->forward(x), no_dropout->forward(x)));
+}
+
+TEST_CASE("state dict JSON export and import round-trip exactly; mismatches are named") {
+  torch::manual_seed(2);
+  auto a = make_network("tqn");
+  auto b = make_network("tqn");
+  const std::string json = engine::state_dict_json(*a);
+  const Json doc = engine::parse_json(json, "export");
+  CHECK(doc.at("n_parameters").number() == 49155);
+  engine::load_state_dict(*b, doc.at("state_dict"), "export");
+  const auto pa = a->named_parameters(), pb = b->named_parameters();
+  for (const auto& p : pa) CHECK(torch::equal(p.value(), pb[p.key()]));
+  CHECK(engine::state_dict_json(*b) == json);
+
+  auto mlp = make_network("mlp");
+  CHECK_THROWS_WITH(engine::load_state_dict(*mlp, doc.at("state_dict"), "x.json"),
+                    doctest::Contains("x.json: unexpected tensor 'decoder."));
+  auto small = make_network("mlp", {{"hidden_sizes", IntList{8, 8}}});
+  CHECK_THROWS_WITH(engine::load_state_dict(*small, reference().at("dqn_mlp").at("state_dict"), "ref"),
+                    "ref: tensor 'fc1.weight' has shape [256, 6], the network's is [8, 6]");
+}
+
+TEST_CASE("model files save and load") {
+  test::TempDir dir;
+  torch::manual_seed(3);
+  auto a = make_network("mlp"), b = make_network("mlp");
+  engine::save_model(*a, dir / "m.pt");
+  engine::load_model(*b, dir / "m.pt");
+  CHECK(engine::state_dict_json(*a) == engine::state_dict_json(*b));
+  dir.write("bad.pt", "garbage");
+  CHECK_THROWS_WITH(engine::load_model(*b, dir / "bad.pt"), doctest::Contains("bad.pt: not a model file"));
+}
