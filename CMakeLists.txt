@@ -44,3 +44,5 @@ endif()
 
 add_executable(bench_envs EXCLUDE_FROM_ALL tools/bench/bench_envs.cpp)
 target_link_libraries(bench_envs PRIVATE rle_engine)
+add_executable(bench_networks EXCLUDE_FROM_ALL tools/bench/bench_networks.cpp)
+target_link_libraries(bench_networks PRIVATE rle_engine ${TORCH_LIBRARIES})

@@ -44,3 +44,7 @@ set_tests_properties(integration_sdk_template PROPERTIES LABELS integration TIME
 rle_test(unit_networks LABEL unit TIMEOUT 120 SOURCES unit/test_networks.cpp)
 target_link_libraries(unit_networks PRIVATE ${TORCH_LIBRARIES})
 add_dependencies(unit_networks rle_tqn rle_lunar_lander)
+rle_test(parity_lunar_lander LABEL parity TIMEOUT 300 SOURCES parity/test_lunar_lander.cpp)
+add_dependencies(parity_lunar_lander rle_lunar_lander)
+rle_test(integration_paper_configs LABEL integration TIMEOUT 600 SOURCES integration/test_paper_configs.cpp)
+add_dependencies(integration_paper_configs rle_tqn rle_lunar_lander)

@@ -81,7 +81,7 @@ TEST_CASE("bad input: one line naming the file, key or plugin, exit code 2, noth
   check_bad_input({"run", malformed}, malformed + ":2:");
   check_bad_input({"run", (dir / "missing.toml").string()}, "missing.toml: no such config file");
   check_bad_input({"run", config("plugin.toml", "[env]\nplugin = \"cartpol\"\n")},
-                  "unknown environment plugin 'cartpol' (did you mean 'cartpole'?); available: acrobot, cartpole");
+                  "unknown environment plugin 'cartpol' (did you mean 'cartpole'?); available: acrobot, cartpole, lunar_lander");
   check_bad_input({"run", config("net.toml", "[env]\nplugin = \"cartpole\"\n[network]\nplugin = \"mpl\"\n")},
                   "unknown network plugin 'mpl' (did you mean 'mlp'?)");
 

@@ -123,3 +123,40 @@ TEST_CASE("double_q, the loss and bootstrapping on truncation change the updates
   CHECK(capped != read_file(short_run(e, {"--set", "env.max_episode_steps=12", "--set",
                                            "agent.bootstrap_on_truncation=true"}) / "updates.csv"));
 }
+
+TEST_CASE("engine export and import move a run's model as a named-tensor state dict") {
+  TempDir out;
+  const auto r = run_engine({"run", kConfigs + "/dqn_acrobot.toml", "--out", out.path().string(), "--set",
+                             "experiment.total_timesteps=1100", "--set", "experiment.eval_episodes=0"});
+  REQUIRE(r.code == 0);
+  const fs::path dir = out / "dqn_acrobot" / "seed_1693526400";
+  const auto exported = run_engine({"export", dir.string()});
+  REQUIRE(exported.code == 0);
+  CHECK(exported.out.find("{\"n_parameters\": 68355, \"state_dict\": {\n  \"fc1.weight\": {\"shape\": [256, 6], ") == 0);
+
+  const auto file = out.write("state_dict.json", exported.out);
+  const auto imported = run_engine({"import", dir.string(), file.string(), "--model", "copy"});
+  CAPTURE(imported.err);
+  REQUIRE(imported.code == 0);
+  CHECK(run_engine({"export", dir.string(), "--model", "copy"}).out == exported.out);
+  CHECK(run_engine({"export", dir.string(), "--model", "best", "--out", (out / "best.json").string()}).code == 0);
+  CHECK(read_file(out / "best.json").find("\"fc3.bias\": {\"shape\": [3]") != std::string::npos);
+
+  // Refusals: an existing model, a tensor of the wrong shape, malformed JSON, a missing model.
+  const auto again = run_engine({"import", dir.string(), file.string(), "--model", "copy"});
+  CHECK(again.code == 2);
+  CHECK(again.err.find("model_copy.pt already exists") != std::string::npos);
+  std::string wrong = exported.out;
+  wrong.replace(wrong.find("[256, 6]"), 8, "[256, 7]");
+  const auto bad_shape = run_engine({"import", dir.string(), out.write("wrong.json", wrong).string(), "--model", "x"});
+  CHECK(bad_shape.code == 2);
+  CHECK(bad_shape.err.find("tensor 'fc1.weight' has shape [256, 7], the network's is [256, 6]") != std::string::npos);
+  const auto malformed = run_engine({"import", dir.string(), out.write("bad.json", "{\"state_dict\": [1,").string()});
+  CHECK(malformed.code == 2);
+  CHECK(malformed.err.find("bad.json: malformed JSON") != std::string::npos);
+  CHECK_FALSE(fs::exists(dir / "model_x.pt"));
+  CHECK_FALSE(fs::exists(dir / "model_imported.pt"));
+  const auto missing = run_engine({"export", dir.string(), "--model", "nope"});
+  CHECK(missing.code == 2);
+  CHECK(missing.err.find("model_nope.pt: no such model file") != std::string::npos);
+}

@@ -101,7 +101,7 @@ TEST_CASE("epsilon-greedy: greedy at epsilon 0, uniform at epsilon 1, Q computed
 
 TEST_CASE("unknown components: available names and a did-you-mean") {
   CHECK_THROWS_WITH(test::registry().find(Kind::network, "mpl"),
-                    "unknown network plugin 'mpl' (did you mean 'mlp'?); available: mlp");
+                    "unknown network plugin 'mpl' (did you mean 'mlp'?); available: mlp, tqn");
   CHECK_THROWS_WITH(test::registry().find(Kind::network, "cartpole"),
-                    "unknown network plugin 'cartpole'; 'cartpole' is an environment plugin; available: mlp");
+                    "unknown network plugin 'cartpole'; 'cartpole' is an environment plugin; available: mlp, tqn");
 }
