@@ -16,6 +16,13 @@ foreach(bad wrong_abi wrong_fingerprint no_entry)
   list(APPEND RLE_BAD_PLUGINS rle_${bad})
 endforeach()
 
+# Plugins that misbehave on purpose, outside the engine's plugin directory.
+set(RLE_HOSTILE_PLUGIN_DIR "${CMAKE_CURRENT_BINARY_DIR}/hostile_plugins")
+add_library(rle_hostile MODULE plugins/hostile.cpp)
+target_link_libraries(rle_hostile PRIVATE rle::sdk ${TORCH_LIBRARIES})
+set_target_properties(rle_hostile PROPERTIES PREFIX "" LIBRARY_OUTPUT_DIRECTORY "${RLE_HOSTILE_PLUGIN_DIR}")
+list(APPEND RLE_BAD_PLUGINS rle_hostile)
+
 function(rle_test name)
   cmake_parse_arguments(T "" "LABEL;TIMEOUT" "SOURCES" ${ARGN})
   add_executable(${name} unit/main.cpp ${T_SOURCES})
@@ -24,15 +31,19 @@ function(rle_test name)
     RLE_TEST_ENGINE="$<TARGET_FILE:engine>"
     RLE_TEST_PLUGIN_DIR="${RLE_PLUGIN_OUTPUT_DIR}"
     RLE_TEST_BAD_PLUGIN_DIR="${RLE_BAD_PLUGIN_DIR}"
+    RLE_TEST_HOSTILE_PLUGIN_DIR="${RLE_HOSTILE_PLUGIN_DIR}"
     RLE_TEST_CONFIG_DIR="${PROJECT_SOURCE_DIR}/configs"
     RLE_TEST_REFERENCE_DIR="${RLE_SHARED_DIR}/reference")
-  add_dependencies(${name} engine rle_cartpole rle_acrobot rle_mlp rle_uniform rle_epsilon_greedy ${RLE_BAD_PLUGINS})
+  add_dependencies(${name} engine rle_cartpole rle_acrobot rle_lunar_lander rle_mlp rle_tqn rle_uniform rle_epsilon_greedy
+    ${RLE_BAD_PLUGINS})
   add_test(NAME ${name} COMMAND ${name})
   set_tests_properties(${name} PROPERTIES LABELS "${T_LABEL}" TIMEOUT ${T_TIMEOUT})
 endfunction()
 
 rle_test(unit_sdk LABEL unit TIMEOUT 60 SOURCES unit/test_random.cpp unit/test_config.cpp)
-rle_test(unit_engine LABEL unit TIMEOUT 120 SOURCES unit/test_engine_config.cpp unit/test_components.cpp)
+rle_test(unit_engine LABEL unit TIMEOUT 120 SOURCES unit/test_engine_config.cpp unit/test_components.cpp
+  unit/test_stats.cpp unit/test_tensorboard.cpp)
+target_compile_definitions(unit_engine PRIVATE RLE_TEST_PAPER_DIR="${RLE_SHARED_DIR}/paper")
 rle_test(parity_classic_control LABEL parity TIMEOUT 120 SOURCES parity/test_classic_control.cpp)
 rle_test(integration_cli LABEL integration TIMEOUT 600 SOURCES integration/test_cli.cpp)
 rle_test(integration_runs LABEL integration TIMEOUT 900 SOURCES integration/test_runs.cpp)
@@ -43,8 +54,6 @@ add_test(NAME integration_sdk_template
 set_tests_properties(integration_sdk_template PROPERTIES LABELS integration TIMEOUT 900)
 rle_test(unit_networks LABEL unit TIMEOUT 120 SOURCES unit/test_networks.cpp)
 target_link_libraries(unit_networks PRIVATE ${TORCH_LIBRARIES})
-add_dependencies(unit_networks rle_tqn rle_lunar_lander)
 rle_test(parity_lunar_lander LABEL parity TIMEOUT 300 SOURCES parity/test_lunar_lander.cpp)
-add_dependencies(parity_lunar_lander rle_lunar_lander)
 rle_test(integration_paper_configs LABEL integration TIMEOUT 600 SOURCES integration/test_paper_configs.cpp)
-add_dependencies(integration_paper_configs rle_tqn rle_lunar_lander)
+rle_test(integration_reliability LABEL integration TIMEOUT 900 SOURCES integration/test_reliability.cpp)

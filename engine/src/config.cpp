@@ -155,6 +155,7 @@ Keys experiment_keys() {
       Key("total_timesteps", std::int64_t{100'000}, "environment steps to train for").min(1),
       Key("eval_episodes", std::int64_t{20}, "greedy episodes of the final model at the end of the run").min(0),
       Key("progress_interval", 10.0, "seconds between progress lines when stderr is not a terminal").greater_than(0),
+      Key("checkpoint_interval", std::int64_t{10'000}, "environment steps between checkpoints (0: only when stopped by a signal)").min(0),
   };
 }
 
@@ -173,6 +174,7 @@ Keys agent_keys() {
       Key("loss", std::string("mse"), "TD loss: mse (the paper) or huber (SB3)").one_of({"mse", "huber"}),
       Key("double_q", true, "double DQN target (online argmax, target value); false: max over the target network"),
       Key("bootstrap_on_truncation", true, "bootstrap from the last state of a time-limited episode; false treats it as terminal (the paper's code)"),
+      Key("skip_nonfinite_updates", false, "skip a gradient step whose loss or Q-value is not finite instead of stopping the run"),
       Key("eval_mode", true, "networks in eval mode (dropout off) when acting and computing TD targets; false: train mode throughout (the paper's code)"),
   };
 }
@@ -300,6 +302,7 @@ std::string Plan::to_toml(std::int64_t max_episode_steps) const {
       for (const auto& [k, v] : view->values()) {
         Value value = v;
         if (view == &env_engine && k == "max_episode_steps") value = max_episode_steps;
+        if (view == &experiment && k == "name") value = Plan::name();
         out += k + " = " + rle::to_toml(value) + "\n";
       }
   };

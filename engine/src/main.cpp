@@ -1,4 +1,6 @@
 // engine: the rle command line. Bad input of any kind ends in one line on stderr and exit code 2.
+#include <signal.h>
+
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
@@ -49,15 +51,19 @@ engine COMMAND --help shows a command's options. Exit codes: 0 ok, 1 runtime fai
 )";
 
 constexpr const char* kRunHelp = R"(usage: engine run CONFIG [options]
+       engine run --resume RUN_DIR [--threads N] [--plugin-path PATH]...
 
 Trains one run of CONFIG and writes OUT/NAME/seed_SEED/: config.toml (resolved), episodes.csv,
-updates.csv, eval.csv, summary.json, model_best.pt, model_final.pt.
+updates.csv, eval.csv, summary.json, model_best.pt, model_final.pt, and while it runs
+checkpoint.rle. SIGINT or SIGTERM writes a checkpoint and exits with 130 or 143; --resume
+continues such a run (or one killed after a periodic checkpoint) exactly where it stood.
 
 options:
   --set TABLE.KEY=VALUE   override one config value (repeatable); VALUE is TOML, or a bare string
   --seed N                override experiment.seed
   --out DIR               parent of the run directories (default: runs)
   --overwrite             replace an existing run directory
+  --resume RUN_DIR        continue the interrupted run in RUN_DIR (its config.toml and checkpoint)
   --threads N             intra-op threads (default: 1; run seeds in parallel processes instead)
   --plugin-path PATH      a plugin file or directory searched first (repeatable)
 )";
@@ -113,7 +119,7 @@ struct Args {
   std::vector<std::string> positional;
   std::vector<std::string> sets;
   std::vector<fs::path> plugin_paths;
-  std::optional<std::string> seed, out, threads, describe, model;
+  std::optional<std::string> seed, out, threads, describe, model, resume;
   bool overwrite = false, print = false, help = false;
 };
 
@@ -149,6 +155,7 @@ Args parse_args(const std::string& command, int argc, char** argv, const std::ve
     else if (name == "threads") args.threads = value();
     else if (name == "describe") args.describe = value();
     else if (name == "model") args.model = value();
+    else if (name == "resume") args.resume = value();
   }
   return args;
 }
@@ -193,9 +200,26 @@ std::unique_ptr<Trainer> build_trainer(Plan plan, int threads) {
   }
 }
 
+int cmd_resume(const Args& args, int threads) {
+  if (!args.positional.empty() || !args.sets.empty() || args.seed || args.out || args.overwrite)
+    throw UsageError("engine run --resume RUN_DIR takes no CONFIG, --set, --seed, --out or --overwrite: the run's "
+                     "own config.toml is used");
+  const fs::path run_dir = *args.resume;
+  if (fs::exists(run_dir / "summary.json")) throw UsageError("run directory " + run_dir.string() + " is already complete");
+  if (!fs::exists(run_dir / "checkpoint.rle"))
+    throw UsageError("run directory " + run_dir.string() + " has no checkpoint to resume from");
+  Args from_run = args;
+  from_run.positional = {(run_dir / "config.toml").string()};
+  auto [plan, registry] = load("run", from_run);
+  auto trainer = build_trainer(std::move(plan), threads);
+  trainer->run(run_dir, /*resume=*/true);
+  return 0;
+}
+
 int cmd_run(const Args& args) {
   const int threads = args.threads ? static_cast<int>(parse_count("--threads", *args.threads, 1)) : 1;
   configure_torch(threads);
+  if (args.resume) return cmd_resume(args, threads);
   auto [plan, registry] = load("run", args);
   const fs::path run_dir = fs::path(args.out.value_or("runs")) / plan.name() / ("seed_" + std::to_string(plan.seed()));
   auto trainer = build_trainer(std::move(plan), threads);
@@ -207,7 +231,7 @@ int cmd_run(const Args& args) {
   }
   fs::create_directories(run_dir, ec);
   if (ec) throw Error(run_dir.string() + ": cannot create run directory: " + ec.message());
-  trainer->run(run_dir);
+  trainer->run(run_dir, /*resume=*/false);
   return 0;
 }
 
@@ -305,6 +329,14 @@ int cmd_plugins(const Args& args) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // A first SIGINT/SIGTERM asks the trainer to checkpoint and stop; a second one ends it at once.
+  for (int signal : {SIGINT, SIGTERM}) {
+    struct sigaction action {};
+    action.sa_handler = [](int s) { request_stop(s); };
+    action.sa_flags = SA_RESETHAND;
+    sigemptyset(&action.sa_mask);
+    sigaction(signal, &action, nullptr);
+  }
   const std::string command = argc > 1 ? argv[1] : "";
   try {
     if (command.empty() || command == "--help" || command == "-h" || command == "help") {
@@ -322,7 +354,7 @@ int main(int argc, char** argv) {
       int (*run)(const Args&);
     };
     const Command commands[] = {
-        {"run", kRunHelp, {"set", "seed", "out", "overwrite", "threads", "plugin-path"}, cmd_run},
+        {"run", kRunHelp, {"set", "seed", "out", "overwrite", "resume", "threads", "plugin-path"}, cmd_run},
         {"validate", kValidateHelp, {"set", "seed", "print", "plugin-path"}, cmd_validate},
         {"plugins", kPluginsHelp, {"describe", "plugin-path"}, cmd_plugins},
         {"export", kExportHelp, {"model", "out", "plugin-path"}, cmd_export},
@@ -339,6 +371,9 @@ int main(int argc, char** argv) {
     }
     throw UsageError("unknown command '" + command + "'" + did_you_mean(command, {"run", "validate", "plugins", "export", "import"}) +
                      "; see engine --help");
+  } catch (const Interrupted& e) {
+    std::cerr << "\n" << e.what() << "\n";
+    return 128 + e.signal();
   } catch (const Error& e) {
     std::cerr << "error: " << e.what() << "\n";
     return kBadInput;

@@ -125,6 +125,12 @@ void write_file_atomic(const fs::path& path, std::string_view content) {
   if (::rename(tmp.c_str(), path.c_str()) != 0) throw io_error(path, "cannot replace");
 }
 
+std::string sha256_hex(std::string_view bytes) {
+  Sha256 sha;
+  sha.update(reinterpret_cast<const unsigned char*>(bytes.data()), bytes.size());
+  return sha.hex();
+}
+
 std::string sha256_file(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw io_error(path, "cannot read");
@@ -142,6 +148,17 @@ CsvFile::CsvFile(const fs::path& path, std::string_view header) : path_(path), f
   row(header);
 }
 
+CsvFile::CsvFile(const fs::path& path, std::int64_t size) : path_(path), file_(nullptr), size_(size) {
+  std::error_code ec;
+  const auto actual = fs::file_size(path, ec);
+  if (ec || static_cast<std::int64_t>(actual) < size)
+    throw Error(path.string() + ": shorter than the checkpoint says (" + std::to_string(size) + " bytes)");
+  fs::resize_file(path, static_cast<std::uintmax_t>(size), ec);
+  if (ec) throw Error(path.string() + ": cannot cut back to the checkpoint: " + ec.message());
+  file_ = std::fopen(path.c_str(), "a");
+  if (!file_) throw io_error(path, "cannot open");
+}
+
 CsvFile::~CsvFile() {
   if (file_) std::fclose(file_);
 }
@@ -149,6 +166,7 @@ CsvFile::~CsvFile() {
 void CsvFile::row(std::string_view line) {
   if (std::fwrite(line.data(), 1, line.size(), file_) != line.size() || std::fputc('\n', file_) == EOF)
     throw io_error(path_, "cannot write");
+  size_ += static_cast<std::int64_t>(line.size()) + 1;
 }
 
 void CsvFile::flush() {

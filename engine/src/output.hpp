@@ -13,22 +13,28 @@ namespace rle::engine {
 // reader sees the old file or the new one, never a torn one. Throws rle::Error naming the file.
 void write_file_atomic(const std::filesystem::path& path, std::string_view content);
 
-// The SHA-256 of a file's bytes, as 64 hex digits.
+// SHA-256 as 64 hex digits, of a file's bytes or of a string.
 std::string sha256_file(const std::filesystem::path& path);
+std::string sha256_hex(std::string_view bytes);
 
 // An append-only CSV record file with a header row.
 class CsvFile {
  public:
+  // A new file with its header.
   CsvFile(const std::filesystem::path& path, std::string_view header);
+  // An existing file, cut back to its first `size` bytes (a checkpoint's view of it) and appended to.
+  CsvFile(const std::filesystem::path& path, std::int64_t size);
   ~CsvFile();
   CsvFile(const CsvFile&) = delete;
   CsvFile& operator=(const CsvFile&) = delete;
   void row(std::string_view line);  // without the newline
   void flush();                     // to the OS, with an error if the disk refused it
+  std::int64_t size() const { return size_; }  // bytes written so far, header included
 
  private:
   std::filesystem::path path_;
   std::FILE* file_;
+  std::int64_t size_ = 0;
 };
 
 // A small streaming JSON writer: objects, arrays, and scalars with commas placed for you.

@@ -6,17 +6,23 @@
 
 #include <torch/torch.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
+#include <csignal>
 #include <deque>
 #include <numeric>
+#include <fstream>
+#include <sstream>
 
 #include <fmt/chrono.h>
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include "model_io.hpp"
 #include "output.hpp"
 #include "progress.hpp"
+#include "rle/bytes.hpp"
 #include "rle/environment.hpp"
 #include "rle/explorer.hpp"
 #include "rle/network.hpp"
@@ -65,14 +71,66 @@ struct Hyperparameters {
         huber(a.get_string("loss") == "huber"),
         double_q(a.get_bool("double_q")),
         bootstrap_on_truncation(a.get_bool("bootstrap_on_truncation")),
-        eval_mode(a.get_bool("eval_mode")) {}
+        eval_mode(a.get_bool("eval_mode")),
+        skip_nonfinite_updates(a.get_bool("skip_nonfinite_updates")) {}
   double learning_rate, adam_eps;
   std::int64_t batch_size;
   double gamma, tau;
   std::int64_t train_freq, gradient_steps, learning_starts, target_update_interval;
   double max_grad_norm;
-  bool huber, double_q, bootstrap_on_truncation, eval_mode;
+  bool huber, double_q, bootstrap_on_truncation, eval_mode, skip_nonfinite_updates;
 };
+
+std::atomic<int> g_stop_signal{0};
+
+constexpr std::string_view kCheckpointMagic = "rle checkpoint 1\n";
+
+// Where the training loop stands: everything besides the components' own state that a resumed
+// run needs to go on exactly as the uninterrupted one.
+struct Counters {
+  std::int64_t t = 0;  // environment steps taken
+  std::int64_t episode = 0, update = 0, skipped_updates = 0, episode_length = 0;
+  double episode_return = 0, return_sum = 0;
+  double best_return = -std::numeric_limits<double>::infinity(), last_return = std::nan("");
+  std::int64_t best_episode = -1, best_step = 0;
+  std::vector<double> recent;        // the last 20 returns, for the progress line
+  std::vector<float> obs;            // the current observation
+  std::vector<std::int32_t> actions;  // every action so far: replaying them restores the environment
+  std::int64_t episodes_csv_size = 0, updates_csv_size = 0;
+  double train_seconds = 0;  // over every segment of a resumed run
+  std::int64_t segments = 1;
+
+  void save(ByteWriter& out) const {
+    for (auto v : {t, episode, update, skipped_updates, episode_length, best_episode, best_step, episodes_csv_size,
+                   updates_csv_size, segments})
+      out.put(v);
+    for (auto v : {episode_return, return_sum, best_return, last_return, train_seconds}) out.put(v);
+    out.put_vector(recent), out.put_vector(obs), out.put_vector(actions);
+  }
+  void load(ByteReader& in) {
+    for (auto* v : {&t, &episode, &update, &skipped_updates, &episode_length, &best_episode, &best_step,
+                    &episodes_csv_size, &updates_csv_size, &segments})
+      *v = in.get<std::int64_t>();
+    for (auto* v : {&episode_return, &return_sum, &best_return, &last_return, &train_seconds}) *v = in.get<double>();
+    recent = in.get_vector<double>(), obs = in.get_vector<float>(), actions = in.get_vector<std::int32_t>();
+  }
+};
+
+template <class Archive>
+std::string archive_bytes(const std::function<void(Archive&)>& fill) {
+  Archive archive;
+  fill(archive);
+  std::ostringstream bytes;
+  archive.save_to(bytes);
+  return bytes.str();
+}
+
+void load_archive(const std::string& bytes, const std::function<void(torch::serialize::InputArchive&)>& use) {
+  std::istringstream in(bytes);
+  torch::serialize::InputArchive archive;
+  archive.load_from(in);
+  use(archive);
+}
 
 torch::Tensor as_tensor(std::span<const float> values, std::int64_t rows) {
   return torch::from_blob(const_cast<float*>(values.data()), {rows, static_cast<std::int64_t>(values.size()) / rows},
@@ -82,6 +140,8 @@ torch::Tensor as_tensor(std::span<const float> values, std::int64_t rows) {
 std::string number(double x) { return fmt::format("{}", x); }
 
 }  // namespace
+
+void request_stop(int signal) noexcept { g_stop_signal.store(signal); }
 
 void configure_torch(int threads) {
   torch::set_num_threads(threads);
@@ -96,7 +156,7 @@ struct Trainer::Impl {
         threads(threads_),
         hp(plan.agent),
         streams(plan.seed()),
-        env(factory<EnvironmentFactory>(*plan.env.component).make(plan.env.config)),
+        env(build_environment()),
         spec(env->spec()) {
     obs_size = spec.observation.size();
     n_actions = spec.action.n;
@@ -106,18 +166,71 @@ struct Trainer::Impl {
     max_steps = limit > 0 ? limit : spec.max_episode_steps;
     if (max_steps <= 0) throw Error("env.max_episode_steps: the environment has no default time limit; set one");
     total_timesteps = plan.experiment.get_int("total_timesteps");
+    checkpoint_interval = plan.experiment.get_int("checkpoint_interval");
 
     torch::manual_seed(streams.network_init);
-    q = make_network(plan, spec);
-    q_target = make_network(plan, spec);
+    q = built("network", plan.network, [&] { return make_network(plan, spec); });
+    q_target = built("network", plan.network, [&] { return make_network(plan, spec); });
+    check_network_output();
     target_update(1.0);
     q_target->train(!hp.eval_mode);
     optimizer = std::make_unique<torch::optim::Adam>(
         q->parameters(), torch::optim::AdamOptions(hp.learning_rate).eps(hp.adam_eps));
+    replay = built("replay", plan.replay, [&] {
+      return factory<ReplayFactory>(*plan.replay.component).make(plan.replay.config, ReplayContext{obs_size, hp.gamma});
+    });
+    explorer = built("explorer", plan.explorer, [&] {
+      return factory<ExplorerFactory>(*plan.explorer.component)
+          .make(plan.explorer.config, ExplorerContext{total_timesteps, n_actions});
+    });
+  }
 
-    replay = factory<ReplayFactory>(*plan.replay.component).make(plan.replay.config, ReplayContext{obs_size, hp.gamma});
-    explorer = factory<ExplorerFactory>(*plan.explorer.component)
-                   .make(plan.explorer.config, ExplorerContext{total_timesteps, n_actions});
+  // A component's factory call; whatever it throws is reported as that plugin's failure.
+  template <class Make>
+  auto built(const char* kind, const Role& role, Make make) -> decltype(make()) {
+    try {
+      return make();
+    } catch (const ConfigError&) {
+      throw;  // located by the caller at the offending value
+    } catch (const std::exception& e) {
+      throw Error(std::string(kind) + " plugin '" + role.component->name + "' failed to build: " + e.what());
+    }
+  }
+
+  std::unique_ptr<Environment> build_environment() {
+    return built("environment", plan.env, [&] { return factory<EnvironmentFactory>(*plan.env.component).make(plan.env.config); });
+  }
+
+  // A network that does not map [B, obs] to [B, n_actions] is refused before training.
+  void check_network_output() {
+    torch::NoGradGuard no_grad;
+    const auto out = q->forward(torch::zeros({2, obs_size}));
+    if (out.dim() != 2 || out.size(0) != 2 || out.size(1) != n_actions)
+      throw Error("network plugin '" + plan.network.component->name + "' maps [2, " + std::to_string(obs_size) +
+                  "] observations to " + fmt::format("[{}]", fmt::join(out.sizes(), ", ")) + ", expected [2, " + std::to_string(n_actions) + "]");
+  }
+
+  // `during_step`: the fault happened while taking step t + 1 (t counts the steps already taken).
+  [[noreturn]] void plugin_fault(const std::string& what, bool during_step = true) const {
+    throw RunError(fmt::format("step {}: {}", counters.t + (during_step ? 1 : 0), what));
+  }
+
+  // An environment step, held to the environment's contract.
+  Step checked_step(Environment& e, std::int64_t action) {
+    const Step s = e.step(action);
+    check_observation(s.observation, "step()");
+    if (!std::isfinite(s.reward))
+      plugin_fault(fmt::format("environment plugin '{}' returned a non-finite reward ({})", plan.env.component->name, s.reward));
+    return s;
+  }
+
+  void check_observation(std::span<const float> obs, const char* call) const {
+    if (static_cast<std::int64_t>(obs.size()) != obs_size)
+      plugin_fault(fmt::format("environment plugin '{}' {} returned {} observation values, its spec says {}",
+                               plan.env.component->name, call, obs.size(), obs_size));
+    for (float x : obs)
+      if (!std::isfinite(x))
+        plugin_fault(fmt::format("environment plugin '{}' {} returned a non-finite observation", plan.env.component->name, call));
   }
 
   // Q(s, .) of the online network for one observation, for acting.
@@ -126,7 +239,13 @@ struct Trainer::Impl {
     FlushDenormals ftz;
     q->train(!(hp.eval_mode || greedy_eval));
     acting_q = q->forward(as_tensor(obs, 1)).contiguous();
-    return {acting_q.data_ptr<float>(), static_cast<std::size_t>(n_actions)};
+    if (acting_q.numel() != n_actions)
+      plugin_fault(fmt::format("network plugin '{}' returned {} Q-values for one observation, expected {}",
+                               plan.network.component->name, acting_q.numel(), n_actions));
+    std::span<const float> values(acting_q.data_ptr<float>(), static_cast<std::size_t>(n_actions));
+    for (float v : values)
+      if (!std::isfinite(v)) plugin_fault("non-finite Q-value while acting");
+    return values;
   }
 
   // target <- tau * online + (1 - tau) * target; buffers are copied.
@@ -175,6 +294,16 @@ struct Trainer::Impl {
     auto elementwise = hp.huber ? torch::smooth_l1_loss(predicted, td_target, torch::Reduction::None)
                                 : (predicted - td_target).pow(2);
     auto loss = (weights * elementwise).mean();
+    const UpdateStats stats{loss.item<float>(), predicted.detach().mean().item<float>()};
+    if (!std::isfinite(stats.loss) || !std::isfinite(stats.q_mean)) {
+      if (hp.skip_nonfinite_updates) {
+        ++counters.skipped_updates;
+        return stats;
+      }
+      plugin_fault(fmt::format("non-finite TD loss ({}) or Q-value ({}) in update {}; the run stopped, its last "
+                               "checkpoint kept (agent.skip_nonfinite_updates = true skips such updates instead)",
+                               stats.loss, stats.q_mean, counters.update), /*during_step=*/false);
+    }
     optimizer->zero_grad();
     loss.backward();
     torch::nn::utils::clip_grad_norm_(q->parameters(), hp.max_grad_norm);
@@ -183,24 +312,25 @@ struct Trainer::Impl {
       auto td_error = (predicted.detach() - td_target).abs().contiguous();
       replay->update_priorities(batch.indices, {td_error.data_ptr<float>(), static_cast<std::size_t>(B)});
     }
-    return {loss.item<float>(), predicted.detach().mean().item<float>()};
+    return stats;
   }
 
   // Greedy episodes of the online network on a fresh environment with its own seed.
   std::vector<std::pair<double, std::int64_t>> evaluate(std::int64_t episodes) {
     std::vector<std::pair<double, std::int64_t>> results;
     if (episodes == 0) return results;
-    auto eval_env = factory<EnvironmentFactory>(*plan.env.component).make(plan.env.config);
+    auto eval_env = build_environment();
     std::vector<float> obs;
     for (std::int64_t e = 0; e < episodes; ++e) {
       auto first = eval_env->reset(e == 0 ? std::optional<std::uint64_t>(streams.eval_env_seed) : std::nullopt);
+      check_observation(first, "reset()");
       obs.assign(first.begin(), first.end());
       double ret = 0;
       std::int64_t length = 0;
       while (true) {
         auto qv = q_values(obs, /*greedy_eval=*/true);
         const auto action = std::max_element(qv.begin(), qv.end()) - qv.begin();
-        const Step s = eval_env->step(action);
+        const Step s = checked_step(*eval_env, action);
         ret += s.reward, ++length;
         obs.assign(s.observation.begin(), s.observation.end());
         if (s.terminated || length >= max_steps) break;
@@ -234,90 +364,199 @@ struct Trainer::Impl {
     json.end_object();
   }
 
+  // What a checkpoint must agree with to be resumed: the resolved config, plugins, engine build.
+  std::string identity() const {
+    const std::string config = plan.to_toml(max_steps);
+    const std::string body = config.substr(config.find('\n') + 1);  // without the "resolved from FILE" line
+    std::string id = "rle " RLE_SDK_VERSION "; " RLE_BUILD_FINGERPRINT "; config sha256 " + sha256_hex(body);
+    for (const Role* role : {&plan.env, &plan.network, &plan.replay, &plan.explorer})
+      id += "; " + role->component->name + " " + role->component->version + " (plugin " + role->component->plugin +
+            " " + role->component->plugin_version + ")";
+    return id;
+  }
+
+  void write_checkpoint(const fs::path& run_dir) {
+    ByteWriter out;
+    out.put_string(kCheckpointMagic);
+    out.put_string(identity());
+    using Out = torch::serialize::OutputArchive;
+    out.put_string(archive_bytes<Out>([&](Out& a) { q->save(a); }));
+    out.put_string(archive_bytes<Out>([&](Out& a) { q_target->save(a); }));
+    out.put_string(archive_bytes<Out>([&](Out& a) { optimizer->save(a); }));
+    auto torch_rng = at::detail::getDefaultCPUGenerator().get_state();
+    out.put_string(archive_bytes<Out>([&](Out& a) { a.write("state", torch_rng); }));
+    for (const Generator* g : {&streams.explore, &streams.replay}) out.put(g->state());
+    ByteWriter replay_state;
+    replay->save(replay_state);
+    out.put_string(replay_state.bytes());
+    counters.save(out);
+    std::string bytes = out.take();
+    bytes += sha256_hex(bytes);  // a truncated or altered file fails this
+    write_file_atomic(run_dir / "checkpoint.rle", bytes);
+  }
+
+  void read_checkpoint(const fs::path& run_dir) {
+    const fs::path file = run_dir / "checkpoint.rle";
+    std::ifstream in(file, std::ios::binary);
+    if (!in) throw Error(file.string() + ": no checkpoint to resume from");
+    const std::string bytes{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+    if (bytes.size() < 64 || sha256_hex(std::string_view(bytes).substr(0, bytes.size() - 64)) != bytes.substr(bytes.size() - 64))
+      throw Error(file.string() + ": not an rle checkpoint, or truncated or corrupt");
+    ByteReader r(std::string_view(bytes).substr(0, bytes.size() - 64), file.string());
+    if (r.get_string() != kCheckpointMagic) throw Error(file.string() + ": not an rle checkpoint of this version");
+    if (const auto written = r.get_string(); written != identity())
+      throw Error(file.string() + ": written for another config or plugin version; checkpoint: " + written +
+                  "; now: " + identity());
+    try {
+      load_archive(r.get_string(), [&](auto& a) { q->load(a); });
+      load_archive(r.get_string(), [&](auto& a) { q_target->load(a); });
+      load_archive(r.get_string(), [&](auto& a) { optimizer->load(a); });
+      load_archive(r.get_string(), [&](auto& a) {
+        torch::Tensor state;
+        a.read("state", state);
+        at::Generator generator = at::detail::getDefaultCPUGenerator();  // a handle on the global one
+        generator.set_state(state);
+      });
+    } catch (const c10::Error& e) {
+      throw Error(file.string() + ": cannot restore the networks: " + e.what_without_backtrace());
+    }
+    for (Generator* g : {&streams.explore, &streams.replay}) g->set_state(r.get<Pcg64::State>());
+    const std::string replay_state = r.get_string();
+    ByteReader replay_reader(replay_state, file.string() + " (replay)");
+    replay->load(replay_reader);
+    replay_reader.finish();
+    counters.load(r);
+    r.finish();
+  }
+
+  // Replays every action since the first reset: deterministic environments end where they were.
+  void restore_environment() {
+    env->reset(plan.seed());
+    std::int64_t length = 0;
+    std::span<const float> obs;
+    for (const auto action : counters.actions) {
+      const Step s = checked_step(*env, action);
+      obs = s.observation;
+      if (s.terminated || ++length >= max_steps) obs = env->reset(std::nullopt), length = 0;
+    }
+    if (length != counters.episode_length || (!counters.actions.empty() && !std::equal(obs.begin(), obs.end(), counters.obs.begin(), counters.obs.end())))
+      throw RunError("environment plugin '" + plan.env.component->name +
+                     "' did not replay to the checkpointed state: it is not deterministic given its seed and actions");
+  }
+
   Plan plan;
   int threads;
   Hyperparameters hp;
   Streams streams;
   std::unique_ptr<Environment> env;
   EnvSpec spec;
-  std::int64_t obs_size = 0, n_actions = 0, max_steps = 0, total_timesteps = 0;
+  std::int64_t obs_size = 0, n_actions = 0, max_steps = 0, total_timesteps = 0, checkpoint_interval = 0;
   std::shared_ptr<QNetwork> q, q_target;
   std::unique_ptr<torch::optim::Adam> optimizer;
   std::unique_ptr<ReplayBuffer> replay;
   std::unique_ptr<Explorer> explorer;
   Batch batch;
   torch::Tensor acting_q;
+  Counters counters;
 };
 
 Trainer::Trainer(Plan plan, int threads) : impl_(std::make_unique<Impl>(std::move(plan), threads)) {}
 Trainer::~Trainer() = default;
 std::int64_t Trainer::max_episode_steps() const { return impl_->max_steps; }
 
-void Trainer::run(const fs::path& run_dir) {
+void Trainer::run(const fs::path& run_dir, bool resume) {
   Impl& m = *impl_;
   const auto& hp = m.hp;
-  const auto started = std::chrono::system_clock::now();
-  const auto clock_start = std::chrono::steady_clock::now();
-  write_file_atomic(run_dir / "config.toml", m.plan.to_toml(m.max_steps));
-
-  CsvFile episodes(run_dir / "episodes.csv", "episode,step,return,length,terminated,truncated");
+  Counters& c = m.counters;
+  const auto segment_start = std::chrono::steady_clock::now();
   const std::string value_name(m.explorer->value_name());
-  CsvFile updates(run_dir / "updates.csv", "update,step,loss,q_mean," + value_name);
+  std::unique_ptr<CsvFile> episodes, updates;
+  if (resume) {
+    m.read_checkpoint(run_dir);
+    ++c.segments;
+    m.restore_environment();
+    episodes = std::make_unique<CsvFile>(run_dir / "episodes.csv", c.episodes_csv_size);
+    updates = std::make_unique<CsvFile>(run_dir / "updates.csv", c.updates_csv_size);
+  } else {
+    write_file_atomic(run_dir / "config.toml", m.plan.to_toml(m.max_steps));
+    episodes = std::make_unique<CsvFile>(run_dir / "episodes.csv", "episode,step,return,length,terminated,truncated");
+    updates = std::make_unique<CsvFile>(run_dir / "updates.csv", "update,step,loss,q_mean," + value_name);
+    const auto first = m.env->reset(m.plan.seed());
+    m.check_observation(first, "reset()");
+    c.obs.assign(first.begin(), first.end());
+  }
   Progress progress(m.plan.name() + " seed " + std::to_string(m.plan.seed()), m.total_timesteps,
                     m.plan.experiment.get_double("progress_interval"));
+  auto checkpoint = [&] {
+    episodes->flush(), updates->flush();
+    c.episodes_csv_size = episodes->size(), c.updates_csv_size = updates->size();
+    c.train_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - segment_start).count();
+    m.write_checkpoint(run_dir);
+    c.train_seconds -= std::chrono::duration<double>(std::chrono::steady_clock::now() - segment_start).count();
+  };
 
-  auto first = m.env->reset(m.plan.seed());
-  std::vector<float> obs(first.begin(), first.end());
-  double episode_return = 0, best_return = -std::numeric_limits<double>::infinity(), return_sum = 0;
-  std::int64_t episode_length = 0, episode = 0, update = 0, best_episode = -1, best_step = 0;
-  std::deque<double> recent;  // the last 20 returns, for the progress line
-  double last_return = std::nan("");
-
-  for (std::int64_t t = 0; t < m.total_timesteps;) {
-    const double explore_value = m.explorer->value(t);
-    const QValues q_of_obs = [&] { return m.q_values(obs); };
-    const std::int64_t action = m.explorer->act(q_of_obs, t, m.streams.explore);
-    const Step s = m.env->step(action);
-    ++t, ++episode_length, episode_return += s.reward;
-    const bool truncated = episode_length >= m.max_steps;
-    m.replay->add({obs, action, s.reward, s.observation, s.terminated || (truncated && !hp.bootstrap_on_truncation),
-                   truncated});
-    obs.assign(s.observation.begin(), s.observation.end());
+  while (c.t < m.total_timesteps) {
+    const double explore_value = m.explorer->value(c.t);
+    const QValues q_of_obs = [&] { return m.q_values(c.obs); };
+    const std::int64_t action = m.explorer->act(q_of_obs, c.t, m.streams.explore);
+    if (action < 0 || action >= m.n_actions)
+      m.plugin_fault(fmt::format("explorer plugin '{}' chose action {} of {}", m.plan.explorer.component->name, action, m.n_actions));
+    const Step s = m.checked_step(*m.env, action);
+    ++c.t, ++c.episode_length, c.episode_return += s.reward;
+    c.actions.push_back(static_cast<std::int32_t>(action));
+    const bool truncated = c.episode_length >= m.max_steps;
+    m.replay->add({c.obs, action, s.reward, s.observation,
+                   s.terminated || (truncated && !hp.bootstrap_on_truncation), truncated});
+    c.obs.assign(s.observation.begin(), s.observation.end());
 
     if (s.terminated || truncated) {
-      episodes.row(fmt::format("{},{},{},{},{:d},{:d}", episode, t, number(episode_return), episode_length,
-                               s.terminated, truncated));
-      episodes.flush();
-      if (episode_return > best_return) {  // the paper saves the best training episode's model
-        best_return = episode_return, best_episode = episode, best_step = t;
+      episodes->row(fmt::format("{},{},{},{},{:d},{:d}", c.episode, c.t, number(c.episode_return), c.episode_length,
+                                s.terminated, truncated));
+      episodes->flush(), updates->flush();
+      if (c.episode_return > c.best_return) {  // the paper saves the best training episode's model
+        c.best_return = c.episode_return, c.best_episode = c.episode, c.best_step = c.t;
         save_model(*m.q, run_dir / "model_best.pt");
       }
-      return_sum += episode_return, last_return = episode_return;
-      recent.push_back(episode_return);
-      if (recent.size() > 20) recent.pop_front();
-      ++episode, episode_return = 0, episode_length = 0;
-      auto reset = m.env->reset(std::nullopt);
-      obs.assign(reset.begin(), reset.end());
+      c.return_sum += c.episode_return, c.last_return = c.episode_return;
+      c.recent.push_back(c.episode_return);
+      if (c.recent.size() > 20) c.recent.erase(c.recent.begin());
+      ++c.episode, c.episode_return = 0, c.episode_length = 0;
+      const auto reset = m.env->reset(std::nullopt);
+      m.check_observation(reset, "reset()");
+      c.obs.assign(reset.begin(), reset.end());
     }
 
     // `t` counts the environment steps taken, as SB3's num_timesteps.
-    if (t >= hp.learning_starts && t % hp.train_freq == 0) {
+    if (c.t >= hp.learning_starts && c.t % hp.train_freq == 0) {
       const std::int64_t n = hp.gradient_steps < 0 ? hp.train_freq : hp.gradient_steps;
       for (std::int64_t g = 0; g < n; ++g) {
-        const auto stats = m.gradient_step();
-        updates.row(fmt::format("{},{},{},{},{}", update++, t, number(stats.loss), number(stats.q_mean),
-                                number(explore_value)));
+        Impl::UpdateStats stats;
+        try {
+          stats = m.gradient_step();
+        } catch (const c10::Error& e) {
+          m.plugin_fault(fmt::format("LibTorch failed in update {}: {}", c.update, e.what_without_backtrace()), false);
+        }
+        updates->row(fmt::format("{},{},{},{},{}", c.update++, c.t, number(stats.loss), number(stats.q_mean),
+                                 number(explore_value)));
       }
     }
-    if (t >= hp.learning_starts && t % hp.target_update_interval == 0) m.target_update(hp.tau);
+    if (c.t >= hp.learning_starts && c.t % hp.target_update_interval == 0) m.target_update(hp.tau);
 
+    if (const int signal = g_stop_signal.load()) {
+      checkpoint();
+      progress.finish();
+      throw Interrupted(signal, fmt::format("stopped by signal {} at step {}: checkpoint written; continue with "
+                                            "engine run --resume {}",
+                                            signal, c.t, run_dir.string()));
+    }
+    if (m.checkpoint_interval > 0 && c.t % m.checkpoint_interval == 0 && c.t < m.total_timesteps) checkpoint();
     const double mean_recent =
-        recent.empty() ? std::nan("") : std::accumulate(recent.begin(), recent.end(), 0.0) / recent.size();
-    progress.update(t, mean_recent, explore_value, value_name);
+        c.recent.empty() ? std::nan("") : std::accumulate(c.recent.begin(), c.recent.end(), 0.0) / c.recent.size();
+    progress.update(c.t, mean_recent, explore_value, value_name);
   }
-  updates.flush();
+  updates->flush();
   progress.finish();
-  const double train_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - clock_start).count();
+  c.train_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - segment_start).count();
 
   save_model(*m.q, run_dir / "model_final.pt");
   const auto eval = m.evaluate(m.plan.experiment.get_int("eval_episodes"));
@@ -327,51 +566,58 @@ void Trainer::run(const fs::path& run_dir) {
       eval_csv.row(fmt::format("{},{},{}", i, number(eval[i].first), eval[i].second));
     eval_csv.flush();
   }
+  double eval_sum = 0;
+  for (const auto& e : eval) eval_sum += e.first;
+  const double eval_mean = eval.empty() ? std::nan("") : eval_sum / eval.size();
 
   char host[256] = {};
   ::gethostname(host, sizeof host - 1);
   JsonWriter json;
   json.begin_object()
       .field("experiment", m.plan.name())
-      .field("config", fs::absolute(m.plan.config_file).lexically_normal().string())
       .field("seed", static_cast<std::int64_t>(m.plan.seed()))
       .field("env", m.spec.id)
       .field("total_timesteps", m.total_timesteps)
-      .field("episodes", episode)
-      .field("updates", update)
-      .field("parameter_count", parameter_count(*m.q))
-      .field("wall_time_s", train_seconds)
-      .field("steps_per_second", m.total_timesteps / train_seconds)
-      .field("threads", std::int64_t{m.threads})
-      .field("host", std::string(host))
-      .field("started_at", fmt::format("{:%Y-%m-%dT%H:%M:%SZ}", fmt::gmtime(std::chrono::system_clock::to_time_t(started))));
+      .field("episodes", c.episode)
+      .field("updates", c.update)
+      .field("skipped_updates", c.skipped_updates)
+      .field("parameter_count", parameter_count(*m.q));
   json.begin_object("returns")
-      .field("mean", episode ? return_sum / episode : std::nan(""))
-      .field("last", last_return)
-      .field("best", best_return)
+      .field("mean", c.episode ? c.return_sum / c.episode : std::nan(""))
+      .field("last", c.last_return)
+      .field("best", c.best_return)
       .field("reward_threshold", m.spec.reward_threshold.value_or(std::nan("")))
       .end_object();
   json.begin_object("best_model")
       .field("file", "model_best.pt")
-      .field("episode", best_episode)
-      .field("step", best_step)
-      .field("return", best_return)
+      .field("episode", c.best_episode)
+      .field("step", c.best_step)
+      .field("return", c.best_return)
       .end_object();
-  double eval_sum = 0;
-  for (const auto& e : eval) eval_sum += e.first;
   json.begin_object("eval")
       .field("model", "model_final.pt")
       .field("episodes", static_cast<std::int64_t>(eval.size()))
       .field("seed", static_cast<std::int64_t>(m.streams.eval_env_seed))
-      .field("mean_return", eval.empty() ? std::nan("") : eval_sum / eval.size())
+      .field("mean_return", eval_mean)
       .end_object();
   m.write_provenance(json);
+  // Everything above is a function of config, seed and build; this is where and how fast it ran.
+  json.begin_object("timing")
+      .field("wall_time_s", c.train_seconds)
+      .field("steps_per_second", m.total_timesteps / c.train_seconds)
+      .field("segments", c.segments)
+      .field("threads", std::int64_t{m.threads})
+      .field("host", std::string(host))
+      .field("finished_at", fmt::format("{:%Y-%m-%dT%H:%M:%SZ}", fmt::gmtime(std::chrono::system_clock::to_time_t(
+                                                                       std::chrono::system_clock::now()))))
+      .end_object();
   json.end_object();
   write_file_atomic(run_dir / "summary.json", json.str());
+  std::error_code ec;
+  fs::remove(run_dir / "checkpoint.rle", ec);  // a finished run has its summary; the checkpoint is spent
   fmt::print(stderr, "{} seed {}: {} episodes, last return {}, best {}, eval mean {} ({:.0f} steps/s) -> {}\n",
-             m.plan.name(), m.plan.seed(), episode, number(last_return), number(best_return),
-             eval.empty() ? "-" : number(eval_sum / eval.size()), m.total_timesteps / train_seconds,
-             run_dir.string());
+             m.plan.name(), m.plan.seed(), c.episode, number(c.last_return), number(c.best_return),
+             eval.empty() ? "-" : number(eval_mean), m.total_timesteps / c.train_seconds, run_dir.string());
 }
 
 }  // namespace rle::engine

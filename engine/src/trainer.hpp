@@ -1,16 +1,36 @@
 // The DQN trainer: the paper's Algorithm 2 (double DQN with a target network), SB3's
-// hyperparameters. LibTorch stays behind this header.
+// hyperparameters, exact checkpoints. LibTorch stays behind this header.
 #pragma once
 
 #include <filesystem>
 #include <memory>
 
 #include "config.hpp"
+#include "rle/error.hpp"
 
 namespace rle::engine {
 
 // One intra-op thread per run by default: runs go in parallel processes instead.
 void configure_torch(int threads);
+
+// Asks a running Trainer to checkpoint and stop at the end of the current step (async-signal-safe).
+void request_stop(int signal) noexcept;
+
+// Thrown by Trainer::run after the checkpoint of a requested stop has been written.
+class Interrupted : public std::runtime_error {
+ public:
+  Interrupted(int signal, const std::string& message) : std::runtime_error(message), signal_(signal) {}
+  int signal() const { return signal_; }
+
+ private:
+  int signal_;
+};
+
+// A run that cannot go on: a non-finite loss, a plugin breaking its contract mid-run.
+class RunError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
 
 class Trainer {
  public:
@@ -18,8 +38,9 @@ class Trainer {
   Trainer(Plan plan, int threads);
   ~Trainer();
   std::int64_t max_episode_steps() const;
-  // Trains and writes the run into `run_dir`, an existing empty directory.
-  void run(const std::filesystem::path& run_dir);
+  // Trains and writes the run into `run_dir`: a fresh, empty directory, or with `resume` one
+  // holding this plan's checkpoint, which is continued exactly.
+  void run(const std::filesystem::path& run_dir, bool resume);
 
  private:
   struct Impl;

@@ -34,13 +34,18 @@ inline std::string shell_quote(const std::string& s) {
   return out + "'";
 }
 
-// Runs ENGINE with `args` (no shell interpretation of the arguments), stdin closed.
-inline Result run_engine(const std::vector<std::string>& args, const std::string& env = "") {
+// Runs ENGINE with `args` (no shell interpretation of the arguments), stdin closed. With
+// `signal_after`, sends `signal` (a kill(1) name such as INT, TERM or KILL) that many seconds in.
+inline Result run_engine(const std::vector<std::string>& args, const std::string& env = "", double signal_after = 0,
+                         const std::string& signal = "INT") {
   TempDir capture;
   std::string command = env + " " + shell_quote(RLE_TEST_ENGINE);
   for (const auto& a : args) command += " " + shell_quote(a);
   command += " </dev/null >" + shell_quote((capture / "out").string()) + " 2>" + shell_quote((capture / "err").string());
-  const int status = std::system(command.c_str());
+  if (signal_after > 0)
+    command = "( " + command + " ) & pid=$!; sleep " + std::to_string(signal_after) + "; kill -" + signal +
+              " $pid 2>/dev/null; wait $pid; exit $?";
+  const int status = std::system(("sh -c " + shell_quote(command)).c_str());
   Result r;
   r.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
   r.out = read_file(capture / "out");

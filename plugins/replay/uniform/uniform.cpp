@@ -35,6 +35,25 @@ class UniformReplay final : public rle::ReplayBuffer {
 
   std::int64_t size() const override { return size_; }
 
+  void save(rle::ByteWriter& out) const override {
+    out.put(capacity_), out.put(obs_size_), out.put(size_), out.put(next_);
+    out.put_vector(observations_), out.put_vector(next_observations_), out.put_vector(rewards_);
+    out.put_vector(actions_), out.put_bools(terminated_);
+  }
+
+  void load(rle::ByteReader& in) override {
+    if (in.get<std::int64_t>() != capacity_ || in.get<std::int64_t>() != obs_size_)
+      throw rle::Error("uniform replay: the checkpoint is for another buffer_size or observation size");
+    size_ = in.get<std::int64_t>(), next_ = in.get<std::int64_t>();
+    observations_ = in.get_vector<float>(), next_observations_ = in.get_vector<float>();
+    rewards_ = in.get_vector<float>(), actions_ = in.get_vector<std::int64_t>(), terminated_ = in.get_bools();
+    const auto n = static_cast<std::size_t>(size_);
+    if (size_ < 0 || size_ > capacity_ || next_ < 0 || next_ >= capacity_ || observations_.size() != n * obs_size_ ||
+        next_observations_.size() != n * obs_size_ || rewards_.size() != n || actions_.size() != n ||
+        terminated_.size() != n)
+      throw rle::Error("uniform replay: inconsistent checkpoint state");
+  }
+
   void sample(std::int64_t batch_size, rle::Generator& rng, rle::Batch& batch) override {
     if (size_ == 0) throw rle::Error("uniform replay: sample() from an empty buffer");
     batch.resize(batch_size, obs_size_);

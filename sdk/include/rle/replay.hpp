@@ -8,6 +8,7 @@
 #include <span>
 #include <vector>
 
+#include "rle/bytes.hpp"
 #include "rle/config.hpp"
 #include "rle/plugin.hpp"
 #include "rle/random.hpp"
@@ -57,6 +58,10 @@ class ReplayBuffer {
   // Prioritized buffers override both; the trainer passes |TD error| of the last batch.
   virtual bool uses_priorities() const { return false; }
   virtual void update_priorities(std::span<const std::int64_t> /*indices*/, std::span<const float> /*td_errors*/) {}
+  // Checkpoints: the whole state, restored by load() into a buffer built from the same config, so
+  // a resumed run samples exactly what the uninterrupted one would have.
+  virtual void save(ByteWriter& out) const = 0;
+  virtual void load(ByteReader& in) = 0;
 };
 
 using ReplayFactory = Factory<std::unique_ptr<ReplayBuffer>, ReplayContext>;

@@ -1,0 +1,162 @@
+// Interrupted runs resume exactly; checkpoints, plugins and numbers that are not what they should
+// be are refused with a clear error, never a crash.
+#include <doctest/doctest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "../support/process.hpp"
+
+namespace fs = std::filesystem;
+using rle::test::read_file;
+using rle::test::Result;
+using rle::test::run_engine;
+using rle::test::TempDir;
+
+namespace {
+
+const std::string kConfigs = RLE_TEST_CONFIG_DIR;
+const std::string kHostile = RLE_TEST_HOSTILE_PLUGIN_DIR;
+
+// A CartPole run long enough to interrupt: training every 4 steps from step 100.
+std::vector<std::string> run_args(const std::string& config, const fs::path& out, std::int64_t steps) {
+  return {"run", kConfigs + "/" + config + ".toml", "--out", out.string(), "--set",
+          "experiment.total_timesteps=" + std::to_string(steps), "--set", "agent.learning_starts=100", "--set",
+          "agent.train_freq=4", "--set", "experiment.eval_episodes=3", "--set", "experiment.checkpoint_interval=500"};
+}
+
+// The summary without its "timing" object, the one part that depends on the machine and the clock.
+std::string summary_without_timing(const fs::path& file) {
+  const std::string s = read_file(file);
+  return s.substr(0, s.find("\"timing\""));
+}
+
+void check_identical(const fs::path& a, const fs::path& b) {
+  for (const char* f : {"config.toml", "episodes.csv", "updates.csv", "eval.csv", "model_best.pt", "model_final.pt"}) {
+    CAPTURE(f);
+    CHECK(read_file(a / f) == read_file(b / f));
+  }
+  CHECK(summary_without_timing(a / "summary.json") == summary_without_timing(b / "summary.json"));
+  CHECK_FALSE(fs::exists(b / "checkpoint.rle"));  // spent once the run completes
+}
+
+// Interrupts a run twice (after `first` and `second` seconds of each segment) and resumes it.
+void interrupted_twice(const std::string& config, std::int64_t steps, double first, double second,
+                       const std::string& signal, int expected_code) {
+  CAPTURE(config);
+  CAPTURE(signal);
+  TempDir straight, interrupted;
+  REQUIRE(run_engine(run_args(config, straight.path(), steps)).code == 0);
+  const fs::path a = straight / config / "seed_1693526400", b = interrupted / config / "seed_1693526400";
+
+  const Result r1 = run_engine(run_args(config, interrupted.path(), steps), "", first, signal);
+  CAPTURE(r1.err);
+  REQUIRE(r1.code == expected_code);
+  REQUIRE(fs::exists(b / "checkpoint.rle"));
+  const Result r2 = run_engine({"run", "--resume", b.string()}, "", second, signal);
+  CAPTURE(r2.err);
+  REQUIRE((r2.code == expected_code || r2.code == 0));
+  if (r2.code != 0) REQUIRE(run_engine({"run", "--resume", b.string()}).code == 0);
+  check_identical(a, b);
+}
+
+}  // namespace
+
+TEST_CASE("SIGINT and SIGTERM checkpoint and exit 130/143; --resume is byte-identical (MLP and TQN)") {
+  interrupted_twice("dqn_cartpole", 12000, 1.5, 1.0, "INT", 130);
+  interrupted_twice("tqn_cartpole", 3000, 1.5, 1.5, "TERM", 143);
+}
+
+TEST_CASE("kill -9 loses at most checkpoint_interval steps; --resume is byte-identical") {
+  interrupted_twice("dqn_cartpole", 12000, 2.0, 1.0, "KILL", 137);
+}
+
+TEST_CASE("--resume refuses what it cannot continue exactly") {
+  TempDir out;
+  const auto args = run_args("dqn_cartpole", out.path(), 12000);
+  REQUIRE(run_engine(args, "", 1.5, "INT").code == 130);
+  const fs::path dir = out / "dqn_cartpole" / "seed_1693526400";
+  const std::string checkpoint = read_file(dir / "checkpoint.rle");
+
+  auto refused = [&](const std::vector<std::string>& command, const std::string& needle) {
+    const Result r = run_engine(command);
+    CAPTURE(r.err);
+    CHECK(r.code == 2);
+    CHECK(r.err.find(needle) != std::string::npos);
+  };
+  refused({"run", "--resume", dir.string(), "--set", "agent.gamma=0.5"}, "takes no CONFIG, --set");
+  refused({"run", "--resume", (out / "nowhere").string()}, "has no checkpoint to resume from");
+
+  std::ofstream(dir / "checkpoint.rle", std::ios::binary) << checkpoint.substr(0, checkpoint.size() / 2);
+  refused({"run", "--resume", dir.string()}, "checkpoint.rle: not an rle checkpoint, or truncated or corrupt");
+  std::ofstream(dir / "checkpoint.rle", std::ios::binary) << "random bytes, not a checkpoint at all";
+  refused({"run", "--resume", dir.string()}, "truncated or corrupt");
+
+  std::ofstream(dir / "checkpoint.rle", std::ios::binary) << checkpoint;
+  const std::string config = read_file(dir / "config.toml");
+  std::string edited = config;
+  edited.replace(edited.find("batch_size = 64"), 15, "batch_size = 32");
+  std::ofstream(dir / "config.toml") << edited;
+  refused({"run", "--resume", dir.string()}, "written for another config or plugin version");
+
+  std::ofstream(dir / "config.toml") << config;
+  REQUIRE(run_engine({"run", "--resume", dir.string()}).code == 0);
+  refused({"run", "--resume", dir.string()}, "is already complete");
+}
+
+TEST_CASE("a non-finite loss stops the run naming the step, and keeps the last checkpoint") {
+  TempDir out;
+  auto args = run_args("dqn_cartpole", out.path(), 5000);
+  // Training starts after the first checkpoint (step 500); a huge step size blows the network up.
+  args.insert(args.end(), {"--set", "agent.learning_rate=1e30", "--set", "agent.learning_starts=600"});
+  const Result r = run_engine(args);
+  CAPTURE(r.err);
+  CHECK(r.code == 1);
+  CHECK(r.err.find("error: step ") == 0);
+  CHECK(r.err.find("non-finite") != std::string::npos);
+  CHECK(fs::exists(out / "dqn_cartpole" / "seed_1693526400" / "checkpoint.rle"));
+  CHECK_FALSE(fs::exists(out / "dqn_cartpole" / "seed_1693526400" / "summary.json"));
+}
+
+TEST_CASE("hostile plugins: a clear error naming the plugin, never a crash") {
+  auto hostile = [&](const std::string& table, const std::string& mode, int code, const std::string& needle) {
+    CAPTURE(mode);
+    TempDir out;
+    const std::string config = table == "env" ? "[env]\nplugin = \"hostile_env\"\nmode = \"" + mode + "\"\n"
+                                              : "[env]\nplugin = \"cartpole\"\n[network]\nplugin = \"hostile_net\"\nmode = \"" + mode + "\"\n";
+    const auto file = out.write("hostile.toml", "[experiment]\ntotal_timesteps = 200\neval_episodes = 1\n[agent]\nlearning_starts = 10\n" + config);
+    const Result r = run_engine({"run", file.string(), "--plugin-path", kHostile, "--out", (out / "runs").string()});
+    CAPTURE(r.err);
+    CHECK(r.code == code);
+    CHECK(r.err.find(needle) != std::string::npos);
+  };
+  hostile("env", "throw", 2, "environment plugin 'hostile_env' failed to build: the factory refuses");
+  hostile("env", "nan_obs", 1, "error: step 5: environment plugin 'hostile_env' step() returned a non-finite observation");
+  hostile("env", "nan_reward", 1, "error: step 5: environment plugin 'hostile_env' returned a non-finite reward");
+  hostile("env", "wrong_size", 1, "step() returned 3 observation values, its spec says 4");
+  hostile("env", "bad_reset", 1, "reset() returned 2 observation values, its spec says 4");
+  hostile("network", "wrong_shape", 2, "network plugin 'hostile_net' maps [2, 4] observations to [2, 3], expected [2, 2]");
+  hostile("network", "throw", 2, "network plugin 'hostile_net' failed to build: no network today");
+}
+
+TEST_CASE("empty, random-bytes and truncated files are refused") {
+  TempDir dir;
+  dir.write("plugins/empty.so", "");
+  std::string noise;
+  for (int i = 0; i < 4096; ++i) noise += static_cast<char>((i * 7919) % 251);
+  dir.write("noise/noise.so", noise);
+  for (const char* sub : {"plugins", "noise"}) {
+    const Result r = run_engine({"validate", kConfigs + "/dqn_cartpole.toml", "--plugin-path", (dir / sub).string()});
+    CHECK(r.code == 2);
+    CHECK(r.err.find("rejected: cannot be loaded") != std::string::npos);
+  }
+  TempDir out;
+  REQUIRE(run_engine({"run", kConfigs + "/dqn_acrobot.toml", "--out", out.path().string(), "--set",
+                      "experiment.total_timesteps=600", "--set", "experiment.eval_episodes=0"}).code == 0);
+  const fs::path run = out / "dqn_acrobot" / "seed_1693526400";
+  const std::string model = read_file(run / "model_final.pt");
+  std::ofstream(run / "model_final.pt", std::ios::binary) << model.substr(0, model.size() / 3);
+  const Result r = run_engine({"export", run.string()});
+  CHECK(r.code == 2);
+  CHECK(r.err.find("model_final.pt: not a model file for this network") != std::string::npos);
+}
