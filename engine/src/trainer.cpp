@@ -23,6 +23,7 @@
 #include "output.hpp"
 #include "progress.hpp"
 #include "rle/bytes.hpp"
+#include "tensorboard.hpp"
 #include "rle/environment.hpp"
 #include "rle/explorer.hpp"
 #include "rle/network.hpp"
@@ -487,8 +488,11 @@ void Trainer::run(const fs::path& run_dir, bool resume) {
   }
   Progress progress(m.plan.name() + " seed " + std::to_string(m.plan.seed()), m.total_timesteps,
                     m.plan.experiment.get_double("progress_interval"));
+  // TensorBoard scalars under the paper's tags; a resumed run adds one file per segment.
+  fs::create_directories(run_dir / "tensorboard");
+  EventWriter tensorboard(run_dir / "tensorboard" / (event_file_name() + "." + std::to_string(c.segments)));
   auto checkpoint = [&] {
-    episodes->flush(), updates->flush();
+    episodes->flush(), updates->flush(), tensorboard.flush();
     c.episodes_csv_size = episodes->size(), c.updates_csv_size = updates->size();
     c.train_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - segment_start).count();
     m.write_checkpoint(run_dir);
@@ -512,7 +516,10 @@ void Trainer::run(const fs::path& run_dir, bool resume) {
     if (s.terminated || truncated) {
       episodes->row(fmt::format("{},{},{},{},{:d},{:d}", c.episode, c.t, number(c.episode_return), c.episode_length,
                                 s.terminated, truncated));
-      episodes->flush(), updates->flush();
+      tensorboard.scalar("charts/score", c.episode, static_cast<float>(c.episode_return));
+      tensorboard.scalar("charts/length", c.episode, static_cast<float>(c.episode_length));
+      tensorboard.scalar("charts/" + value_name, c.t, static_cast<float>(explore_value));
+      episodes->flush(), updates->flush(), tensorboard.flush();
       if (c.episode_return > c.best_return) {  // the paper saves the best training episode's model
         c.best_return = c.episode_return, c.best_episode = c.episode, c.best_step = c.t;
         save_model(*m.q, run_dir / "model_best.pt");
@@ -538,6 +545,8 @@ void Trainer::run(const fs::path& run_dir, bool resume) {
         }
         updates->row(fmt::format("{},{},{},{},{}", c.update++, c.t, number(stats.loss), number(stats.q_mean),
                                  number(explore_value)));
+        tensorboard.scalar("charts/loss", c.t, stats.loss);
+        tensorboard.scalar("charts/q_values", c.t, stats.q_mean);
       }
     }
     if (c.t >= hp.learning_starts && c.t % hp.target_update_interval == 0) m.target_update(hp.tau);
@@ -555,6 +564,7 @@ void Trainer::run(const fs::path& run_dir, bool resume) {
     progress.update(c.t, mean_recent, explore_value, value_name);
   }
   updates->flush();
+  tensorboard.close();
   progress.finish();
   c.train_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - segment_start).count();
 

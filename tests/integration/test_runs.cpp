@@ -5,6 +5,7 @@
 
 #include "../support/csv.hpp"
 #include "../support/process.hpp"
+#include "tensorboard.hpp"
 
 namespace fs = std::filesystem;
 using rle::test::Csv;
@@ -159,4 +160,38 @@ TEST_CASE("engine export and import move a run's model as a named-tensor state d
   const auto missing = run_engine({"export", dir.string(), "--model", "nope"});
   CHECK(missing.code == 2);
   CHECK(missing.err.find("model_nope.pt: no such model file") != std::string::npos);
+}
+
+TEST_CASE("every run writes TensorBoard scalars under the paper's tags, equal to its records") {
+  TempDir out;
+  const fs::path dir = short_run(out);
+  std::vector<fs::path> files;
+  for (const auto& e : fs::directory_iterator(dir / "tensorboard")) files.push_back(e.path());
+  REQUIRE(files.size() == 1);
+  CHECK(files[0].filename().string().rfind("events.out.tfevents.", 0) == 0);
+  const auto scalars = rle::engine::read_scalars(files[0]);
+  const Csv episodes((dir / "episodes.csv").string()), updates((dir / "updates.csv").string());
+  std::vector<rle::engine::Scalar> score, loss, q_values, epsilon, length;
+  for (const auto& s : scalars) {
+    if (s.tag == "charts/score") score.push_back(s);
+    if (s.tag == "charts/length") length.push_back(s);
+    if (s.tag == "charts/loss") loss.push_back(s);
+    if (s.tag == "charts/q_values") q_values.push_back(s);
+    if (s.tag == "charts/epsilon") epsilon.push_back(s);
+  }
+  REQUIRE(score.size() == episodes.size());
+  CHECK(length.size() == episodes.size());
+  CHECK(epsilon.size() == episodes.size());
+  for (std::size_t i = 0; i < episodes.size(); ++i) {
+    CHECK(score[i].step == static_cast<std::int64_t>(i));  // the paper's x-axis: the episode index
+    CHECK(score[i].value == static_cast<float>(episodes.number(i, "return")));
+    CHECK(epsilon[i].step == episodes.integer(i, "step"));
+  }
+  REQUIRE(loss.size() == updates.size());
+  CHECK(q_values.size() == updates.size());
+  for (std::size_t i = 0; i < updates.size(); ++i) {
+    CHECK(loss[i].step == updates.integer(i, "step"));
+    CHECK(loss[i].value == static_cast<float>(updates.number(i, "loss")));
+    CHECK(q_values[i].value == static_cast<float>(updates.number(i, "q_mean")));
+  }
 }
