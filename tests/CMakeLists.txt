@@ -57,3 +57,8 @@ target_link_libraries(unit_networks PRIVATE ${TORCH_LIBRARIES})
 rle_test(parity_lunar_lander LABEL parity TIMEOUT 300 SOURCES parity/test_lunar_lander.cpp)
 rle_test(integration_paper_configs LABEL integration TIMEOUT 600 SOURCES integration/test_paper_configs.cpp)
 rle_test(integration_reliability LABEL integration TIMEOUT 900 SOURCES integration/test_reliability.cpp)
+rle_test(integration_sweep LABEL integration TIMEOUT 900 SOURCES integration/test_sweep.cpp)
+# A real single-node SLURM cluster on loopback (tools/slurm-ci.sh; installs its packages as root).
+add_test(NAME integration_slurm_sweep COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/integration/slurm_sweep.sh"
+  "$<TARGET_FILE:engine>" "${PROJECT_SOURCE_DIR}/configs")
+set_tests_properties(integration_slurm_sweep PROPERTIES LABELS integration TIMEOUT 300)

@@ -2,6 +2,7 @@
 #include <signal.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -18,6 +19,8 @@
 #include "model_io.hpp"
 #include "output.hpp"
 #include "registry.hpp"
+#include "run_eval.hpp"
+#include "sweep.hpp"
 #include "rle/error.hpp"
 #include "trainer.hpp"
 
@@ -43,6 +46,9 @@ commands:
   run CONFIG        train one run and write its run directory
   validate CONFIG   check a config and the plugins it names, write nothing
   plugins           list the plugins found (and files rejected), or --describe NAME
+  sweep CONFIG...   configs x grid points x seeds, each run its own process (local or SLURM)
+  eval RUN_DIR      greedy episodes of a run's model, with a per-step Q-value trace
+  table SWEEP_DIR   the paper's Table 2: every run's best model, 20 greedy episodes each
   export RUN_DIR    write a run's model as a named-tensor JSON state dict (PyTorch names)
   import RUN_DIR F  load a named-tensor JSON state dict into a model file of the run
 
@@ -115,11 +121,55 @@ options:
   --plugin-path PATH      a plugin file or directory searched first (repeatable)
 )";
 
+constexpr const char* kSweepHelp = R"(usage: engine sweep CONFIG... [options]
+
+Expands CONFIG... x grid points x seeds into runs OUT/NAME[__GRID]/seed_SEED (the layout of
+engine run) and runs them, each in its own process, --jobs at a time with cores / jobs threads
+each. A stopped sweep started again skips finished runs and resumes interrupted ones. Writes
+OUT/manifest.json (configs, seeds, grid, engine and plugin hashes, host, backend, times) and
+logs in OUT/logs; prints a closing table. Exit code 1 if any run failed.
+
+options:
+  --seeds S               paper (the paper's 20), N (its first N), or a,b,c (default: each config's own)
+  --grid TABLE.KEY=V1,V2  one grid axis (repeatable; the runs are the product of all axes)
+  --set TABLE.KEY=VALUE   override one value in every run (repeatable)
+  --jobs N                runs at a time (default 1)
+  --backend B             local (default) or slurm (one sbatch job array, then waits)
+  --out DIR               the sweep directory (default: runs)
+  --plugin-path PATH      a plugin file or directory searched first (repeatable)
+)";
+
+constexpr const char* kEvalHelp = R"(usage: engine eval RUN_DIR [options]
+
+Plays greedy episodes (argmax Q, network in eval mode) with a model of the run, on the run's
+environment and time limit. Writes RUN_DIR/eval_MODEL.csv (episode,return,length) and
+RUN_DIR/eval_MODEL_trace.csv (episode,t,max_q,reward) and prints the mean and best return.
+
+options:
+  --model NAME            best (default), final, or any model_NAME.pt of the run
+  --episodes N            episodes to play (default 20)
+  --seed S                seed of the first reset (default: the run's evaluation stream)
+  --plugin-path PATH      a plugin file or directory searched first (repeatable)
+)";
+
+constexpr const char* kTableHelp = R"(usage: engine table SWEEP_DIR [options]
+
+The paper's Table 2 as it computed it: every finished run below SWEEP_DIR plays greedy episodes
+with its best model (model_best.pt); per environment and network, R_mean is the mean return
+over all those episodes and R_best the best one, printed beside the paper's values. Runs that
+already have eval_best.csv with the right number of episodes are not played again.
+
+options:
+  --episodes N            episodes per run (default 20, as the paper)
+  --plugin-path PATH      a plugin file or directory searched first (repeatable)
+)";
+
 struct Args {
   std::vector<std::string> positional;
   std::vector<std::string> sets;
   std::vector<fs::path> plugin_paths;
-  std::optional<std::string> seed, out, threads, describe, model, resume;
+  std::vector<std::string> grids;
+  std::optional<std::string> seed, out, threads, describe, model, resume, episodes, seeds, jobs, backend;
   bool overwrite = false, print = false, help = false;
 };
 
@@ -156,6 +206,11 @@ Args parse_args(const std::string& command, int argc, char** argv, const std::ve
     else if (name == "describe") args.describe = value();
     else if (name == "model") args.model = value();
     else if (name == "resume") args.resume = value();
+    else if (name == "grid") args.grids.push_back(value());
+    else if (name == "episodes") args.episodes = value();
+    else if (name == "seeds") args.seeds = value();
+    else if (name == "jobs") args.jobs = value();
+    else if (name == "backend") args.backend = value();
   }
   return args;
 }
@@ -293,6 +348,40 @@ int cmd_import(const Args& args) {
   return 0;
 }
 
+int cmd_sweep(const Args& args) {
+  SweepOptions options;
+  for (const auto& c : args.positional) options.configs.emplace_back(c);
+  options.sets = args.sets, options.grids = args.grids, options.plugin_paths = args.plugin_paths;
+  options.seeds = args.seeds.value_or("");
+  options.jobs = args.jobs ? static_cast<int>(parse_count("--jobs", *args.jobs, 1)) : 1;
+  options.backend = args.backend.value_or("local");
+  options.out = args.out.value_or("runs");
+  return sweep(options);
+}
+
+int cmd_eval(const Args& args) {
+  if (args.positional.size() != 1) throw UsageError("engine eval: expected one RUN_DIR; see engine eval --help");
+  configure_torch(1);
+  const std::string model = args.model.value_or("best");
+  const auto episodes = args.episodes ? parse_count("--episodes", *args.episodes, 1) : 20;
+  std::optional<std::uint64_t> seed;
+  if (args.seed) seed = static_cast<std::uint64_t>(parse_count("--seed", *args.seed, 0));
+  const auto result = evaluate_run(args.positional[0], model, episodes, seed, args.plugin_paths);
+  double sum = 0, best = -INFINITY;
+  for (const auto& e : result.episodes) sum += e.episode_return, best = std::max(best, e.episode_return);
+  std::cout << fmt::format("{} model_{}.pt on {}: {} greedy episodes, mean return {:.2f}, best {:.2f} -> {}\n",
+                           args.positional[0], model, result.env_id, result.episodes.size(), sum / result.episodes.size(),
+                           best, (fs::path(args.positional[0]) / ("eval_" + model + ".csv")).string());
+  return 0;
+}
+
+int cmd_table(const Args& args) {
+  if (args.positional.size() != 1) throw UsageError("engine table: expected one SWEEP_DIR; see engine table --help");
+  configure_torch(1);
+  print_table(args.positional[0], args.episodes ? parse_count("--episodes", *args.episodes, 1) : 20, args.plugin_paths);
+  return 0;
+}
+
 int cmd_plugins(const Args& args) {
   if (!args.positional.empty()) throw UsageError("engine plugins: unexpected argument '" + args.positional[0] + "'");
   Registry registry(plugin_search_path(args.plugin_paths, {}));
@@ -357,6 +446,9 @@ int main(int argc, char** argv) {
         {"run", kRunHelp, {"set", "seed", "out", "overwrite", "resume", "threads", "plugin-path"}, cmd_run},
         {"validate", kValidateHelp, {"set", "seed", "print", "plugin-path"}, cmd_validate},
         {"plugins", kPluginsHelp, {"describe", "plugin-path"}, cmd_plugins},
+        {"sweep", kSweepHelp, {"seeds", "grid", "set", "jobs", "backend", "out", "plugin-path"}, cmd_sweep},
+        {"eval", kEvalHelp, {"model", "episodes", "seed", "plugin-path"}, cmd_eval},
+        {"table", kTableHelp, {"episodes", "plugin-path"}, cmd_table},
         {"export", kExportHelp, {"model", "out", "plugin-path"}, cmd_export},
         {"import", kImportHelp, {"model", "overwrite", "plugin-path"}, cmd_import},
     };
@@ -369,7 +461,7 @@ int main(int argc, char** argv) {
       }
       return c.run(args);
     }
-    throw UsageError("unknown command '" + command + "'" + did_you_mean(command, {"run", "validate", "plugins", "export", "import"}) +
+    throw UsageError("unknown command '" + command + "'" + did_you_mean(command, {"run", "validate", "plugins", "sweep", "eval", "table", "export", "import"}) +
                      "; see engine --help");
   } catch (const Interrupted& e) {
     std::cerr << "\n" << e.what() << "\n";

@@ -2,7 +2,6 @@
 
 #include <dlfcn.h>
 #include <unistd.h>
-#include <xmmintrin.h>
 
 #include <torch/torch.h>
 
@@ -19,6 +18,8 @@
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
+#include "evaluate.hpp"
+#include "faults.hpp"
 #include "model_io.hpp"
 #include "output.hpp"
 #include "progress.hpp"
@@ -34,17 +35,6 @@ namespace fs = std::filesystem;
 namespace rle::engine {
 namespace {
 
-// Denormal floats make Adam about 5x slower on these networks. Flushed only around network
-// work: the environments' physics keeps IEEE semantics, as in Gymnasium.
-class FlushDenormals {
- public:
-  FlushDenormals() : saved_(_mm_getcsr()) { _mm_setcsr(saved_ | 0x8040); }  // FTZ | DAZ
-  ~FlushDenormals() { _mm_setcsr(saved_); }
-
- private:
-  unsigned saved_;
-};
-
 // The engine's random streams, all derived from the one experiment seed. The environment takes
 // the seed itself at its first reset, exactly as Gymnasium's reset(seed=seed).
 struct Streams {
@@ -52,7 +42,7 @@ struct Streams {
       : explore(SeedSequence(seed, {1})),
         replay(SeedSequence(seed, {2})),
         network_init(SeedSequence(seed, {3}).generate_state64(1)[0]),
-        eval_env_seed(SeedSequence(seed, {4}).generate_state32(1)[0]) {}
+        eval_env_seed(eval_seed(seed)) {}
   Generator explore, replay;
   std::uint64_t network_init, eval_env_seed;
 };
@@ -143,6 +133,7 @@ std::string number(double x) { return fmt::format("{}", x); }
 }  // namespace
 
 void request_stop(int signal) noexcept { g_stop_signal.store(signal); }
+int stop_requested() noexcept { return g_stop_signal.load(); }
 
 void configure_torch(int threads) {
   torch::set_num_threads(threads);
@@ -235,10 +226,10 @@ struct Trainer::Impl {
   }
 
   // Q(s, .) of the online network for one observation, for acting.
-  std::span<const float> q_values(std::span<const float> obs, bool greedy_eval = false) {
+  std::span<const float> q_values(std::span<const float> obs) {
     c10::InferenceMode inference;
     FlushDenormals ftz;
-    q->train(!(hp.eval_mode || greedy_eval));
+    q->train(!hp.eval_mode);
     acting_q = q->forward(as_tensor(obs, 1)).contiguous();
     if (acting_q.numel() != n_actions)
       plugin_fault(fmt::format("network plugin '{}' returned {} Q-values for one observation, expected {}",
@@ -314,31 +305,6 @@ struct Trainer::Impl {
       replay->update_priorities(batch.indices, {td_error.data_ptr<float>(), static_cast<std::size_t>(B)});
     }
     return stats;
-  }
-
-  // Greedy episodes of the online network on a fresh environment with its own seed.
-  std::vector<std::pair<double, std::int64_t>> evaluate(std::int64_t episodes) {
-    std::vector<std::pair<double, std::int64_t>> results;
-    if (episodes == 0) return results;
-    auto eval_env = build_environment();
-    std::vector<float> obs;
-    for (std::int64_t e = 0; e < episodes; ++e) {
-      auto first = eval_env->reset(e == 0 ? std::optional<std::uint64_t>(streams.eval_env_seed) : std::nullopt);
-      check_observation(first, "reset()");
-      obs.assign(first.begin(), first.end());
-      double ret = 0;
-      std::int64_t length = 0;
-      while (true) {
-        auto qv = q_values(obs, /*greedy_eval=*/true);
-        const auto action = std::max_element(qv.begin(), qv.end()) - qv.begin();
-        const Step s = checked_step(*eval_env, action);
-        ret += s.reward, ++length;
-        obs.assign(s.observation.begin(), s.observation.end());
-        if (s.terminated || length >= max_steps) break;
-      }
-      results.emplace_back(ret, length);
-    }
-    return results;
   }
 
   void write_provenance(JsonWriter& json) {
@@ -569,15 +535,12 @@ void Trainer::run(const fs::path& run_dir, bool resume) {
   c.train_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - segment_start).count();
 
   save_model(*m.q, run_dir / "model_final.pt");
-  const auto eval = m.evaluate(m.plan.experiment.get_int("eval_episodes"));
-  {
-    CsvFile eval_csv(run_dir / "eval.csv", "episode,return,length");
-    for (std::size_t i = 0; i < eval.size(); ++i)
-      eval_csv.row(fmt::format("{},{},{}", i, number(eval[i].first), eval[i].second));
-    eval_csv.flush();
-  }
+  auto eval_env = m.build_environment();
+  const auto eval = evaluate_greedy(*m.q, *eval_env, m.plan.env.component->name,
+                                    m.plan.experiment.get_int("eval_episodes"), m.streams.eval_env_seed, m.max_steps);
+  write_eval_csv(run_dir / "eval.csv", eval);
   double eval_sum = 0;
-  for (const auto& e : eval) eval_sum += e.first;
+  for (const auto& e : eval) eval_sum += e.episode_return;
   const double eval_mean = eval.empty() ? std::nan("") : eval_sum / eval.size();
 
   char host[256] = {};

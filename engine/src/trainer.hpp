@@ -6,6 +6,7 @@
 #include <memory>
 
 #include "config.hpp"
+#include "faults.hpp"
 #include "rle/error.hpp"
 
 namespace rle::engine {
@@ -15,6 +16,8 @@ void configure_torch(int threads);
 
 // Asks a running Trainer to checkpoint and stop at the end of the current step (async-signal-safe).
 void request_stop(int signal) noexcept;
+// The signal of a pending stop request, or 0.
+int stop_requested() noexcept;
 
 // Thrown by Trainer::run after the checkpoint of a requested stop has been written.
 class Interrupted : public std::runtime_error {
@@ -24,12 +27,6 @@ class Interrupted : public std::runtime_error {
 
  private:
   int signal_;
-};
-
-// A run that cannot go on: a non-finite loss, a plugin breaking its contract mid-run.
-class RunError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
 };
 
 class Trainer {

@@ -1,0 +1,36 @@
+// Greedy evaluation: argmax-Q episodes of a trained network, as the paper's Table 2 played them.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace rle {
+class QNetwork;
+class Environment;
+}  // namespace rle
+
+namespace rle::engine {
+
+struct EvalEpisode {
+  double episode_return = 0;
+  std::int64_t length = 0;
+  std::vector<float> max_q;      // max_a Q(s_t, a) at each step
+  std::vector<double> rewards;   // the reward of each step
+};
+
+// The first episode resets with `seed`, the others continue the environment's stream; the
+// network runs in eval mode. Throws RunError if the environment breaks its contract.
+std::vector<EvalEpisode> evaluate_greedy(QNetwork& network, Environment& env, const std::string& env_name,
+                                         std::int64_t episodes, std::uint64_t seed, std::int64_t max_episode_steps);
+
+// The default evaluation seed of a run: an engine stream of its seed, apart from training's.
+std::uint64_t eval_seed(std::uint64_t run_seed);
+
+// episode,return,length
+void write_eval_csv(const std::filesystem::path& path, const std::vector<EvalEpisode>& episodes);
+// episode,t,max_q,reward: the paper's Q-value-over-episode and Q-value-vs-reward figures.
+void write_trace_csv(const std::filesystem::path& path, const std::vector<EvalEpisode>& episodes);
+
+}  // namespace rle::engine

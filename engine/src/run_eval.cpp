@@ -1,0 +1,120 @@
+#include "run_eval.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <map>
+
+#include <fmt/format.h>
+
+#include "config.hpp"
+#include "json.hpp"
+#include "model_io.hpp"
+#include "registry.hpp"
+#include "rle/environment.hpp"
+#include "rle/error.hpp"
+#include "rle/network.hpp"
+
+namespace fs = std::filesystem;
+
+namespace rle::engine {
+namespace {
+
+std::string read_text(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(path.string() + ": cannot read");
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+// The paper's Table 2 (greedy play of each seed's best model, 20 episodes x 20 seeds).
+struct PaperRow {
+  const char* env;
+  const char* network;
+  double mean, best;
+};
+constexpr PaperRow kPaperTable[] = {
+    {"Acrobot-v1", "mlp", -91.99, -61},   {"CartPole-v1", "mlp", 77.54, 281.00}, {"LunarLander-v2", "mlp", 151.88, 317.45},
+    {"Acrobot-v1", "tqn", -490.26, -72},  {"CartPole-v1", "tqn", 38.03, 500},    {"LunarLander-v2", "tqn", 46.3, 322.74},
+};
+
+// eval_best.csv of a run, if it holds `episodes` episodes.
+std::optional<std::vector<double>> cached_returns(const fs::path& file, std::int64_t episodes) {
+  std::ifstream in(file);
+  if (!in) return std::nullopt;
+  std::string line;
+  std::getline(in, line);
+  std::vector<double> returns;
+  while (std::getline(in, line)) {
+    const auto a = line.find(','), b = line.find(',', a + 1);
+    if (a == std::string::npos || b == std::string::npos) return std::nullopt;
+    returns.push_back(std::stod(line.substr(a + 1, b - a - 1)));
+  }
+  if (static_cast<std::int64_t>(returns.size()) != episodes) return std::nullopt;
+  return returns;
+}
+
+}  // namespace
+
+RunEvaluation evaluate_run(const fs::path& run_dir, const std::string& model, std::int64_t episodes,
+                           std::optional<std::uint64_t> seed, const std::vector<fs::path>& plugin_paths) {
+  const fs::path config = run_dir / "config.toml";
+  if (!fs::is_regular_file(config)) throw Error(run_dir.string() + ": not a run directory (no config.toml)");
+  const RawConfig raw = load_config(config);
+  Registry registry(plugin_search_path(plugin_paths, raw.plugin_paths));
+  registry.require_no_rejected();
+  const Plan plan = resolve(raw, registry);
+  auto env = factory<EnvironmentFactory>(*plan.env.component).make(plan.env.config);
+  auto network = make_network(plan, env->spec());
+  load_model(*network, run_dir / ("model_" + model + ".pt"));
+  const auto limit = plan.env_engine.get_int("max_episode_steps");
+  const auto max_steps = limit > 0 ? limit : env->spec().max_episode_steps;
+  RunEvaluation result{env->spec().id, plan.network.component->name,
+                       evaluate_greedy(*network, *env, plan.env.component->name, episodes,
+                                       seed.value_or(eval_seed(plan.seed())), max_steps)};
+  write_eval_csv(run_dir / ("eval_" + model + ".csv"), result.episodes);
+  write_trace_csv(run_dir / ("eval_" + model + "_trace.csv"), result.episodes);
+  return result;
+}
+
+void print_table(const fs::path& sweep_dir, std::int64_t episodes, const std::vector<fs::path>& plugin_paths) {
+  if (!fs::is_directory(sweep_dir)) throw Error(sweep_dir.string() + ": no such directory");
+  std::vector<fs::path> run_dirs;
+  for (const auto& e : fs::recursive_directory_iterator(sweep_dir))
+    if (e.path().filename() == "summary.json") run_dirs.push_back(e.path().parent_path());
+  std::sort(run_dirs.begin(), run_dirs.end());
+  if (run_dirs.empty()) throw Error(sweep_dir.string() + ": no finished runs (no summary.json) below it");
+
+  struct Group {
+    std::vector<double> returns;
+    int runs = 0;
+  };
+  std::map<std::pair<std::string, std::string>, Group> groups;
+  for (const auto& dir : run_dirs) {
+    const Json summary = parse_json(read_text(dir / "summary.json"), (dir / "summary.json").string());
+    const std::pair key{summary.at("env").string(), summary.at("plugins").at("network").at("name").string()};
+    auto returns = cached_returns(dir / "eval_best.csv", episodes);
+    if (!returns) {
+      returns.emplace();
+      for (const auto& e : evaluate_run(dir, "best", episodes, std::nullopt, plugin_paths).episodes)
+        returns->push_back(e.episode_return);
+    }
+    auto& group = groups[key];
+    group.returns.insert(group.returns.end(), returns->begin(), returns->end());
+    ++group.runs;
+  }
+  std::printf("Table 2: greedy play of each run's best model, %lld episodes per run\n", static_cast<long long>(episodes));
+  std::printf("%-16s %-8s %5s %10s %10s   %12s %12s\n", "ENV", "NETWORK", "RUNS", "R_mean", "R_best", "paper R_mean",
+              "paper R_best");
+  for (const auto& [key, group] : groups) {
+    double sum = 0, best = -INFINITY;
+    for (double r : group.returns) sum += r, best = std::max(best, r);
+    std::string paper_mean = "-", paper_best = "-";
+    for (const auto& row : kPaperTable)
+      if (key.first == row.env && key.second == row.network)
+        paper_mean = fmt::format("{:.2f}", row.mean), paper_best = fmt::format("{:.2f}", row.best);
+    std::printf("%-16s %-8s %5d %10.2f %10.2f   %12s %12s\n", key.first.c_str(), key.second.c_str(), group.runs,
+                sum / group.returns.size(), best, paper_mean.c_str(), paper_best.c_str());
+  }
+}
+
+}  // namespace rle::engine
