@@ -19,6 +19,7 @@
 #include "model_io.hpp"
 #include "output.hpp"
 #include "registry.hpp"
+#include "report.hpp"
 #include "run_eval.hpp"
 #include "sweep.hpp"
 #include "rle/error.hpp"
@@ -49,6 +50,7 @@ commands:
   sweep CONFIG...   configs x grid points x seeds, each run its own process (local or SLURM)
   eval RUN_DIR      greedy episodes of a run's model, with a per-step Q-value trace
   table SWEEP_DIR   the paper's Table 2: every run's best model, 20 greedy episodes each
+  report DIR...     rliable statistics (IQM, median, mean, optimality gap, P(X > Y), curves)
   export RUN_DIR    write a run's model as a named-tensor JSON state dict (PyTorch names)
   import RUN_DIR F  load a named-tensor JSON state dict into a model file of the run
 
@@ -164,12 +166,35 @@ options:
   --plugin-path PATH      a plugin file or directory searched first (repeatable)
 )";
 
+constexpr const char* kReportHelp = R"(usage: engine report DIR... [options]
+
+rliable statistics (Agarwal et al. 2021) of the runs below DIR... (any run or sweep directory) and
+of paper logs (files ENV_NET_episodes.csv with seed,episode,score,length, as in ../shared/paper):
+median, IQM, mean and optimality gap with stratified-bootstrap 95% CIs, probability of
+improvement, sample-efficiency curves and performance profiles. Two protocols, both reported:
+  paper     as the paper's code: per environment and network, each seed's training scores
+            resampled to the network's longest episode count, normalised (x - min) / (tau - min)
+            with that network's own minimum; rliable's runs are episodes, its tasks seeds.
+  standard  one score per run (mean greedy return of its final model, or --score best), runs =
+            seeds, tasks = environments, one minimum per environment shared by all algorithms.
+Writes OUT/report.json and CSVs for every figure (tools/plot draws them).
+
+options:
+  --tau ENV=T             target score of an environment (default: CartPole-v1 500, Acrobot-v1
+                          -100, LunarLander-v2 200); repeatable
+  --reps N                bootstrap replications (default 50000)
+  --seed S                seed of the bootstrap (default 0)
+  --score final|best      the standard protocol's model (default final)
+  --out DIR               where to write (default: report)
+  --plugin-path PATH      a plugin file or directory searched first (repeatable)
+)";
+
 struct Args {
   std::vector<std::string> positional;
   std::vector<std::string> sets;
   std::vector<fs::path> plugin_paths;
-  std::vector<std::string> grids;
-  std::optional<std::string> seed, out, threads, describe, model, resume, episodes, seeds, jobs, backend;
+  std::vector<std::string> grids, taus;
+  std::optional<std::string> seed, out, threads, describe, model, resume, episodes, seeds, jobs, backend, reps, score;
   bool overwrite = false, print = false, help = false;
 };
 
@@ -211,6 +236,9 @@ Args parse_args(const std::string& command, int argc, char** argv, const std::ve
     else if (name == "seeds") args.seeds = value();
     else if (name == "jobs") args.jobs = value();
     else if (name == "backend") args.backend = value();
+    else if (name == "tau") args.taus.push_back(value());
+    else if (name == "reps") args.reps = value();
+    else if (name == "score") args.score = value();
   }
   return args;
 }
@@ -382,6 +410,31 @@ int cmd_table(const Args& args) {
   return 0;
 }
 
+int cmd_report(const Args& args) {
+  ReportOptions options;
+  for (const auto& p : args.positional) options.inputs.emplace_back(p);
+  for (const auto& t : args.taus) {
+    const auto eq = t.find('=');
+    if (eq == std::string::npos || eq == 0) throw UsageError("--tau " + t + ": expected ENV=T, e.g. CartPole-v1=500");
+    try {
+      std::size_t used = 0;
+      options.tau[t.substr(0, eq)] = std::stod(t.substr(eq + 1), &used);
+      if (used != t.size() - eq - 1) throw std::invalid_argument("trailing");
+    } catch (const std::exception&) {
+      throw UsageError("--tau " + t + ": T must be a number");
+    }
+  }
+  if (args.reps) options.reps = static_cast<std::size_t>(parse_count("--reps", *args.reps, 1));
+  if (args.seed) options.seed = static_cast<std::uint64_t>(parse_count("--seed", *args.seed, 0));
+  options.score = args.score.value_or("final");
+  if (options.score != "final" && options.score != "best") throw UsageError("--score must be final or best");
+  options.out = args.out.value_or("report");
+  options.plugin_paths = args.plugin_paths;
+  if (options.score == "best") configure_torch(1);
+  report(options);
+  return 0;
+}
+
 int cmd_plugins(const Args& args) {
   if (!args.positional.empty()) throw UsageError("engine plugins: unexpected argument '" + args.positional[0] + "'");
   Registry registry(plugin_search_path(args.plugin_paths, {}));
@@ -449,6 +502,7 @@ int main(int argc, char** argv) {
         {"sweep", kSweepHelp, {"seeds", "grid", "set", "jobs", "backend", "out", "plugin-path"}, cmd_sweep},
         {"eval", kEvalHelp, {"model", "episodes", "seed", "plugin-path"}, cmd_eval},
         {"table", kTableHelp, {"episodes", "plugin-path"}, cmd_table},
+        {"report", kReportHelp, {"tau", "reps", "seed", "score", "out", "plugin-path"}, cmd_report},
         {"export", kExportHelp, {"model", "out", "plugin-path"}, cmd_export},
         {"import", kImportHelp, {"model", "overwrite", "plugin-path"}, cmd_import},
     };
@@ -461,7 +515,7 @@ int main(int argc, char** argv) {
       }
       return c.run(args);
     }
-    throw UsageError("unknown command '" + command + "'" + did_you_mean(command, {"run", "validate", "plugins", "sweep", "eval", "table", "export", "import"}) +
+    throw UsageError("unknown command '" + command + "'" + did_you_mean(command, {"run", "validate", "plugins", "sweep", "eval", "table", "report", "export", "import"}) +
                      "; see engine --help");
   } catch (const Interrupted& e) {
     std::cerr << "\n" << e.what() << "\n";

@@ -1,0 +1,339 @@
+#include "report.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <numeric>
+#include <set>
+
+#include <fmt/format.h>
+
+#include "json.hpp"
+#include "output.hpp"
+#include "rle/error.hpp"
+#include "run_eval.hpp"
+#include "stats.hpp"
+
+namespace fs = std::filesystem;
+
+namespace rle::engine {
+namespace {
+
+using stats::IntervalEstimate;
+using stats::Metric;
+using stats::ScoreMatrix;
+
+constexpr Metric kMetrics[] = {Metric::median, Metric::iqm, Metric::mean, Metric::optimality_gap};
+constexpr const char* kMetricNames[] = {"median", "iqm", "mean", "optimality_gap"};
+
+// The paper's targets tau.
+const std::map<std::string, double> kPaperTau = {{"CartPole-v1", 500}, {"Acrobot-v1", -100}, {"LunarLander-v2", 200}};
+
+// One seed of one algorithm on one environment.
+struct RunData {
+  std::vector<double> episode_returns;                  // training episodes, in order
+  std::vector<std::pair<double, double>> step_returns;  // (fraction of training at the episode's end, return)
+  std::optional<double> score;                          // standard protocol: mean greedy return
+};
+
+using Key = std::pair<std::string, std::string>;  // environment, algorithm
+
+std::string read_text(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(path.string() + ": cannot read");
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+// Rows of a headed CSV as maps, CRLF tolerated.
+std::vector<std::map<std::string, std::string>> read_csv(const fs::path& path) {
+  std::istringstream in(read_text(path));
+  std::vector<std::map<std::string, std::string>> rows;
+  std::string line;
+  std::vector<std::string> header;
+  auto split = [](std::string l) {
+    if (!l.empty() && l.back() == '\r') l.pop_back();
+    std::vector<std::string> cells;
+    std::stringstream ss(l);
+    std::string cell;
+    while (std::getline(ss, cell, ',')) cells.push_back(cell);
+    return cells;
+  };
+  if (std::getline(in, line)) header = split(line);
+  while (std::getline(in, line)) {
+    const auto cells = split(line);
+    if (cells.empty()) continue;
+    std::map<std::string, std::string> row;
+    for (std::size_t i = 0; i < header.size() && i < cells.size(); ++i) row[header[i]] = cells[i];
+    rows.push_back(std::move(row));
+  }
+  return rows;
+}
+
+double mean_of(const std::vector<double>& v) { return std::accumulate(v.begin(), v.end(), 0.0) / v.size(); }
+
+// The paper's names for the two networks.
+std::string algorithm_name(const std::string& network) {
+  if (network == "mlp") return "DQN";
+  if (network == "tqn") return "TQN";
+  return network;
+}
+
+void load_run(const fs::path& dir, const ReportOptions& options, std::map<Key, std::vector<RunData>>& data) {
+  const Json summary = parse_json(read_text(dir / "summary.json"), (dir / "summary.json").string());
+  const Key key{summary.at("env").string(), algorithm_name(summary.at("plugins").at("network").at("name").string())};
+  const double total = summary.at("total_timesteps").number();
+  RunData run;
+  for (const auto& row : read_csv(dir / "episodes.csv")) {
+    const double ret = std::stod(row.at("return"));
+    run.episode_returns.push_back(ret);
+    run.step_returns.emplace_back(std::stod(row.at("step")) / total, ret);
+  }
+  std::vector<double> eval;
+  if (options.score == "best") {
+    for (const auto& e : evaluate_run(dir, "best", 20, std::nullopt, options.plugin_paths).episodes)
+      eval.push_back(e.episode_return);
+  } else if (fs::exists(dir / "eval.csv")) {
+    for (const auto& row : read_csv(dir / "eval.csv")) eval.push_back(std::stod(row.at("return")));
+  }
+  if (!eval.empty()) run.score = mean_of(eval);
+  data[key].push_back(std::move(run));
+}
+
+// The paper's logs: ENV_NET_episodes.csv with seed,episode,score,length.
+void load_paper_logs(const fs::path& file, std::map<Key, std::vector<RunData>>& data) {
+  const std::string stem = file.filename().string();
+  const auto first = stem.find('_'), second = stem.find('_', first + 1);
+  const Key key{stem.substr(0, first), stem.substr(first + 1, second - first - 1)};
+  std::map<long long, RunData> seeds;
+  for (const auto& row : read_csv(file)) seeds[std::stoll(row.at("seed"))].episode_returns.push_back(std::stod(row.at("score")));
+  for (auto& [seed, run] : seeds) data[key].push_back(std::move(run));
+}
+
+struct Writer {
+  std::string aggregates = "protocol,env,algorithm,metric,point,lower,upper\n";
+  std::string improvement = "protocol,env,x,y,point,lower,upper\n";
+  std::string efficiency = "protocol,env,algorithm,point,fraction,iqm,lower,upper\n";
+  std::string profiles = "protocol,env,algorithm,tau,fraction,lower,upper\n";
+  std::string curves = "env,algorithm,episode,mean_score,rolling_mean\n";
+  JsonWriter json;
+};
+
+std::string ci(const IntervalEstimate& e) { return fmt::format("{:.4f} [{:.4f}, {:.4f}]", e.point, e.lower, e.upper); }
+
+void print_aggregates(const std::string& protocol, const std::string& env, const std::string& algorithm,
+                      const std::vector<IntervalEstimate>& estimates, Writer& w, const std::string& extra) {
+  std::printf("  %-16s %-6s %-34s %-34s %-34s %-34s %s\n", env.c_str(), algorithm.c_str(), ci(estimates[0]).c_str(),
+              ci(estimates[1]).c_str(), ci(estimates[2]).c_str(), ci(estimates[3]).c_str(), extra.c_str());
+  w.json.begin_object().field("env", env).field("algorithm", algorithm);
+  for (std::size_t m = 0; m < estimates.size(); ++m) {
+    w.aggregates += fmt::format("{},{},{},{},{},{},{}\n", protocol, env, algorithm, kMetricNames[m], estimates[m].point,
+                                estimates[m].lower, estimates[m].upper);
+    w.json.begin_object(kMetricNames[m])
+        .field("point", estimates[m].point)
+        .field("lower", estimates[m].lower)
+        .field("upper", estimates[m].upper)
+        .end_object();
+  }
+}
+
+void write_profile(const std::string& protocol, const std::string& env, const std::string& algorithm,
+                   const ScoreMatrix& scores, const stats::BootstrapOptions& boot, Writer& w) {
+  std::vector<double> taus;
+  for (int i = 0; i <= 20; ++i) taus.push_back(i / 20.0);
+  const auto profile = stats::performance_profile(scores, taus, boot);
+  for (std::size_t i = 0; i < taus.size(); ++i)
+    w.profiles += fmt::format("{},{},{},{},{},{},{}\n", protocol, env, algorithm, taus[i], profile[i].point,
+                              profile[i].lower, profile[i].upper);
+}
+
+std::string header() {
+  return fmt::format("  {:<16} {:<6} {:<34} {:<34} {:<34} {:<34}", "ENV", "ALGO", "median [95% CI]", "IQM", "mean",
+                     "optimality gap");
+}
+
+void paper_protocol(const std::map<Key, std::vector<RunData>>& data, const ReportOptions& options, Writer& w) {
+  std::printf("Protocol: paper (each seed's training scores resampled to the network's longest episode count, "
+              "normalised by that network's own minimum; rliable's runs = episodes, tasks = seeds)\n%s\n",
+              header().c_str());
+  const stats::BootstrapOptions boot{options.reps, 0.95, options.seed};
+  w.json.begin_array("paper");
+  std::map<std::string, std::map<std::string, ScoreMatrix>> by_env;
+  for (const auto& [key, runs] : data) {
+    const auto& [env, algorithm] = key;
+    const double tau = options.tau.at(env);
+    std::vector<std::vector<double>> seeds;
+    for (const auto& r : runs)
+      if (!r.episode_returns.empty()) seeds.push_back(r.episode_returns);
+    if (seeds.empty()) continue;
+    const auto network = stats::paper::network_scores(seeds, tau);
+    const auto estimates = stats::interval_estimates(network.scores, kMetrics, boot);
+    print_aggregates("paper", env, algorithm, estimates, w,
+                     fmt::format("min {} tau {} max_len {} seeds {}", network.min, tau, network.max_len, seeds.size()));
+    w.json.field("min", network.min).field("tau", tau).field("max_len", static_cast<std::int64_t>(network.max_len));
+    w.json.field("seeds", static_cast<std::int64_t>(seeds.size())).end_object();
+    by_env[env][algorithm] = network.scores;
+
+    const auto points = stats::paper::sample_efficiency_points(seeds, tau, 11);
+    const auto curve = stats::sample_efficiency_curve(points, boot);
+    for (std::size_t i = 0; i < curve.size(); ++i)
+      w.efficiency += fmt::format("paper,{},{},{},{},{},{},{}\n", env, algorithm, i, i / 10.0, curve[i].point,
+                                  curve[i].lower, curve[i].upper);
+    write_profile("paper", env, algorithm, network.scores, {std::min<std::size_t>(options.reps, 2000), 0.95, options.seed}, w);
+
+    // The paper's score-vs-episode curve: the mean over seeds of the resampled sequences, with a
+    // rolling average over max_len / 10 episodes.
+    std::vector<double> mean(network.max_len, 0.0);
+    for (const auto& s : seeds) {
+      const auto up = stats::paper::upsample(s, network.max_len);
+      for (std::size_t i = 0; i < up.size(); ++i) mean[i] += up[i] / seeds.size();
+    }
+    const std::size_t window = std::max<std::size_t>(1, network.max_len / 10);
+    double rolling = 0;
+    for (std::size_t i = 0; i < mean.size(); ++i) {
+      rolling += mean[i] - (i >= window ? mean[i - window] : 0.0);
+      w.curves += fmt::format("{},{},{},{},{}\n", env, algorithm, i, mean[i], rolling / std::min(i + 1, window));
+    }
+  }
+  w.json.end_array();
+  w.json.begin_array("paper_probability_of_improvement");
+  for (const auto& [env, algorithms] : by_env)
+    for (const auto& [x, sx] : algorithms)
+      for (const auto& [y, sy] : algorithms) {
+        if (x == y) continue;
+        const auto e = stats::probability_of_improvement_interval(sx, sy, boot);
+        std::printf("  %-16s P(%s > %s) = %s\n", env.c_str(), x.c_str(), y.c_str(), ci(e).c_str());
+        w.improvement += fmt::format("paper,{},{},{},{},{},{}\n", env, x, y, e.point, e.lower, e.upper);
+        w.json.begin_object().field("env", env).field("x", x).field("y", y).field("point", e.point)
+            .field("lower", e.lower).field("upper", e.upper).end_object();
+      }
+  w.json.end_array();
+}
+
+void standard_protocol(const std::map<Key, std::vector<RunData>>& data, const ReportOptions& options, Writer& w) {
+  // Per environment: the shared normalisation minimum over every algorithm's run scores.
+  std::map<std::string, double> env_min;
+  std::map<std::string, std::map<std::string, std::vector<double>>> scores;  // algorithm -> env -> run scores
+  std::map<std::string, std::map<std::string, const std::vector<RunData>*>> runs_of;
+  for (const auto& [key, runs] : data)
+    for (const auto& r : runs)
+      if (r.score) {
+        scores[key.second][key.first].push_back(*r.score);
+        env_min[key.first] = std::min(env_min.count(key.first) ? env_min[key.first] : *r.score, *r.score);
+        runs_of[key.second][key.first] = &runs;
+      }
+  if (scores.empty()) return;
+  std::printf("\nProtocol: standard (one score per run: mean greedy return of its %s model; runs = seeds, tasks = "
+              "environments; per-environment minimum shared by all algorithms)\n%s\n",
+              options.score.c_str(), header().c_str());
+  const stats::BootstrapOptions boot{options.reps, 0.95, options.seed};
+  std::set<std::string> envs;
+  for (const auto& [env, m] : env_min) envs.insert(env);
+  std::map<std::string, ScoreMatrix> matrices;
+  w.json.begin_array("standard");
+  for (const auto& [algorithm, per_env] : scores) {
+    if (per_env.size() != envs.size()) continue;  // an algorithm must have run on every environment
+    std::size_t n = SIZE_MAX;
+    for (const auto& [env, v] : per_env) n = std::min(n, v.size());
+    ScoreMatrix m(n, envs.size());
+    std::size_t task = 0;
+    std::string normalisation;
+    for (const auto& env : envs) {
+      const double tau = options.tau.at(env);
+      for (std::size_t r = 0; r < n; ++r) m.at(r, task) = stats::normalize_score(per_env.at(env)[r], env_min[env], tau);
+      normalisation += fmt::format("{}{} min {} tau {}", task ? "; " : "", env, env_min[env], tau);
+      ++task;
+    }
+    const auto estimates = stats::interval_estimates(m, kMetrics, boot);
+    print_aggregates("standard", "all", algorithm, estimates, w, fmt::format("runs {}; {}", n, normalisation));
+    w.json.field("runs", static_cast<std::int64_t>(n)).field("normalisation", normalisation).end_object();
+    matrices[algorithm] = m;
+    write_profile("standard", "all", algorithm, m, {std::min<std::size_t>(options.reps, 2000), 0.95, options.seed}, w);
+
+    // Sample efficiency: at 10%, 20%, ..., 100% of training, each run's mean training return over
+    // the episodes that ended in the preceding tenth, normalised as above.
+    std::vector<ScoreMatrix> points;
+    for (int p = 1; p <= 10; ++p) {
+      ScoreMatrix point(n, envs.size());
+      std::size_t t = 0;
+      for (const auto& env : envs) {
+        const auto& runs = *runs_of[algorithm][env];
+        for (std::size_t r = 0; r < n; ++r) {
+          std::vector<double> window;
+          for (const auto& [fraction, ret] : runs[r].step_returns)
+            if (fraction > (p - 1) / 10.0 && fraction <= p / 10.0 + 1e-12) window.push_back(ret);
+          const double v = window.empty() ? env_min[env] : mean_of(window);
+          point.at(r, t) = stats::normalize_score(v, env_min[env], options.tau.at(env));
+        }
+        ++t;
+      }
+      points.push_back(std::move(point));
+    }
+    const auto curve = stats::sample_efficiency_curve(points, boot);
+    for (std::size_t i = 0; i < curve.size(); ++i)
+      w.efficiency += fmt::format("standard,all,{},{},{},{},{},{}\n", algorithm, i, (i + 1) / 10.0, curve[i].point,
+                                  curve[i].lower, curve[i].upper);
+  }
+  w.json.end_array();
+  w.json.begin_array("standard_probability_of_improvement");
+  for (const auto& [x, sx] : matrices)
+    for (const auto& [y, sy] : matrices) {
+      if (x == y) continue;
+      const auto e = stats::probability_of_improvement_interval(sx, sy, boot);
+      std::printf("  all              P(%s > %s) = %s\n", x.c_str(), y.c_str(), ci(e).c_str());
+      w.improvement += fmt::format("standard,all,{},{},{},{},{}\n", x, y, e.point, e.lower, e.upper);
+      w.json.begin_object().field("x", x).field("y", y).field("point", e.point).field("lower", e.lower)
+          .field("upper", e.upper).end_object();
+    }
+  w.json.end_array();
+}
+
+}  // namespace
+
+void report(const ReportOptions& given) {
+  ReportOptions options = given;
+  if (options.inputs.empty()) throw Error("engine report: expected at least one run, sweep or paper-log directory");
+  std::map<Key, std::vector<RunData>> data;
+  for (const auto& input : options.inputs) {
+    if (!fs::exists(input)) throw Error(input.string() + ": no such file or directory");
+    std::vector<fs::path> runs, logs;
+    auto consider = [&](const fs::path& p) {
+      if (p.filename() == "summary.json") runs.push_back(p.parent_path());
+      const auto name = p.filename().string();
+      if (name.size() > 13 && name.substr(name.size() - 13) == "_episodes.csv" && std::count(name.begin(), name.end(), '_') == 2)
+        logs.push_back(p);
+    };
+    if (fs::is_directory(input)) {
+      for (const auto& e : fs::recursive_directory_iterator(input)) consider(e.path());
+    } else {
+      consider(input);
+    }
+    std::sort(runs.begin(), runs.end());
+    std::sort(logs.begin(), logs.end());
+    for (const auto& r : runs) load_run(r, options, data);
+    for (const auto& l : logs) load_paper_logs(l, data);
+  }
+  if (data.empty()) throw Error("engine report: no runs (summary.json) or paper logs (ENV_NET_episodes.csv) found");
+  for (const auto& [key, runs] : data)
+    if (!options.tau.count(key.first)) {
+      if (!kPaperTau.count(key.first))
+        throw Error("engine report: no target score for " + key.first + "; give one with --tau " + key.first + "=T");
+      options.tau[key.first] = kPaperTau.at(key.first);
+    }
+
+  Writer w;
+  w.json.begin_object().field("reps", static_cast<std::int64_t>(options.reps)).field("seed", static_cast<std::int64_t>(options.seed));
+  paper_protocol(data, options, w);
+  standard_protocol(data, options, w);
+  w.json.end_object();
+  fs::create_directories(options.out);
+  write_file_atomic(options.out / "report.json", w.json.str());
+  write_file_atomic(options.out / "aggregates.csv", w.aggregates);
+  write_file_atomic(options.out / "probability_of_improvement.csv", w.improvement);
+  write_file_atomic(options.out / "sample_efficiency.csv", w.efficiency);
+  write_file_atomic(options.out / "performance_profiles.csv", w.profiles);
+  write_file_atomic(options.out / "training_curves.csv", w.curves);
+  std::printf("\nwrote %s/{report.json,aggregates.csv,probability_of_improvement.csv,sample_efficiency.csv,"
+              "performance_profiles.csv,training_curves.csv}\n", options.out.string().c_str());
+}
+
+}  // namespace rle::engine

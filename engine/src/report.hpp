@@ -1,0 +1,31 @@
+// engine report: rliable statistics of runs, sweeps and the paper's own logs, under two protocols.
+//   paper:    as the paper's plotting code applied rliable: per environment and network, each seed's
+//             training-episode scores resampled to the network's longest episode count, normalised
+//             with that network's own minimum, episodes as rliable's runs and seeds as its tasks.
+//   standard: one score per run (the mean greedy return of its final or best model), runs = seeds,
+//             environments = tasks, one normalisation minimum per environment shared by all
+//             algorithms.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace rle::engine {
+
+struct ReportOptions {
+  std::vector<std::filesystem::path> inputs;  // run or sweep directories, or directories of paper logs
+  std::map<std::string, double> tau;          // per environment; defaults: the paper's targets
+  std::size_t reps = 50'000;
+  std::uint64_t seed = 0;
+  std::filesystem::path out = "report";
+  std::string score = "final";  // standard protocol: the eval of model_final (eval.csv) or model_best
+  std::vector<std::filesystem::path> plugin_paths;
+};
+
+// Prints the tables, writes OUT/report.json and one CSV per figure.
+void report(const ReportOptions& options);
+
+}  // namespace rle::engine
