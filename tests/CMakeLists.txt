@@ -62,3 +62,5 @@ rle_test(integration_sweep LABEL integration TIMEOUT 900 SOURCES integration/tes
 add_test(NAME integration_slurm_sweep COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/integration/slurm_sweep.sh"
   "$<TARGET_FILE:engine>" "${PROJECT_SOURCE_DIR}/configs")
 set_tests_properties(integration_slurm_sweep PROPERTIES LABELS integration TIMEOUT 300)
+rle_test(integration_report LABEL integration TIMEOUT 600 SOURCES integration/test_report.cpp)
+target_compile_definitions(integration_report PRIVATE RLE_TEST_PAPER_DIR="${RLE_SHARED_DIR}/paper")

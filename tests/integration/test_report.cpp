@@ -1,0 +1,85 @@
+// engine report on the paper's own CartPole logs and on a small sweep of ours.
+#include <doctest/doctest.h>
+
+#include <filesystem>
+
+#include "../support/csv.hpp"
+#include "../support/process.hpp"
+
+namespace fs = std::filesystem;
+using rle::test::Csv;
+using rle::test::read_file;
+using rle::test::Result;
+using rle::test::run_engine;
+using rle::test::TempDir;
+
+namespace {
+
+double point(const Csv& csv, const std::string& protocol, const std::string& algorithm, const std::string& metric,
+             const char* column = "point") {
+  for (std::size_t i = 0; i < csv.size(); ++i)
+    if (csv.at(i, "protocol") == protocol && csv.at(i, "algorithm") == algorithm && csv.at(i, "metric") == metric)
+      return csv.number(i, column);
+  FAIL("no " << protocol << " " << algorithm << " " << metric);
+  return 0;
+}
+
+}  // namespace
+
+TEST_CASE("the paper protocol on the paper's CartPole logs reproduces its statistics figure to 1e-9") {
+  TempDir out;
+  const Result r = run_engine({"report", std::string(RLE_TEST_PAPER_DIR), "--reps", "300", "--out", out.path().string()});
+  CAPTURE(r.err);
+  REQUIRE(r.code == 0);
+  CHECK(r.out.find("min 8 tau 500 max_len 3386 seeds 20") != std::string::npos);
+  CHECK(r.out.find("min 8 tau 500 max_len 4959 seeds 20") != std::string::npos);
+  const Csv aggregates((out / "aggregates.csv").string());
+  CHECK(std::abs(point(aggregates, "paper", "DQN", "median") - 0.0211260481) < 1e-9);
+  CHECK(std::abs(point(aggregates, "paper", "DQN", "iqm") - 0.0127821556) < 1e-9);
+  CHECK(std::abs(point(aggregates, "paper", "TQN", "median") - 0.0053963687) < 1e-9);
+  CHECK(std::abs(point(aggregates, "paper", "TQN", "iqm") - 0.0039414288) < 1e-9);
+  for (const char* algorithm : {"DQN", "TQN"})
+    for (const char* metric : {"median", "iqm", "mean", "optimality_gap"}) {
+      CHECK(point(aggregates, "paper", algorithm, metric, "lower") <= point(aggregates, "paper", algorithm, metric));
+      CHECK(point(aggregates, "paper", algorithm, metric) <= point(aggregates, "paper", algorithm, metric, "upper"));
+    }
+  const Csv poi((out / "probability_of_improvement.csv").string());
+  REQUIRE(poi.size() == 2);
+  CHECK(std::abs(poi.number(0, "point") - 0.7179507996284239) < 1e-12);
+  CHECK(Csv((out / "sample_efficiency.csv").string()).size() == 22);  // 11 points x 2 networks
+  CHECK(Csv((out / "training_curves.csv").string()).size() == 3386 + 4959);
+
+  // The same bootstrap seed gives the same CIs; another seed other CIs, the same points.
+  TempDir again, other;
+  REQUIRE(run_engine({"report", std::string(RLE_TEST_PAPER_DIR), "--reps", "300", "--out", again.path().string()}).code == 0);
+  REQUIRE(run_engine({"report", std::string(RLE_TEST_PAPER_DIR), "--reps", "300", "--seed", "5", "--out", other.path().string()}).code == 0);
+  CHECK(read_file(again / "aggregates.csv") == read_file(out / "aggregates.csv"));
+  const Csv shifted((other / "aggregates.csv").string());
+  CHECK(point(shifted, "paper", "DQN", "iqm") == point(aggregates, "paper", "DQN", "iqm"));
+  CHECK(point(shifted, "paper", "DQN", "iqm", "lower") != point(aggregates, "paper", "DQN", "iqm", "lower"));
+}
+
+TEST_CASE("the standard protocol on a sweep: one score per run, both protocols reported") {
+  TempDir out;
+  REQUIRE(run_engine({"sweep", std::string(RLE_TEST_CONFIG_DIR) + "/dqn_cartpole.toml", std::string(RLE_TEST_CONFIG_DIR) + "/dqn_acrobot.toml",
+                      "--seeds", "3", "--jobs", "2", "--out", (out / "sweep").string(), "--set", "experiment.total_timesteps=1500",
+                      "--set", "experiment.eval_episodes=2"}).code == 0);
+  const Result r = run_engine({"report", (out / "sweep").string(), "--reps", "500", "--out", (out / "report").string()});
+  CAPTURE(r.err);
+  REQUIRE(r.code == 0);
+  CHECK(r.out.find("Protocol: paper") != std::string::npos);
+  CHECK(r.out.find("Protocol: standard") != std::string::npos);
+  const Csv aggregates((out / "report" / "aggregates.csv").string());
+  const double iqm = point(aggregates, "standard", "DQN", "iqm");
+  CHECK(iqm >= 0);
+  CHECK(iqm <= 1.0 + 1e-12);  // normalised with the shared per-environment minimum
+  CHECK(r.out.find("runs 3; Acrobot-v1 min") != std::string::npos);
+  CHECK(fs::file_size(out / "report" / "report.json") > 100);
+
+  const Result bad = run_engine({"report", (out / "nowhere").string()});
+  CHECK(bad.code == 2);
+  CHECK(bad.err.find("no such file or directory") != std::string::npos);
+  const Result tau = run_engine({"report", (out / "sweep").string(), "--tau", "CartPole-v1=x"});
+  CHECK(tau.code == 2);
+  CHECK(tau.err.find("--tau CartPole-v1=x: T must be a number") != std::string::npos);
+}
