@@ -64,3 +64,7 @@ add_test(NAME integration_slurm_sweep COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/integ
 set_tests_properties(integration_slurm_sweep PROPERTIES LABELS integration TIMEOUT 300)
 rle_test(integration_report LABEL integration TIMEOUT 600 SOURCES integration/test_report.cpp)
 target_compile_definitions(integration_report PRIVATE RLE_TEST_PAPER_DIR="${RLE_SHARED_DIR}/paper")
+# tools/plot on a tiny sweep and on the paper's logs (installs python3-matplotlib as root if missing).
+add_test(NAME integration_plot_figures COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/integration/plot_figures.sh"
+  "$<TARGET_FILE:engine>" "${PROJECT_SOURCE_DIR}/configs" "${RLE_SHARED_DIR}" "${PROJECT_SOURCE_DIR}/tools/plot")
+set_tests_properties(integration_plot_figures PROPERTIES LABELS integration TIMEOUT 600)

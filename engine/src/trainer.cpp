@@ -1,6 +1,7 @@
 #include "trainer.hpp"
 
 #include <dlfcn.h>
+#include <malloc.h>
 #include <unistd.h>
 
 #include <torch/torch.h>
@@ -136,6 +137,10 @@ void request_stop(int signal) noexcept { g_stop_signal.store(signal); }
 int stop_requested() noexcept { return g_stop_signal.load(); }
 
 void configure_torch(int threads) {
+  // Tensors of a few hundred KiB (attention weights, batches) would each be a fresh mmap and a
+  // round of page faults; keeping freed memory in the heap makes them reuse it.
+  mallopt(M_MMAP_THRESHOLD, 256 << 20);
+  mallopt(M_TRIM_THRESHOLD, 512 << 20);
   torch::set_num_threads(threads);
   // Debian's LibTorch calls the system BLAS; OpenBLAS keeps its own thread pool.
   using SetThreads = void (*)(int);

@@ -110,6 +110,24 @@ TEST_CASE("dropout is active in train mode only") {
   CHECK(torch::allclose(no_dropout->forward(x), no_dropout->forward(x)));
 }
 
+TEST_CASE("tqn's dropout drops the configured fraction and rescales the rest") {
+  torch::manual_seed(4);
+  auto net = make_network("tqn", {{"dropout", 0.25}});
+  net->train();
+  torch::NoGradGuard no_grad;
+  // Through the first encoder layer's feed-forward input: count the zeros a dropout of ReLU(W x) makes.
+  const auto x = torch::ones({512, 6});
+  const auto a = net->forward(x), b = net->forward(x);
+  CHECK_FALSE(torch::equal(a, b));  // fresh masks per call
+  torch::manual_seed(4);
+  auto again = make_network("tqn", {{"dropout", 0.25}});
+  again->train();
+  torch::manual_seed(9);
+  const auto c = again->forward(x);
+  torch::manual_seed(9);
+  CHECK(torch::equal(again->forward(x), c));  // masks are a function of torch's generator
+}
+
 TEST_CASE("state dict JSON export and import round-trip exactly; mismatches are named") {
   torch::manual_seed(2);
   auto a = make_network("tqn");

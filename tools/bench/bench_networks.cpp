@@ -6,6 +6,7 @@
 #include <cstdio>
 
 #include "registry.hpp"
+#include "trainer.hpp"
 #include "rle/network.hpp"
 
 using namespace rle;
@@ -24,7 +25,7 @@ double milliseconds_per_call(int calls, F f) {
 }  // namespace
 
 int main() {
-  torch::set_num_threads(1);
+  configure_torch(1);
   Registry registry(plugin_search_path({}, {}));
   for (const auto& component : registry.components()) {
     if (component.kind != Kind::network) continue;

@@ -2,16 +2,151 @@
 // DQN. The minibatch [B, obs] is ONE sequence of length B, so attention runs across the B
 // observations of the batch (at acting time B = 1):
 //   memory = encoder(x);  y = decoder(x, memory);  Q = fc3(relu(fc2(relu(fc1(y)))))
-// d_model is the observation size (no embedding, no positional encoding), as in the paper.
-// Module names follow PyTorch's (encoder.layers.0.self_attn.in_proj_weight, ..., fc1.weight),
-// so a PyTorch state_dict loads by name.
+// d_model is the observation size (no embedding, no positional encoding), as in the paper. The
+// layers are PyTorch's nn.TransformerEncoderLayer / DecoderLayer (post-norm, ReLU, layer-norm eps
+// 1e-5) written out here, with PyTorch's parameter names (encoder.layers.0.self_attn.in_proj_weight,
+// ..., fc1.weight), so a PyTorch state_dict loads by name. Written out rather than LibTorch's own
+// modules for one reason: dropout. LibTorch 1.13 draws dropout masks element by element from its
+// generator (about 12 of the 18 ms of a training step here); this draws one seed per mask from
+// the same generator and expands it with a counter-based hash, so runs stay reproducible and
+// resumable through the engine's checkpoint of that generator.
+#include <torch/nn/functional/linear.h>
+#include <torch/nn/modules/container/modulelist.h>
 #include <torch/nn/modules/linear.h>
-#include <torch/nn/modules/transformercoder.h>
-#include <torch/nn/modules/transformerlayer.h>
+#include <torch/nn/modules/normalization.h>
+#include <torch/nn/init.h>
+
+#include <cmath>
 
 #include "rle/network.hpp"
 
 namespace {
+
+namespace F = torch::nn::functional;
+
+// Inverted dropout; each splitmix64(seed + k) output decides two elements, 32 bits each.
+torch::Tensor fast_dropout(const torch::Tensor& x, double p, bool training) {
+  if (!training || p == 0) return x;
+  if (p >= 1) return torch::zeros_like(x);
+  const auto seed = static_cast<std::uint64_t>(torch::randint(std::numeric_limits<std::int64_t>::max(), {1},
+                                                              torch::kInt64).item<std::int64_t>());
+  auto mask = torch::empty(x.sizes(), x.options().requires_grad(false));
+  float* m = mask.data_ptr<float>();
+  const auto keep = static_cast<std::uint32_t>(std::min((1.0 - p) * 4294967296.0, 4294967295.0));
+  const float scale = static_cast<float>(1.0 / (1.0 - p));
+  const std::int64_t n = mask.numel();
+  for (std::int64_t i = 0; i < n; i += 2) {
+    std::uint64_t z = seed + 0x9e3779b97f4a7c15ULL * static_cast<std::uint64_t>(i / 2 + 1);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+    z ^= z >> 31;
+    m[i] = static_cast<std::uint32_t>(z) < keep ? scale : 0.0f;
+    if (i + 1 < n) m[i + 1] = static_cast<std::uint32_t>(z >> 32) < keep ? scale : 0.0f;
+  }
+  return x * mask;
+}
+
+// nn.MultiheadAttention for one sequence [S, E], packed in_proj as in PyTorch.
+class AttentionImpl : public torch::nn::Module {
+ public:
+  AttentionImpl(std::int64_t embed, std::int64_t heads, double dropout_p) : embed_(embed), heads_(heads), p_(dropout_p) {
+    in_proj_weight = register_parameter("in_proj_weight", torch::empty({3 * embed, embed}));
+    in_proj_bias = register_parameter("in_proj_bias", torch::zeros({3 * embed}));
+    out_proj = register_module("out_proj", torch::nn::Linear(embed, embed));
+    torch::nn::init::xavier_uniform_(in_proj_weight);
+    torch::nn::init::zeros_(out_proj->bias);
+  }
+
+  torch::Tensor forward(const torch::Tensor& query, const torch::Tensor& memory, bool self) {
+    const auto S = query.size(0), L = memory.size(0), D = embed_ / heads_;
+    torch::Tensor q, k, v;
+    if (self) {
+      auto qkv = F::linear(query, in_proj_weight, in_proj_bias).chunk(3, -1);
+      q = qkv[0], k = qkv[1], v = qkv[2];
+    } else {
+      auto w = in_proj_weight.split(embed_), b = in_proj_bias.split(embed_);
+      q = F::linear(query, w[0], b[0]);
+      auto kv = F::linear(memory, torch::cat({w[1], w[2]}), torch::cat({b[1], b[2]})).chunk(2, -1);
+      k = kv[0], v = kv[1];
+    }
+    q = q.reshape({S, heads_, D}).transpose(0, 1) / std::sqrt(static_cast<double>(D));
+    k = k.reshape({L, heads_, D}).transpose(0, 1);
+    v = v.reshape({L, heads_, D}).transpose(0, 1);
+    auto weights = fast_dropout(torch::softmax(torch::bmm(q, k.transpose(1, 2)), -1), p_, is_training());
+    return out_proj->forward(torch::bmm(weights, v).transpose(0, 1).reshape({S, embed_}));
+  }
+
+  torch::Tensor in_proj_weight, in_proj_bias;
+  torch::nn::Linear out_proj{nullptr};
+
+ private:
+  std::int64_t embed_, heads_;
+  double p_;
+};
+TORCH_MODULE(Attention);
+
+struct LayerOptions {
+  std::int64_t d_model, heads, feedforward;
+  double dropout;
+};
+
+// nn.TransformerEncoderLayer (post-norm) and nn.TransformerDecoderLayer, PyTorch's names.
+class LayerImpl : public torch::nn::Module {
+ public:
+  LayerImpl(const LayerOptions& o, bool decoder) : p_(o.dropout) {
+    self_attn = register_module("self_attn", Attention(o.d_model, o.heads, o.dropout));
+    if (decoder) multihead_attn = register_module("multihead_attn", Attention(o.d_model, o.heads, o.dropout));
+    linear1 = register_module("linear1", torch::nn::Linear(o.d_model, o.feedforward));
+    linear2 = register_module("linear2", torch::nn::Linear(o.feedforward, o.d_model));
+    const auto norm = torch::nn::LayerNormOptions({o.d_model}).eps(1e-5);
+    norm1 = register_module("norm1", torch::nn::LayerNorm(norm));
+    norm2 = register_module("norm2", torch::nn::LayerNorm(norm));
+    if (decoder) norm3 = register_module("norm3", torch::nn::LayerNorm(norm));
+  }
+
+  torch::Tensor forward(torch::Tensor x, const torch::Tensor& memory) {
+    const bool training = is_training();
+    x = norm1->forward(x + fast_dropout(self_attn->forward(x, x, true), p_, training));
+    auto last = norm2;
+    if (multihead_attn) {
+      x = norm2->forward(x + fast_dropout(multihead_attn->forward(x, memory, false), p_, training));
+      last = norm3;
+    }
+    auto ff = linear2->forward(fast_dropout(torch::relu(linear1->forward(x)), p_, training));
+    return last->forward(x + fast_dropout(ff, p_, training));
+  }
+
+  Attention self_attn{nullptr}, multihead_attn{nullptr};
+  torch::nn::Linear linear1{nullptr}, linear2{nullptr};
+  torch::nn::LayerNorm norm1{nullptr}, norm2{nullptr}, norm3{nullptr};
+
+ private:
+  double p_;
+};
+TORCH_MODULE(Layer);
+
+// nn.TransformerEncoder / nn.TransformerDecoder: `layers` deep copies of one layer (PyTorch's
+// _get_clones), no final norm.
+class StackImpl : public torch::nn::Module {
+ public:
+  StackImpl(const LayerOptions& o, bool decoder, std::int64_t count) {
+    layers = register_module("layers", torch::nn::ModuleList());
+    Layer first(o, decoder);
+    for (std::int64_t i = 0; i < count; ++i) {
+      Layer layer(o, decoder);
+      torch::NoGradGuard no_grad;
+      auto src = first->parameters(), dst = layer->parameters();
+      for (std::size_t j = 0; j < src.size(); ++j) dst[j].copy_(src[j]);
+      layers->push_back(layer);
+    }
+  }
+  torch::Tensor forward(torch::Tensor x, const torch::Tensor& memory) {
+    for (const auto& layer : *layers) x = layer->as<LayerImpl>()->forward(x, memory.defined() ? memory : x);
+    return x;
+  }
+  torch::nn::ModuleList layers{nullptr};
+};
+TORCH_MODULE(Stack);
 
 class Tqn final : public rle::QNetwork {
  public:
@@ -32,20 +167,9 @@ class Tqn final : public rle::QNetwork {
     if (d_model % heads != 0)
       throw rle::ConfigError("network.heads", "network.heads = " + std::to_string(heads) +
                                                   " must divide the observation size " + std::to_string(d_model));
-    const auto ff = config.get_int("dim_feedforward");
-    const auto dropout = config.get_double("dropout");
-    encoder_ = register_module(
-        "encoder", torch::nn::TransformerEncoder(torch::nn::TransformerEncoderOptions(
-                                                     torch::nn::TransformerEncoderLayerOptions(d_model, heads)
-                                                         .dim_feedforward(ff)
-                                                         .dropout(dropout),
-                                                     config.get_int("encoder_layers"))));
-    decoder_ = register_module(
-        "decoder", torch::nn::TransformerDecoder(torch::nn::TransformerDecoderOptions(
-                                                     torch::nn::TransformerDecoderLayerOptions(d_model, heads)
-                                                         .dim_feedforward(ff)
-                                                         .dropout(dropout),
-                                                     config.get_int("decoder_layers"))));
+    const LayerOptions layer{d_model, heads, config.get_int("dim_feedforward"), config.get_double("dropout")};
+    encoder_ = register_module("encoder", Stack(layer, false, config.get_int("encoder_layers")));
+    decoder_ = register_module("decoder", Stack(layer, true, config.get_int("decoder_layers")));
     std::int64_t in = d_model;
     for (std::int64_t width : config.get_ints("hidden_sizes")) {
       head_.push_back(register_module("fc" + std::to_string(head_.size() + 1), torch::nn::Linear(in, width)));
@@ -54,23 +178,21 @@ class Tqn final : public rle::QNetwork {
     head_.push_back(register_module("fc" + std::to_string(head_.size() + 1), torch::nn::Linear(in, context.n_actions)));
   }
 
+  // [B, obs] is one sequence of B tokens.
   torch::Tensor forward(torch::Tensor x) override {
-    // LibTorch's transformers are sequence-first: [B, obs] -> [S = B, N = 1, E = obs].
-    auto sequence = x.unsqueeze(1);
-    auto memory = encoder_->forward(sequence);
-    auto y = decoder_->forward(sequence, memory).squeeze(1);
+    auto memory = encoder_->forward(x, {});
+    auto y = decoder_->forward(x, memory);
     for (std::size_t i = 0; i + 1 < head_.size(); ++i) y = torch::relu(head_[i]->forward(y));
     return head_.back()->forward(y);
   }
 
  private:
-  torch::nn::TransformerEncoder encoder_{nullptr};
-  torch::nn::TransformerDecoder decoder_{nullptr};
+  Stack encoder_{nullptr}, decoder_{nullptr};
   std::vector<torch::nn::Linear> head_;
 };
 
 }  // namespace
 
-RLE_PLUGIN("tqn", "1.0.0",
-           rle::network<Tqn>("tqn", "1.0.0",
+RLE_PLUGIN("tqn", "1.1.0",
+           rle::network<Tqn>("tqn", "1.1.0",
                              "the paper's Transformer Q-Network: encoder-decoder over the minibatch, then a ReLU head"))

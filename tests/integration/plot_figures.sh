@@ -1,0 +1,57 @@
+#!/usr/bin/env bash
+# usage: plot_figures.sh ENGINE CONFIG_DIR SHARED_DIR PLOT_SCRIPT
+# tools/plot end to end: a tiny DQN + TQN CartPole sweep (2 seeds), engine table (greedy traces),
+# engine report, then every figure in png and pdf, with the paper's data overlaid; then the
+# paper-protocol figures of the paper's own logs, and tools/plot's bad-argument exit code.
+# Installs python3-matplotlib (as root, as CI runs) if it is missing.
+set -euo pipefail
+engine=$1 configs=$2 shared=$3 plot=$4
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+
+fail() { echo "plot_figures: FAIL: $*" >&2; exit 1; }
+# expect DIR NAME...: DIR/NAME.png and DIR/NAME.pdf exist and are non-empty
+expect() {
+  local dir=$1 name fmt; shift
+  for name in "$@"; do
+    for fmt in png pdf; do
+      [ -s "$dir/$name.$fmt" ] || fail "$dir/$name.$fmt missing or empty"
+    done
+  done
+}
+
+if ! /usr/bin/python3 -c 'import matplotlib' 2>/dev/null; then
+  echo "plot_figures: installing python3-matplotlib" >&2
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get install -y -q python3-matplotlib >&2 || { apt-get update -q >&2 && apt-get install -y -q python3-matplotlib >&2; }
+fi
+
+"$engine" sweep "$configs/dqn_cartpole.toml" "$configs/tqn_cartpole.toml" --seeds 2 \
+  --set experiment.total_timesteps=2000 --set agent.learning_starts=100 --set agent.train_freq=4 \
+  --jobs 2 --out "$work/sweep" >"$work/sweep.log" 2>&1 || { cat "$work/sweep.log" >&2; fail "engine sweep"; }
+"$engine" table "$work/sweep" --episodes 3 >"$work/table.log" 2>&1 || { cat "$work/table.log" >&2; fail "engine table"; }
+"$engine" report "$work/sweep" --reps 200 --out "$work/report" >"$work/report.log" 2>&1 \
+  || { cat "$work/report.log" >&2; fail "engine report"; }
+
+"$plot" --report "$work/report" --runs "$work/sweep" --paper-data "$shared/paper" >"$work/plot.log" 2>&1 \
+  || { cat "$work/plot.log" >&2; fail "tools/plot on the sweep"; }
+if grep -q "^plot: skipped" "$work/plot.log"; then cat "$work/plot.log" >&2; fail "a figure was skipped"; fi
+expect "$work/report/figures" score_vs_episode_CartPole-v1 aggregates_paper aggregates_standard \
+  sample_efficiency_paper_CartPole-v1 sample_efficiency_standard_all \
+  performance_profile_paper_CartPole-v1 performance_profile_standard_all \
+  q_vs_reward_CartPole-v1 q_over_episode_CartPole-v1 training_q_loss_CartPole-v1
+echo "plot_figures: sweep: $(tail -n 1 "$work/plot.log")"
+
+"$engine" report "$shared/paper" --reps 200 --out "$work/paper" >"$work/paper.log" 2>&1 \
+  || { cat "$work/paper.log" >&2; fail "engine report on the paper logs"; }
+"$plot" --report "$work/paper" --paper-data "$shared/paper" --out "$work/paper_figures" \
+  >"$work/plot_paper.log" 2>&1 || { cat "$work/plot_paper.log" >&2; fail "tools/plot on the paper logs"; }
+expect "$work/paper_figures" score_vs_episode_CartPole-v1 aggregates_paper \
+  sample_efficiency_paper_CartPole-v1 performance_profile_paper_CartPole-v1
+grep -q "^plot: skipped q_vs_reward" "$work/plot_paper.log" || fail "no note for the figures that need --runs"
+echo "plot_figures: paper: $(tail -n 1 "$work/plot_paper.log")"
+
+rc=0; "$plot" --report "$work/nowhere" 2>"$work/bad.err" || rc=$?
+[ $rc -eq 2 ] || fail "a missing report directory exited $rc, not 2"
+[ "$(wc -l <"$work/bad.err")" -eq 1 ] || fail "a missing report directory printed more than one line"
+echo ok
