@@ -41,6 +41,11 @@ if(RLE_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+# libFuzzer targets (clang): tools/fuzz configures its own build tree with this on.
+option(RLE_FUZZ "build the libFuzzer targets in tests/fuzz (needs clang)" OFF)
+if(RLE_FUZZ)
+  add_subdirectory(tests/fuzz)
+endif()
 
 add_executable(bench_envs EXCLUDE_FROM_ALL tools/bench/bench_envs.cpp)
 target_link_libraries(bench_envs PRIVATE rle_engine)

@@ -1,0 +1,21 @@
+# libFuzzer targets (clang only), added by -DRLE_FUZZ=ON; tools/fuzz builds and runs them, with the
+# whole project compiled with -fsanitize=address,undefined,fuzzer-no-link in its own build tree.
+if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  message(FATAL_ERROR "RLE_FUZZ=ON needs clang for libFuzzer, e.g. -DCMAKE_CXX_COMPILER=clang++-14 (see tools/fuzz)")
+endif()
+
+# Debian's toml++ is a shared library built without instrumentation. Compile the same version
+# header-only into the engine instead, so that the fuzzer gets the parser's coverage and the
+# sanitizers see its memory accesses.
+set_property(TARGET tomlplusplus::tomlplusplus PROPERTY INTERFACE_COMPILE_OPTIONS -DTOML_HEADER_ONLY=1)
+
+foreach(target fuzz_config fuzz_env)
+  add_executable(${target} ${target}.cpp)
+  target_link_libraries(${target} PRIVATE rle_engine)
+  target_compile_options(${target} PRIVATE -fsanitize=fuzzer)
+  target_link_options(${target} PRIVATE -fsanitize=fuzzer)
+  target_compile_definitions(${target} PRIVATE
+    RLE_FUZZ_PLUGIN_DIR="${RLE_PLUGIN_OUTPUT_DIR}"
+    RLE_FUZZ_CONFIG_DIR="${PROJECT_SOURCE_DIR}/configs")
+  add_dependencies(${target} rle_cartpole rle_acrobot rle_lunar_lander rle_mlp rle_tqn rle_uniform rle_epsilon_greedy)
+endforeach()
