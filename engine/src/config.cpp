@@ -175,6 +175,7 @@ Keys agent_keys() {
       Key("double_q", true, "double DQN target (online argmax, target value); false: max over the target network"),
       Key("bootstrap_on_truncation", true, "bootstrap from the last state of a time-limited episode; false treats it as terminal (the paper's code)"),
       Key("skip_nonfinite_updates", false, "skip a gradient step whose loss or Q-value is not finite instead of stopping the run"),
+      Key("fast_act", true, "act through the network's batch-1 fast path when it has one (same argmax, Q to float precision)"),
       Key("eval_mode", true, "networks in eval mode (dropout off) when acting and computing TD targets; false: train mode throughout (the paper's code)"),
   };
 }
@@ -268,7 +269,7 @@ Plan resolve(const RawConfig& config, const Registry& registry) {
         throw error_at(e.origin, "unknown key " + std::string(role.table) + "." + k + " for " +
                                      std::string(kind_name(role.kind)) + " plugin '" + plugin_name + "'" +
                                      did_you_mean(k, known));
-      (std::find_if(engine_keys.begin(), engine_keys.end(), [&](const Key& key) { return key.name() == k; }) !=
+      (std::find_if(engine_keys.begin(), engine_keys.end(), [&name = k](const Key& key) { return key.name() == name; }) !=
                engine_keys.end()
            ? for_engine
            : for_plugin)[k] = e;

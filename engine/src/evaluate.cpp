@@ -28,7 +28,8 @@ void check_observation(std::span<const float> obs, std::int64_t expected, const 
 }  // namespace
 
 std::vector<EvalEpisode> evaluate_greedy(QNetwork& network, Environment& env, const std::string& env_name,
-                                         std::int64_t episodes, std::uint64_t seed, std::int64_t max_episode_steps) {
+                                         std::int64_t episodes, std::uint64_t seed, std::int64_t max_episode_steps,
+                                         bool fast_act) {
   const auto obs_size = env.spec().observation.size();
   std::vector<EvalEpisode> results;
   std::vector<float> obs;
@@ -39,14 +40,19 @@ std::vector<EvalEpisode> evaluate_greedy(QNetwork& network, Environment& env, co
     check_observation(first, obs_size, env_name, 0);
     obs.assign(first.begin(), first.end());
     EvalEpisode& episode = results.emplace_back();
+    std::vector<float> fast(static_cast<std::size_t>(env.spec().action.n));
     while (true) {
       torch::Tensor q;
+      const float* values = fast.data();
+      std::int64_t n = static_cast<std::int64_t>(fast.size());
       {
         FlushDenormals ftz;
-        q = network.forward(torch::from_blob(obs.data(), {1, obs_size}, torch::kFloat32)).contiguous();
+        if (!fast_act || !network.act(obs, fast)) {
+          q = network.forward(torch::from_blob(obs.data(), {1, obs_size}, torch::kFloat32)).contiguous();
+          values = q.data_ptr<float>(), n = q.numel();
+        }
       }
-      const float* values = q.data_ptr<float>();
-      const auto action = std::max_element(values, values + q.numel()) - values;
+      const auto action = std::max_element(values, values + n) - values;
       episode.max_q.push_back(values[action]);
       const Step s = env.step(action);
       check_observation(s.observation, obs_size, env_name, episode.length + 1);

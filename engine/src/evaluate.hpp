@@ -23,7 +23,8 @@ struct EvalEpisode {
 // The first episode resets with `seed`, the others continue the environment's stream; the
 // network runs in eval mode. Throws RunError if the environment breaks its contract.
 std::vector<EvalEpisode> evaluate_greedy(QNetwork& network, Environment& env, const std::string& env_name,
-                                         std::int64_t episodes, std::uint64_t seed, std::int64_t max_episode_steps);
+                                         std::int64_t episodes, std::uint64_t seed, std::int64_t max_episode_steps,
+                                         bool fast_act = true);
 
 // The default evaluation seed of a run: an engine stream of its seed, apart from training's.
 std::uint64_t eval_seed(std::uint64_t run_seed);

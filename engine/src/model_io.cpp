@@ -86,7 +86,7 @@ void load_state_dict(QNetwork& network, const Json& state_dict, const std::strin
   const auto& entries = state_dict.object();
   auto tensors = named_tensors(network);
   for (const auto& [name, entry] : entries)
-    if (std::none_of(tensors.begin(), tensors.end(), [&](const auto& t) { return t.first == name; }))
+    if (std::none_of(tensors.begin(), tensors.end(), [&key = name](const auto& t) { return t.first == key; }))
       throw Error(source + ": unexpected tensor '" + name + "' for this network");
   torch::NoGradGuard no_grad;
   for (auto& [name, tensor] : tensors) {

@@ -64,13 +64,14 @@ struct Hyperparameters {
         double_q(a.get_bool("double_q")),
         bootstrap_on_truncation(a.get_bool("bootstrap_on_truncation")),
         eval_mode(a.get_bool("eval_mode")),
-        skip_nonfinite_updates(a.get_bool("skip_nonfinite_updates")) {}
+        skip_nonfinite_updates(a.get_bool("skip_nonfinite_updates")),
+        fast_act(a.get_bool("fast_act")) {}
   double learning_rate, adam_eps;
   std::int64_t batch_size;
   double gamma, tau;
   std::int64_t train_freq, gradient_steps, learning_starts, target_update_interval;
   double max_grad_norm;
-  bool huber, double_q, bootstrap_on_truncation, eval_mode, skip_nonfinite_updates;
+  bool huber, double_q, bootstrap_on_truncation, eval_mode, skip_nonfinite_updates, fast_act;
 };
 
 std::atomic<int> g_stop_signal{0};
@@ -157,6 +158,7 @@ struct Trainer::Impl {
         spec(env->spec()) {
     obs_size = spec.observation.size();
     n_actions = spec.action.n;
+    acting_values.resize(static_cast<std::size_t>(std::max<std::int64_t>(n_actions, 0)));
     if (obs_size <= 0 || n_actions <= 0)
       throw Error("environment plugin '" + plan.env.component->name + "' has an empty observation or action space");
     const auto limit = plan.env_engine.get_int("max_episode_steps");
@@ -235,11 +237,16 @@ struct Trainer::Impl {
     c10::InferenceMode inference;
     FlushDenormals ftz;
     q->train(!hp.eval_mode);
-    acting_q = q->forward(as_tensor(obs, 1)).contiguous();
-    if (acting_q.numel() != n_actions)
-      plugin_fault(fmt::format("network plugin '{}' returned {} Q-values for one observation, expected {}",
-                               plan.network.component->name, acting_q.numel(), n_actions));
-    std::span<const float> values(acting_q.data_ptr<float>(), static_cast<std::size_t>(n_actions));
+    std::span<const float> values;
+    if (hp.fast_act && q->act(obs, acting_values)) {
+      values = acting_values;
+    } else {
+      acting_q = q->forward(as_tensor(obs, 1)).contiguous();
+      if (acting_q.numel() != n_actions)
+        plugin_fault(fmt::format("network plugin '{}' returned {} Q-values for one observation, expected {}",
+                                 plan.network.component->name, acting_q.numel(), n_actions));
+      values = {acting_q.data_ptr<float>(), static_cast<std::size_t>(n_actions)};
+    }
     for (float v : values)
       if (!std::isfinite(v)) plugin_fault("non-finite Q-value while acting");
     return values;
@@ -429,6 +436,7 @@ struct Trainer::Impl {
   std::unique_ptr<Explorer> explorer;
   Batch batch;
   torch::Tensor acting_q;
+  std::vector<float> acting_values;  // the fast path's Q-values
   Counters counters;
 };
 
@@ -542,7 +550,8 @@ void Trainer::run(const fs::path& run_dir, bool resume) {
   save_model(*m.q, run_dir / "model_final.pt");
   auto eval_env = m.build_environment();
   const auto eval = evaluate_greedy(*m.q, *eval_env, m.plan.env.component->name,
-                                    m.plan.experiment.get_int("eval_episodes"), m.streams.eval_env_seed, m.max_steps);
+                                    m.plan.experiment.get_int("eval_episodes"), m.streams.eval_env_seed, m.max_steps,
+                                    hp.fast_act);
   write_eval_csv(run_dir / "eval.csv", eval);
   double eval_sum = 0;
   for (const auto& e : eval) eval_sum += e.episode_return;

@@ -195,3 +195,21 @@ TEST_CASE("every run writes TensorBoard scalars under the paper's tags, equal to
     CHECK(q_values[i].value == static_cast<float>(updates.number(i, "q_mean")));
   }
 }
+
+TEST_CASE("the networks' batch-1 fast paths leave every record unchanged (MLP, and TQN in eval mode)") {
+  for (const char* config : {"dqn_cartpole", "tqn_acrobot"}) {
+    CAPTURE(config);
+    std::string records[2];
+    for (int fast = 0; fast < 2; ++fast) {
+      TempDir out;
+      const auto r = run_engine({"run", kConfigs + "/" + config + ".toml", "--out", out.path().string(), "--set",
+                                 "experiment.total_timesteps=1500", "--set", "agent.learning_starts=100", "--set",
+                                 "agent.eval_mode=true", "--set", "experiment.eval_episodes=2", "--set",
+                                 std::string("agent.fast_act=") + (fast ? "true" : "false")});
+      REQUIRE(r.code == 0);
+      const fs::path dir = out / config / "seed_1693526400";
+      records[fast] = read_file(dir / "episodes.csv") + read_file(dir / "updates.csv") + read_file(dir / "eval.csv");
+    }
+    CHECK(records[0] == records[1]);
+  }
+}

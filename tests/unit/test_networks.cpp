@@ -68,6 +68,41 @@ TEST_CASE("tqn reproduces PyTorch's forward pass from the reference state dict")
   check_forward_identity("tqn", "tqn");
 }
 
+TEST_CASE("the batch-1 fast paths agree with forward(): reference weights, random weights, both modes") {
+  auto check = [](rle::QNetwork& net, const torch::Tensor& inputs, double tolerance) {
+    torch::NoGradGuard no_grad;
+    for (std::int64_t i = 0; i < inputs.size(0); ++i) {
+      const auto row = inputs.slice(0, i, i + 1).contiguous();
+      const auto slow = net.forward(row).contiguous();
+      std::vector<float> fast(static_cast<std::size_t>(slow.numel()));
+      REQUIRE(net.act({row.data_ptr<float>(), static_cast<std::size_t>(row.numel())}, fast));
+      const float* s = slow.data_ptr<float>();
+      for (std::size_t a = 0; a < fast.size(); ++a) CHECK(std::abs(fast[a] - s[a]) <= tolerance * std::max(1.0f, std::abs(s[a])));
+      CHECK(std::max_element(fast.begin(), fast.end()) - fast.begin() == std::max_element(s, s + slow.numel()) - s);
+    }
+  };
+  for (const auto& [plugin, key] : {std::pair{"mlp", "dqn_mlp"}, std::pair{"tqn", "tqn"}}) {
+    CAPTURE(plugin);
+    auto net = make_network(plugin);
+    engine::load_state_dict(*net, reference().at(key).at("state_dict"), key);
+    net->eval();
+    check(*net, matrix(reference().at(key).at("input_batch128")), 1e-6);
+    torch::manual_seed(11);
+    auto random = make_network(plugin);
+    random->eval();
+    check(*random, torch::randn({64, 6}) * 3, 1e-6);
+  }
+  // With dropout active the TQN declines; the MLP has none and acts fast in train mode too.
+  auto tqn = make_network("tqn");
+  tqn->train();
+  std::vector<float> q(3);
+  const float obs[6] = {0.1f, 0.2f, 0.3f, 0.4f, 0.5f, 0.6f};
+  CHECK_FALSE(tqn->act(obs, q));
+  auto mlp = make_network("mlp");
+  mlp->train();
+  check(*mlp, torch::randn({8, 6}), 1e-6);
+}
+
 TEST_CASE("parameter counts: Acrobot TQN 49,155, MLP 68,355; the tuning keys change them") {
   CHECK(engine::parameter_count(*make_network("tqn")) == 49155);
   CHECK(engine::parameter_count(*make_network("mlp")) == 68355);

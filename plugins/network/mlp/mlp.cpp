@@ -2,6 +2,7 @@
 // Layers are named fc1, fc2, ... as in the paper's PyTorch code, so state_dicts load by name.
 #include <torch/nn/modules/linear.h>
 
+#include "rle/inference.hpp"
 #include "rle/network.hpp"
 
 namespace {
@@ -25,6 +26,18 @@ class Mlp final : public rle::QNetwork {
   torch::Tensor forward(torch::Tensor x) override {
     for (std::size_t i = 0; i + 1 < layers_.size(); ++i) x = torch::relu(layers_[i]->forward(x));
     return layers_.back()->forward(x);
+  }
+
+  // The same layers on one observation, no dispatch: no dropout, so valid in either mode.
+  bool act(std::span<const float> observation, std::span<float> q_values) override {
+    std::vector<double> x(observation.begin(), observation.end()), y;
+    for (std::size_t i = 0; i < layers_.size(); ++i) {
+      rle::inference::linear(layers_[i]->weight, layers_[i]->bias, x, y);
+      if (i + 1 < layers_.size()) rle::inference::relu(y);
+      std::swap(x, y);
+    }
+    std::copy(x.begin(), x.end(), q_values.begin());
+    return true;
   }
 
  private:

@@ -18,6 +18,7 @@
 
 #include <cmath>
 
+#include "rle/inference.hpp"
 #include "rle/network.hpp"
 
 namespace {
@@ -76,6 +77,15 @@ class AttentionImpl : public torch::nn::Module {
     return out_proj->forward(torch::bmm(weights, v).transpose(0, 1).reshape({S, embed_}));
   }
 
+  // Attention over a single key: the softmax weight is exactly 1, so the output is
+  // out_proj(v_proj(key)) whatever the query.
+  std::vector<double> single_key(const std::vector<double>& key) {
+    std::vector<double> v, out;
+    rle::inference::linear(in_proj_weight, in_proj_bias, key, v, 2 * embed_, embed_);
+    rle::inference::linear(out_proj->weight, out_proj->bias, v, out);
+    return out;
+  }
+
   torch::Tensor in_proj_weight, in_proj_bias;
   torch::nn::Linear out_proj{nullptr};
 
@@ -116,6 +126,27 @@ class LayerImpl : public torch::nn::Module {
     return last->forward(x + fast_dropout(ff, p_, training));
   }
 
+  // forward() for a sequence of one token, in eval mode.
+  std::vector<double> act(std::vector<double> x, const std::vector<double>& memory) {
+    using namespace rle::inference;
+    auto add_norm = [&](const std::vector<double>& residual, torch::nn::LayerNorm& norm) {
+      for (std::size_t i = 0; i < x.size(); ++i) x[i] += residual[i];
+      layer_norm(x, norm->weight, norm->bias, 1e-5);
+    };
+    add_norm(self_attn->single_key(x), norm1);
+    auto* last = &norm2;
+    if (multihead_attn) {
+      add_norm(multihead_attn->single_key(memory), norm2);
+      last = &norm3;
+    }
+    std::vector<double> hidden, ff;
+    linear(linear1->weight, linear1->bias, x, hidden);
+    relu(hidden);
+    linear(linear2->weight, linear2->bias, hidden, ff);
+    add_norm(ff, *last);
+    return x;
+  }
+
   Attention self_attn{nullptr}, multihead_attn{nullptr};
   torch::nn::Linear linear1{nullptr}, linear2{nullptr};
   torch::nn::LayerNorm norm1{nullptr}, norm2{nullptr}, norm3{nullptr};
@@ -144,6 +175,10 @@ class StackImpl : public torch::nn::Module {
     for (const auto& layer : *layers) x = layer->as<LayerImpl>()->forward(x, memory.defined() ? memory : x);
     return x;
   }
+  std::vector<double> act(std::vector<double> x, const std::vector<double>& memory) {
+    for (const auto& layer : *layers) x = layer->as<LayerImpl>()->act(x, memory);
+    return x;
+  }
   torch::nn::ModuleList layers{nullptr};
 };
 TORCH_MODULE(Stack);
@@ -168,6 +203,7 @@ class Tqn final : public rle::QNetwork {
       throw rle::ConfigError("network.heads", "network.heads = " + std::to_string(heads) +
                                                   " must divide the observation size " + std::to_string(d_model));
     const LayerOptions layer{d_model, heads, config.get_int("dim_feedforward"), config.get_double("dropout")};
+    dropout_ = layer.dropout;
     encoder_ = register_module("encoder", Stack(layer, false, config.get_int("encoder_layers")));
     decoder_ = register_module("decoder", Stack(layer, true, config.get_int("decoder_layers")));
     std::int64_t in = d_model;
@@ -176,6 +212,21 @@ class Tqn final : public rle::QNetwork {
       in = width;
     }
     head_.push_back(register_module("fc" + std::to_string(head_.size() + 1), torch::nn::Linear(in, context.n_actions)));
+  }
+
+  // Acting: a sequence of one token, where every attention has a single key. Valid when no
+  // dropout is active.
+  bool act(std::span<const float> observation, std::span<float> q_values) override {
+    if (is_training() && dropout_ > 0) return false;
+    const std::vector<double> x(observation.begin(), observation.end());
+    std::vector<double> y = decoder_->act(x, encoder_->act(x, {})), z;
+    for (std::size_t i = 0; i < head_.size(); ++i) {
+      rle::inference::linear(head_[i]->weight, head_[i]->bias, y, z);
+      if (i + 1 < head_.size()) rle::inference::relu(z);
+      std::swap(y, z);
+    }
+    std::copy(y.begin(), y.end(), q_values.begin());
+    return true;
   }
 
   // [B, obs] is one sequence of B tokens.
@@ -189,6 +240,7 @@ class Tqn final : public rle::QNetwork {
  private:
   Stack encoder_{nullptr}, decoder_{nullptr};
   std::vector<torch::nn::Linear> head_;
+  double dropout_ = 0;
 };
 
 }  // namespace

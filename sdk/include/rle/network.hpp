@@ -8,6 +8,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <span>
 #include <string_view>
 
 #include "rle/config.hpp"
@@ -26,6 +27,12 @@ struct NetworkContext {
 class QNetwork : public torch::nn::Module {
  public:
   virtual torch::Tensor forward(torch::Tensor observations) = 0;
+
+  // Optional fast path for acting: the Q-values of one observation, without autograd or LibTorch's
+  // per-op dispatch (a batch-1 forward pays several microseconds per op). It must agree with
+  // forward() in the network's current mode to float precision and give the same argmax, and
+  // return false whenever it cannot (e.g. dropout active); the engine then calls forward().
+  virtual bool act(std::span<const float> /*observation*/, std::span<float> /*q_values*/) { return false; }
 };
 
 using NetworkFactory = Factory<std::shared_ptr<QNetwork>, NetworkContext>;

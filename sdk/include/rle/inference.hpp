@@ -1,0 +1,48 @@
+// Helpers for QNetwork::act fast paths: small dense layers on one vector, accumulated in double,
+// reading the parameters where LibTorch keeps them (contiguous float32, updated in place).
+#pragma once
+
+#include <torch/types.h>
+
+#include <cmath>
+#include <vector>
+
+namespace rle::inference {
+
+// y = W[rows] x + b[rows] for the rows [first, first + count) of a [out, in] weight.
+inline void linear(const torch::Tensor& weight, const torch::Tensor& bias, const std::vector<double>& x,
+                   std::vector<double>& y, std::int64_t first = 0, std::int64_t count = -1) {
+  const std::int64_t in = weight.size(1);
+  if (count < 0) count = weight.size(0) - first;
+  const float* w = weight.data_ptr<float>() + first * in;
+  const float* b = bias.data_ptr<float>() + first;
+  y.assign(static_cast<std::size_t>(count), 0.0);
+  for (std::int64_t r = 0; r < count; ++r) {
+    const float* row = w + r * in;
+    double s[4] = {0, 0, 0, 0};  // independent chains: the multiply-adds overlap
+    std::int64_t i = 0;
+    for (; i + 4 <= in; i += 4)
+      for (int k = 0; k < 4; ++k) s[k] += static_cast<double>(row[i + k]) * x[static_cast<std::size_t>(i + k)];
+    for (; i < in; ++i) s[0] += static_cast<double>(row[i]) * x[static_cast<std::size_t>(i)];
+    y[static_cast<std::size_t>(r)] = b[r] + ((s[0] + s[1]) + (s[2] + s[3]));
+  }
+}
+
+inline void relu(std::vector<double>& x) {
+  for (double& v : x) v = v > 0 ? v : 0;
+}
+
+// nn.LayerNorm over the whole vector (biased variance).
+inline void layer_norm(std::vector<double>& x, const torch::Tensor& weight, const torch::Tensor& bias, double eps) {
+  double mean = 0, var = 0;
+  for (double v : x) mean += v;
+  mean /= static_cast<double>(x.size());
+  for (double v : x) var += (v - mean) * (v - mean);
+  var /= static_cast<double>(x.size());
+  const float* w = weight.data_ptr<float>();
+  const float* b = bias.data_ptr<float>();
+  const double inv = 1.0 / std::sqrt(var + eps);
+  for (std::size_t i = 0; i < x.size(); ++i) x[i] = (x[i] - mean) * inv * w[i] + b[i];
+}
+
+}  // namespace rle::inference
