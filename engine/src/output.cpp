@@ -182,34 +182,19 @@ void JsonWriter::prefix(std::string_view key) {
   if (!key.empty()) out_ += json_escape(key) + ": ";
 }
 
-JsonWriter& JsonWriter::begin_object(std::string_view key) {
+JsonWriter& JsonWriter::open(std::string_view key, char bracket) {
   prefix(key);
-  out_ += "{";
+  out_ += bracket;
   first_.push_back(true);
   return *this;
 }
 
-JsonWriter& JsonWriter::end_object() {
+JsonWriter& JsonWriter::close(char bracket) {
   const bool empty = first_.back();
   first_.pop_back();
   if (!empty) out_ += "\n" + std::string(2 * first_.size(), ' ');
-  out_ += "}";
+  out_ += bracket;
   if (first_.empty()) out_ += "\n";
-  return *this;
-}
-
-JsonWriter& JsonWriter::begin_array(std::string_view key) {
-  prefix(key);
-  out_ += "[";
-  first_.push_back(true);
-  return *this;
-}
-
-JsonWriter& JsonWriter::end_array() {
-  const bool empty = first_.back();
-  first_.pop_back();
-  if (!empty) out_ += "\n" + std::string(2 * first_.size(), ' ');
-  out_ += "]";
   return *this;
 }
 

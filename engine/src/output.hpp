@@ -40,10 +40,10 @@ class CsvFile {
 // A small streaming JSON writer: objects, arrays, and scalars with commas placed for you.
 class JsonWriter {
  public:
-  JsonWriter& begin_object(std::string_view key = {});
-  JsonWriter& end_object();
-  JsonWriter& begin_array(std::string_view key = {});
-  JsonWriter& end_array();
+  JsonWriter& begin_object(std::string_view key = {}) { return open(key, '{'); }
+  JsonWriter& end_object() { return close('}'); }
+  JsonWriter& begin_array(std::string_view key = {}) { return open(key, '['); }
+  JsonWriter& end_array() { return close(']'); }
   JsonWriter& field(std::string_view key, std::string_view value);
   JsonWriter& field(std::string_view key, const char* value) { return field(key, std::string_view(value)); }
   JsonWriter& field(std::string_view key, const std::string& value) { return field(key, std::string_view(value)); }
@@ -55,6 +55,8 @@ class JsonWriter {
 
  private:
   void prefix(std::string_view key);
+  JsonWriter& open(std::string_view key, char bracket);
+  JsonWriter& close(char bracket);
   std::string out_;
   std::vector<bool> first_;  // per open container: nothing written yet
 };

@@ -9,11 +9,20 @@ endif()
 # sanitizers see its memory accesses.
 set_property(TARGET tomlplusplus::tomlplusplus PROPERTY INTERFACE_COMPILE_OPTIONS -DTOML_HEADER_ONLY=1)
 
+# libFuzzer, linked as a plain (whole) archive rather than by -fsanitize=fuzzer: with that flag the clang
+# driver puts libstdc++ ahead of the shared sanitizer runtime (-shared-libsan, which tools/fuzz uses so
+# that plugins keep linking with -Wl,--no-undefined), and ASan refuses to start unless it comes first.
+execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libclang_rt.fuzzer-x86_64.a
+  OUTPUT_VARIABLE RLE_LIBFUZZER OUTPUT_STRIP_TRAILING_WHITESPACE)
+if(NOT EXISTS "${RLE_LIBFUZZER}")
+  message(FATAL_ERROR "no libFuzzer for ${CMAKE_CXX_COMPILER} (Debian: apt-get install libclang-rt-14-dev)")
+endif()
+
 foreach(target fuzz_config fuzz_env)
   add_executable(${target} ${target}.cpp)
   target_link_libraries(${target} PRIVATE rle_engine)
-  target_compile_options(${target} PRIVATE -fsanitize=fuzzer)
-  target_link_options(${target} PRIVATE -fsanitize=fuzzer)
+  target_compile_options(${target} PRIVATE -fsanitize=fuzzer-no-link)
+  target_link_options(${target} PRIVATE -Wl,--whole-archive "${RLE_LIBFUZZER}" -Wl,--no-whole-archive)
   target_compile_definitions(${target} PRIVATE
     RLE_FUZZ_PLUGIN_DIR="${RLE_PLUGIN_OUTPUT_DIR}"
     RLE_FUZZ_CONFIG_DIR="${PROJECT_SOURCE_DIR}/configs")

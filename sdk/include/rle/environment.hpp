@@ -66,16 +66,10 @@ inline std::span<const float> Environment::set_state(std::span<const double>) {
 
 using EnvironmentFactory = Factory<std::unique_ptr<Environment>>;
 
-template <class Env>
-inline constexpr EnvironmentFactory environment_factory{
-    {&Env::keys}, [](const ConfigView& config) -> std::unique_ptr<Environment> {
-      return std::make_unique<Env>(config);
-    }};
-
 // A manifest entry for environment class Env (Env(const ConfigView&), static Keys keys()).
 template <class Env>
 constexpr rle_component environment(const char* name, const char* version, const char* description) {
-  return {RLE_KIND_ENVIRONMENT, name, version, description, static_cast<const ComponentFactory*>(&environment_factory<Env>)};
+  return component<std::unique_ptr<Environment>, Env>(RLE_KIND_ENVIRONMENT, name, version, description);
 }
 
 }  // namespace rle

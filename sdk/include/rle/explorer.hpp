@@ -35,15 +35,10 @@ class Explorer {
 
 using ExplorerFactory = Factory<std::unique_ptr<Explorer>, ExplorerContext>;
 
-template <class E>
-inline constexpr ExplorerFactory explorer_factory{
-    {&E::keys}, [](const ConfigView& config, const ExplorerContext& context) -> std::unique_ptr<Explorer> {
-      return std::make_unique<E>(config, context);
-    }};
-
+// A manifest entry for explorer class E (E(const ConfigView&, const ExplorerContext&)).
 template <class E>
 constexpr rle_component explorer(const char* name, const char* version, const char* description) {
-  return {RLE_KIND_EXPLORER, name, version, description, static_cast<const ComponentFactory*>(&explorer_factory<E>)};
+  return component<std::unique_ptr<Explorer>, E, ExplorerContext>(RLE_KIND_EXPLORER, name, version, description);
 }
 
 }  // namespace rle

@@ -37,16 +37,10 @@ class QNetwork : public torch::nn::Module {
 
 using NetworkFactory = Factory<std::shared_ptr<QNetwork>, NetworkContext>;
 
-template <class Net>
-inline constexpr NetworkFactory network_factory{
-    {&Net::keys}, [](const ConfigView& config, const NetworkContext& context) -> std::shared_ptr<QNetwork> {
-      return std::make_shared<Net>(config, context);
-    }};
-
 // A manifest entry for network class Net (Net(const ConfigView&, const NetworkContext&)).
 template <class Net>
 constexpr rle_component network(const char* name, const char* version, const char* description) {
-  return {RLE_KIND_NETWORK, name, version, description, static_cast<const ComponentFactory*>(&network_factory<Net>)};
+  return component<std::shared_ptr<QNetwork>, Net, NetworkContext>(RLE_KIND_NETWORK, name, version, description);
 }
 
 }  // namespace rle

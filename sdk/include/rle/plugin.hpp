@@ -89,4 +89,16 @@ struct Factory : ComponentFactory {
   Made (*make)(const ConfigView& config, const Context&... context);
 };
 
+// The factory of component class Impl (static Keys keys(); Impl(const ConfigView&, const Context&...)),
+// made as the smart pointer `Made` of its interface. Constant data: no code runs at load time.
+template <class Made, class Impl, class... Context>
+inline constexpr Factory<Made, Context...> factory_of{
+    {&Impl::keys}, [](const ConfigView& config, const Context&... context) -> Made { return Made(new Impl(config, context...)); }};
+
+// The manifest entry of a component of `kind` built by factory_of<...>.
+template <class Made, class Impl, class... Context>
+constexpr rle_component component(std::uint32_t kind, const char* name, const char* version, const char* description) {
+  return {kind, name, version, description, static_cast<const ComponentFactory*>(&factory_of<Made, Impl, Context...>)};
+}
+
 }  // namespace rle

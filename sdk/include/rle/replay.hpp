@@ -66,15 +66,10 @@ class ReplayBuffer {
 
 using ReplayFactory = Factory<std::unique_ptr<ReplayBuffer>, ReplayContext>;
 
-template <class Buffer>
-inline constexpr ReplayFactory replay_factory{
-    {&Buffer::keys}, [](const ConfigView& config, const ReplayContext& context) -> std::unique_ptr<ReplayBuffer> {
-      return std::make_unique<Buffer>(config, context);
-    }};
-
+// A manifest entry for replay class Buffer (Buffer(const ConfigView&, const ReplayContext&)).
 template <class Buffer>
 constexpr rle_component replay(const char* name, const char* version, const char* description) {
-  return {RLE_KIND_REPLAY, name, version, description, static_cast<const ComponentFactory*>(&replay_factory<Buffer>)};
+  return component<std::unique_ptr<ReplayBuffer>, Buffer, ReplayContext>(RLE_KIND_REPLAY, name, version, description);
 }
 
 }  // namespace rle
