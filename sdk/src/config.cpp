@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <numeric>
 
 #include "rle/error.hpp"
@@ -63,8 +64,17 @@ std::string to_toml(const Value& value) {
     std::string operator()(const std::string& s) const {
       std::string out = "\"";
       for (char c : s) {
-        if (c == '"' || c == '\\') out += '\\';
-        out += c;
+        const auto u = static_cast<unsigned char>(c);
+        if (c == '"' || c == '\\') {
+          out += '\\';
+          out += c;
+        } else if (u < 0x20 || u == 0x7f) {  // a TOML basic string takes no raw control character but tab
+          char escaped[8];
+          std::snprintf(escaped, sizeof escaped, "\\u%04X", u);
+          out += escaped;
+        } else {
+          out += c;
+        }
       }
       return out + "\"";
     }

@@ -70,6 +70,8 @@ TEST_CASE("--set parses TOML values, and bare words as strings") {
   CHECK(message_of([&] { apply_override(raw, "gamma=0.5"); }) == "--set gamma=0.5: expected table.key=value");
   CHECK(message_of([&] { apply_override(raw, "agnet.gamma=0.5"); }) ==
         "--set agnet.gamma=0.5: unknown table [agnet] (did you mean 'agent'?)");
+  CHECK(message_of([&] { apply_override(raw, "experiment.name=caf\xe9"); }) == "--set: the assignment is not valid UTF-8");
+  apply_override(raw, "experiment.name=caf\xc3\xa9");  // café, well-formed
   apply_override(raw, "agent.batch_size=0");
   CHECK(message_of([&] { resolve(raw, test::registry()); }) ==
         "--set agent.batch_size=0: agent.batch_size = 0 is out of range: must be >= 1");
