@@ -3,7 +3,7 @@
 //
 // Input: the bytes are the config file, with two conventions that keep a seed a valid TOML file:
 //   - a line starting with "#@set " is removed from the file; the rest of the line is applied as
-//     `--set` (apply_override), in order, after load_config (unless it is not UTF-8: see below);
+//     `--set` (apply_override), in order, after load_config;
 //   - the bytes after the first line "#@other" go to other.toml beside the config, which the
 //     config may `extends = "other.toml"` (and other.toml may extend the config: a cycle).
 // The config lives in a private copy of configs/ (in /dev/shm), so `extends = "base/cartpole.toml"`
@@ -67,25 +67,6 @@ void write_file(const fs::path& path, std::string_view bytes) {
   std::fprintf(stderr, "fuzz_config: FINDING: %s\n", what.c_str());
   std::fflush(stderr);
   std::abort();
-}
-
-// Whether `s` is well-formed UTF-8 (no overlong form, surrogate or code point above U+10FFFF).
-bool is_utf8(std::string_view s) {
-  for (std::size_t i = 0; i < s.size();) {
-    const auto b = static_cast<unsigned char>(s[i]);
-    const std::size_t n = b < 0x80 ? 1 : (b & 0xE0) == 0xC0 ? 2 : (b & 0xF0) == 0xE0 ? 3 : (b & 0xF8) == 0xF0 ? 4 : 0;
-    if (n == 0 || i + n > s.size()) return false;
-    std::uint32_t c = n == 1 ? b : b & (0x7F >> n);
-    for (std::size_t k = 1; k < n; ++k) {
-      const auto t = static_cast<unsigned char>(s[i + k]);
-      if ((t & 0xC0) != 0x80) return false;
-      c = (c << 6) | (t & 0x3F);
-    }
-    constexpr std::uint32_t least[] = {0, 0, 0x80, 0x800, 0x10000};
-    if (c < least[n] || c > 0x10FFFF || (c >= 0xD800 && c <= 0xDFFF)) return false;
-    i += n;
-  }
-  return true;
 }
 
 // Everything of a resolved config but its first line (which names the file it came from).
@@ -153,11 +134,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       has_other = true;
       break;
     }
-    if (line.substr(0, 6) == "#@set ") {
-      // Known finding, not fixed yet (see tests/fuzz/README.md): a --set bare word that is not UTF-8
-      // is kept as it is, and the resolved config then is not TOML. Such a --set is left out.
-      if (is_utf8(line.substr(6))) sets.emplace_back(line.substr(6));
-    }
+    if (line.substr(0, 6) == "#@set ")
+      sets.emplace_back(line.substr(6));
     else
       main_text.append(input.substr(pos, next - pos));
     pos = next;

@@ -196,7 +196,9 @@ TEST_CASE("every run writes TensorBoard scalars under the paper's tags, equal to
   }
 }
 
-TEST_CASE("the networks' batch-1 fast paths leave every record unchanged (MLP, and TQN in eval mode)") {
+// Over a short run. Over 50,000 steps a near-tie can flip one greedy action (seen once on
+// dqn_cartpole_zoo seed 2, at episode 287), which is why agent.fast_act is off by default.
+TEST_CASE("the networks' batch-1 fast paths leave a short run's records unchanged (MLP, and TQN in eval mode)") {
   for (const char* config : {"dqn_cartpole", "tqn_acrobot"}) {
     CAPTURE(config);
     std::string records[2];
