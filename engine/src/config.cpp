@@ -256,6 +256,15 @@ Plan resolve(const RawConfig& config, const Registry& registry) {
     for (const auto& [key, entry] : entries) plan.origins[name + "." + key] = entry.origin;
   plan.experiment = bind("experiment", experiment_keys(), table("experiment"), config);
   plan.agent = bind("agent", agent_keys(), table("agent"), config);
+  // The name is a directory under --out (which --overwrite may replace): one plain path component.
+  if (const std::string name = plan.name();
+      name.empty() || name == "." || name == ".." || name.find('/') != std::string::npos ||
+      std::any_of(name.begin(), name.end(), [](char c) { return static_cast<unsigned char>(c) < 0x20 || c == 0x7f; })) {
+    const auto it = table("experiment").find("name");
+    throw error_at(it != table("experiment").end() ? it->second.origin : config.file.string(),
+                   "experiment.name " + rle::to_toml(Value(name)) +
+                       " must be a plain directory name (no '/', no control characters, not '.' or '..')");
+  }
 
   for (const auto& role : kRoles) {
     const auto& given = table(role.table);

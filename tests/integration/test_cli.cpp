@@ -94,6 +94,11 @@ TEST_CASE("bad input: one line naming the file, key or plugin, exit code 2, noth
   check_bad_input({"run", base, "--set", "network.hiden_sizes=[3]"}, "(did you mean 'hidden_sizes'?)");
   check_bad_input({"run", config("table.toml", "[agnet]\ngamma = 0.5\n")}, "unknown table [agnet] (did you mean 'agent'?)");
 
+  // A run name is one directory below --out, never a path out of it.
+  check_bad_input({"run", base, "--set", "experiment.name=\"../escape\""}, "experiment.name \"../escape\" must be a plain directory name");
+  check_bad_input({"run", base, "--set", "experiment.name=\"..\""}, "must be a plain directory name");
+  check_bad_input({"run", base, "--set", "experiment.name=\"/tmp/x\""}, "must be a plain directory name");
+
   // Wrong types and out-of-range values.
   check_bad_input({"run", base, "--set", "agent.batch_size=\"64\""}, "agent.batch_size must be an integer, got a string \"64\"");
   check_bad_input({"run", base, "--set", "agent.batch_size=0"}, "agent.batch_size = 0 is out of range: must be >= 1");
