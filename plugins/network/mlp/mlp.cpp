@@ -30,13 +30,7 @@ class Mlp final : public rle::QNetwork {
 
   // The same layers on one observation, no dispatch: no dropout, so valid in either mode.
   bool act(std::span<const float> observation, std::span<float> q_values) override {
-    std::vector<double> x(observation.begin(), observation.end()), y;
-    for (std::size_t i = 0; i < layers_.size(); ++i) {
-      rle::inference::linear(layers_[i]->weight, layers_[i]->bias, x, y);
-      if (i + 1 < layers_.size()) rle::inference::relu(y);
-      std::swap(x, y);
-    }
-    std::copy(x.begin(), x.end(), q_values.begin());
+    rle::inference::relu_stack(layers_, {observation.begin(), observation.end()}, q_values);
     return true;
   }
 

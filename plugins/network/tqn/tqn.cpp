@@ -219,13 +219,7 @@ class Tqn final : public rle::QNetwork {
   bool act(std::span<const float> observation, std::span<float> q_values) override {
     if (is_training() && dropout_ > 0) return false;
     const std::vector<double> x(observation.begin(), observation.end());
-    std::vector<double> y = decoder_->act(x, encoder_->act(x, {})), z;
-    for (std::size_t i = 0; i < head_.size(); ++i) {
-      rle::inference::linear(head_[i]->weight, head_[i]->bias, y, z);
-      if (i + 1 < head_.size()) rle::inference::relu(z);
-      std::swap(y, z);
-    }
-    std::copy(y.begin(), y.end(), q_values.begin());
+    rle::inference::relu_stack(head_, decoder_->act(x, encoder_->act(x, {})), q_values);
     return true;
   }
 

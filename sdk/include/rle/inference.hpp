@@ -2,9 +2,12 @@
 // reading the parameters where LibTorch keeps them (contiguous float32, updated in place).
 #pragma once
 
+#include <torch/nn/modules/linear.h>
 #include <torch/types.h>
 
+#include <algorithm>
 #include <cmath>
+#include <span>
 #include <vector>
 
 namespace rle::inference {
@@ -43,6 +46,17 @@ inline void layer_norm(std::vector<double>& x, const torch::Tensor& weight, cons
   const float* b = bias.data_ptr<float>();
   const double inv = 1.0 / std::sqrt(var + eps);
   for (std::size_t i = 0; i < x.size(); ++i) x[i] = (x[i] - mean) * inv * w[i] + b[i];
+}
+
+// Linear layers with ReLU between them (not after the last), the output written to `out`.
+inline void relu_stack(const std::vector<torch::nn::Linear>& layers, std::vector<double> x, std::span<float> out) {
+  std::vector<double> y;
+  for (std::size_t i = 0; i < layers.size(); ++i) {
+    linear(layers[i]->weight, layers[i]->bias, x, y);
+    if (i + 1 < layers.size()) relu(y);
+    std::swap(x, y);
+  }
+  std::copy(x.begin(), x.end(), out.begin());
 }
 
 }  // namespace rle::inference
