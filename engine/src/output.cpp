@@ -11,6 +11,7 @@
 
 #include <fmt/format.h>
 
+#include "faults.hpp"
 #include "rle/error.hpp"
 
 namespace fs = std::filesystem;
@@ -18,9 +19,12 @@ namespace fs = std::filesystem;
 namespace rle::engine {
 namespace {
 
+// What cannot be opened is bad input (exit 2); what fails while being written, e.g. on a full
+// disk, is a run-time failure (exit 1).
 Error io_error(const fs::path& path, const std::string& what) {
   return Error(path.string() + ": " + what + ": " + std::strerror(errno));
 }
+RunError write_error(const fs::path& path) { return RunError(path.string() + ": cannot write: " + std::strerror(errno)); }
 
 // FIPS 180-4 SHA-256.
 class Sha256 {
@@ -114,15 +118,17 @@ void write_file_atomic(const fs::path& path, std::string_view content) {
       const int saved = errno;
       ::close(fd), ::unlink(tmp.c_str());
       errno = saved;
-      throw io_error(tmp, "cannot write");
+      throw write_error(path);
     }
     done += static_cast<std::size_t>(n);
   }
   if (::fsync(fd) != 0 || ::close(fd) != 0) {
+    const int saved = errno;
     ::unlink(tmp.c_str());
-    throw io_error(tmp, "cannot write");
+    errno = saved;
+    throw write_error(path);
   }
-  if (::rename(tmp.c_str(), path.c_str()) != 0) throw io_error(path, "cannot replace");
+  if (::rename(tmp.c_str(), path.c_str()) != 0) throw write_error(path);
 }
 
 std::string sha256_hex(std::string_view bytes) {
@@ -165,12 +171,12 @@ CsvFile::~CsvFile() {
 
 void CsvFile::row(std::string_view line) {
   if (std::fwrite(line.data(), 1, line.size(), file_) != line.size() || std::fputc('\n', file_) == EOF)
-    throw io_error(path_, "cannot write");
+    throw write_error(path_);
   size_ += static_cast<std::int64_t>(line.size()) + 1;
 }
 
 void CsvFile::flush() {
-  if (std::fflush(file_) != 0) throw io_error(path_, "cannot write");
+  if (std::fflush(file_) != 0) throw write_error(path_);
 }
 
 void JsonWriter::prefix(std::string_view key) {

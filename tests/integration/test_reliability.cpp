@@ -2,6 +2,7 @@
 // be are refused with a clear error, never a crash.
 #include <doctest/doctest.h>
 
+#include <csignal>
 #include <filesystem>
 #include <fstream>
 
@@ -40,20 +41,21 @@ void check_identical(const fs::path& a, const fs::path& b) {
   CHECK_FALSE(fs::exists(b / "checkpoint.rle"));  // spent once the run completes
 }
 
-// Interrupts a run twice (after `first` and `second` seconds of each segment) and resumes it.
-void interrupted_twice(const std::string& config, std::int64_t steps, double first, double second,
-                       const std::string& signal, int expected_code) {
+// Interrupts a run twice and resumes it: `first` seconds after its first periodic checkpoint, then
+// `second` seconds after the resumed run's first checkpoint.
+void interrupted_twice(const std::string& config, std::int64_t steps, double first, double second, int signal,
+                       int expected_code) {
   CAPTURE(config);
   CAPTURE(signal);
   TempDir straight, interrupted;
   REQUIRE(run_engine(run_args(config, straight.path(), steps)).code == 0);
   const fs::path a = straight / config / "seed_1693526400", b = interrupted / config / "seed_1693526400";
 
-  const Result r1 = run_engine(run_args(config, interrupted.path(), steps), "", first, signal);
+  const Result r1 = run_engine(run_args(config, interrupted.path(), steps), "", {signal, first, b / "checkpoint.rle"});
   CAPTURE(r1.err);
   REQUIRE(r1.code == expected_code);
   REQUIRE(fs::exists(b / "checkpoint.rle"));
-  const Result r2 = run_engine({"run", "--resume", b.string()}, "", second, signal);
+  const Result r2 = run_engine({"run", "--resume", b.string()}, "", {signal, second, b / "checkpoint.rle"});
   CAPTURE(r2.err);
   REQUIRE((r2.code == expected_code || r2.code == 0));
   if (r2.code != 0) REQUIRE(run_engine({"run", "--resume", b.string()}).code == 0);
@@ -63,19 +65,19 @@ void interrupted_twice(const std::string& config, std::int64_t steps, double fir
 }  // namespace
 
 TEST_CASE("SIGINT and SIGTERM checkpoint and exit 130/143; --resume is byte-identical (MLP and TQN)") {
-  interrupted_twice("dqn_cartpole", 12000, 1.5, 1.0, "INT", 130);
-  interrupted_twice("tqn_cartpole", 3000, 1.5, 1.5, "TERM", 143);
+  interrupted_twice("dqn_cartpole", 12000, 0.7, 0.3, SIGINT, 130);
+  interrupted_twice("tqn_cartpole", 3000, 0.5, 0.2, SIGTERM, 143);
 }
 
 TEST_CASE("kill -9 loses at most checkpoint_interval steps; --resume is byte-identical") {
-  interrupted_twice("dqn_cartpole", 12000, 2.0, 1.0, "KILL", 137);
+  interrupted_twice("dqn_cartpole", 12000, 0.9, 0.4, SIGKILL, 137);
 }
 
 TEST_CASE("--resume refuses what it cannot continue exactly") {
   TempDir out;
   const auto args = run_args("dqn_cartpole", out.path(), 12000);
-  REQUIRE(run_engine(args, "", 1.5, "INT").code == 130);
   const fs::path dir = out / "dqn_cartpole" / "seed_1693526400";
+  REQUIRE(run_engine(args, "", {SIGINT, 0.1, dir / "checkpoint.rle"}).code == 130);
   const std::string checkpoint = read_file(dir / "checkpoint.rle");
 
   auto refused = [&](const std::vector<std::string>& command, const std::string& needle) {
@@ -159,4 +161,40 @@ TEST_CASE("empty, random-bytes and truncated files are refused") {
   const Result r = run_engine({"export", run.string()});
   CHECK(r.code == 2);
   CHECK(r.err.find("model_final.pt: not a model file for this network") != std::string::npos);
+}
+
+TEST_CASE("a full disk stops the run with an error naming the file, and loses nothing already written") {
+  TempDir straight, out;
+  const auto args = run_args("dqn_cartpole", out.path(), 6000);
+  const fs::path a = straight / "dqn_cartpole" / "seed_1693526400", b = out / "dqn_cartpole" / "seed_1693526400";
+  REQUIRE(run_engine(run_args("dqn_cartpole", straight.path(), 6000)).code == 0);
+  REQUIRE(run_engine(args, "", {SIGINT, 0.2, b / "checkpoint.rle"}).code == 130);
+  const std::string checkpoint = read_file(b / "checkpoint.rle");
+
+  // A file-size limit stands in for a full disk: a write past it fails (EFBIG) as one past the end
+  // of a disk does (ENOSPC), without privileges. SIGXFSZ ignored: the write fails, the process lives.
+  // 256 blocks (dash counts 512 bytes) hold the records but not the next checkpoint.
+  const Result r = run_engine({"run", "--resume", b.string()}, "trap '' XFSZ; ulimit -f 256;");
+  CAPTURE(r.err);
+  CHECK(r.code == 1);
+  CHECK(r.err.find(": cannot write: File too large") != std::string::npos);
+  CHECK(r.err.find(b.string()) != std::string::npos);
+  CHECK(r.err_lines().size() == 1);
+  CHECK(read_file(b / "checkpoint.rle") == checkpoint);  // the last good checkpoint is kept whole
+  for (const auto& entry : fs::directory_iterator(b)) CHECK(entry.path().extension() != ".tmp");
+  CHECK_FALSE(fs::exists(b / "summary.json"));
+
+  // With room again, the run resumes from that checkpoint and ends as if nothing had happened.
+  REQUIRE(run_engine({"run", "--resume", b.string()}).code == 0);
+  check_identical(a, b);
+}
+
+TEST_CASE("an output directory that cannot be created is a clear error") {
+  TempDir dir;
+  const auto file = dir.write("file", "not a directory\n");
+  const Result r = run_engine(run_args("dqn_cartpole", file / "runs", 600));
+  CAPTURE(r.err);
+  CHECK(r.code == 2);
+  CHECK(r.err.find((file / "runs").string()) != std::string::npos);
+  CHECK(r.err_lines().size() == 1);
 }

@@ -1,6 +1,7 @@
 // engine sweep (local backend), engine eval and engine table through the real binary.
 #include <doctest/doctest.h>
 
+#include <csignal>
 #include <filesystem>
 
 #include "../support/csv.hpp"
@@ -40,7 +41,8 @@ TEST_CASE("a sweep stopped midway and started again completes every run once, as
   REQUIRE(full.code == 0);
   CHECK(full.out.find("RUN") == 0);
 
-  const Result first = run_engine(sweep_args(stopped.path()), "", 2.5, "INT");
+  // Stopped once the first run is complete, while others are under way.
+  const Result first = run_engine(sweep_args(stopped.path()), "", {SIGINT, 0.3, run_dirs(stopped.path())[0] / "summary.json"});
   CAPTURE(first.err);
   CHECK(first.code == 130);
   const Result second = run_engine(sweep_args(stopped.path()));

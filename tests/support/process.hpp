@@ -1,13 +1,20 @@
 // Running the real `engine` binary and capturing what it says.
 #pragma once
 
+#include <signal.h>
+#include <spawn.h>
 #include <sys/wait.h>
 
+#include <chrono>
 #include <cstdlib>
+#include <filesystem>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "temp_dir.hpp"
+
+extern char** environ;
 
 namespace rle::test {
 
@@ -34,18 +41,51 @@ inline std::string shell_quote(const std::string& s) {
   return out + "'";
 }
 
-// Runs ENGINE with `args` (no shell interpretation of the arguments), stdin closed. With
-// `signal_after`, sends `signal` (a kill(1) name such as INT, TERM or KILL) that many seconds in.
-inline Result run_engine(const std::vector<std::string>& args, const std::string& env = "", double signal_after = 0,
-                         const std::string& signal = "INT") {
+// A signal to send while the engine runs: `after` seconds past the moment `written` (when given) is
+// first written after the start. Waiting for a file the run writes (a checkpoint, a summary) puts
+// the interruption at a point of the run's progress rather than of the clock, so that a slow
+// (e.g. sanitized) engine is not interrupted before it has got anywhere.
+struct Interrupt {
+  int signal = 0;  // none
+  double after = 0;
+  std::filesystem::path written;
+};
+
+// Runs ENGINE with `args` (no shell interpretation of the arguments), stdin closed. `shell` is shell
+// text run before it, e.g. environment variables or `ulimit -f 100;`.
+inline Result run_engine(const std::vector<std::string>& args, const std::string& shell = "",
+                         const Interrupt& interrupt = {}) {
+  namespace fs = std::filesystem;
   TempDir capture;
-  std::string command = env + " " + shell_quote(RLE_TEST_ENGINE);
+  std::string command = shell + " exec " + shell_quote(RLE_TEST_ENGINE);
   for (const auto& a : args) command += " " + shell_quote(a);
   command += " </dev/null >" + shell_quote((capture / "out").string()) + " 2>" + shell_quote((capture / "err").string());
-  if (signal_after > 0)
-    command = "( " + command + " ) & pid=$!; sleep " + std::to_string(signal_after) + "; kill -" + signal +
-              " $pid 2>/dev/null; wait $pid; exit $?";
-  const int status = std::system(("sh -c " + shell_quote(command)).c_str());
+
+  const auto start = fs::file_time_type::clock::now();
+  std::vector<std::string> argv_s = {"sh", "-c", command};
+  std::vector<char*> argv;
+  for (auto& a : argv_s) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid;
+  if (posix_spawn(&pid, "/bin/sh", nullptr, nullptr, argv.data(), environ) != 0) return {};
+
+  int status = 0;
+  pid_t done = 0;  // pid once reaped
+  if (interrupt.signal) {
+    auto written = [&] {
+      std::error_code ec;
+      return interrupt.written.empty() || fs::last_write_time(interrupt.written, ec) > start;
+    };
+    while ((done = waitpid(pid, &status, WNOHANG)) == 0) {
+      if (written()) {
+        std::this_thread::sleep_for(std::chrono::duration<double>(interrupt.after));
+        kill(pid, interrupt.signal);
+        break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  }
+  if (done <= 0 && waitpid(pid, &status, 0) != pid) return {};
   Result r;
   r.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
   r.out = read_file(capture / "out");
