@@ -1,8 +1,6 @@
 // The mlp and tqn plugins against PyTorch 1.13: the reference state dicts load by PyTorch name and
 // reproduce PyTorch's forward passes; parameter counts; attention over the minibatch.
-#include <doctest/doctest.h>
-
-#include <torch/torch.h>
+#include "../support/torch_doctest.hpp"
 
 #include <fstream>
 
@@ -192,4 +190,50 @@ TEST_CASE("model files save and load") {
   CHECK(engine::state_dict_json(*a) == engine::state_dict_json(*b));
   dir.write("bad.pt", "garbage");
   CHECK_THROWS_WITH(engine::load_model(*b, dir / "bad.pt"), doctest::Contains("bad.pt: not a model file"));
+}
+
+TEST_CASE("tqn's fused attention computes what LibTorch's ops do: outputs, dropout masks and gradients") {
+  for (const std::int64_t heads : {6, 3, 1})
+    for (const std::int64_t batch : {128, 37, 1}) {
+      CAPTURE(heads);
+      CAPTURE(batch);
+      auto fused = make_network("tqn", {{"heads", heads}});
+      auto plain = make_network("tqn", {{"heads", heads}, {"fused_attention", false}});
+      {
+        torch::NoGradGuard no_grad;
+        auto from = fused->named_parameters(), to = plain->named_parameters();
+        for (const auto& p : from) to[p.key()].copy_(p.value());
+      }
+      torch::manual_seed(batch);
+      const auto x = 3 * torch::randn({batch, 6});
+      const auto weights = torch::randn({batch, 3});
+      for (const bool training : {true, false}) {
+        CAPTURE(training);
+        fused->train(training), plain->train(training);
+        torch::manual_seed(11);
+        const auto out_fused = fused->forward(x);
+        const auto after_fused = torch::randint(1 << 30, {1}).item<std::int64_t>();
+        torch::manual_seed(11);
+        const auto out_plain = plain->forward(x);
+        const auto after_plain = torch::randint(1 << 30, {1}).item<std::int64_t>();
+        CHECK(after_fused == after_plain);  // the same draws from the generator: the same masks
+        const double error = (out_fused - out_plain).abs().max().item<double>();
+        CHECK(error <= 1e-6 * std::max(1.0, out_plain.abs().max().item<double>()));
+        if (!training) CHECK(torch::equal(out_fused.argmax(1), out_plain.argmax(1)));
+
+        fused->zero_grad(), plain->zero_grad();
+        (out_fused * weights).sum().backward();
+        (out_plain * weights).sum().backward();
+        auto gf = fused->named_parameters(), gp = plain->named_parameters();
+        double worst = 0;
+        for (const auto& p : gp) {
+          const auto expected = p.value().grad(), got = gf[p.key()].grad();
+          const double scale = std::max(1e-3, expected.abs().max().item<double>());
+          worst = std::max(worst, (got - expected).abs().max().item<double>() / scale);
+        }
+        MESSAGE("heads " << heads << ", batch " << batch << (training ? std::string(", training") : std::string(", eval")) << ": |Q diff| "
+                         << error << ", worst relative gradient diff " << worst);
+        CHECK(worst <= 1e-5);
+      }
+    }
 }

@@ -6,17 +6,23 @@
 // layers are PyTorch's nn.TransformerEncoderLayer / DecoderLayer (post-norm, ReLU, layer-norm eps
 // 1e-5) written out here, with PyTorch's parameter names (encoder.layers.0.self_attn.in_proj_weight,
 // ..., fc1.weight), so a PyTorch state_dict loads by name. Written out rather than LibTorch's own
-// modules for one reason: dropout. LibTorch 1.13 draws dropout masks element by element from its
-// generator (about 12 of the 18 ms of a training step here); this draws one seed per mask from
-// the same generator and expands it with a counter-based hash, so runs stay reproducible and
-// resumable through the engine's checkpoint of that generator.
+// modules for speed. Dropout: LibTorch 1.13 draws masks element by element from its generator
+// (about 12 of the 18 ms of a training step here); this draws one seed per mask from the same
+// generator and expands it with a counter-based hash, so runs stay reproducible and resumable
+// through the engine's checkpoint of that generator. Attention: over a minibatch of 128 with
+// head size 1 it is many small ops on [heads, 128, 128] tensors, so it is one hand-written
+// kernel with its backward pass (`fused_attention`; the op-by-op form stays as the reference).
 #include <torch/nn/functional/linear.h>
 #include <torch/nn/modules/container/modulelist.h>
 #include <torch/nn/modules/linear.h>
 #include <torch/nn/modules/normalization.h>
 #include <torch/nn/init.h>
+#include <torch/csrc/autograd/custom_function.h>
 
+#include <algorithm>
+#include <bit>
 #include <cmath>
+#include <vector>
 
 #include "rle/inference.hpp"
 #include "rle/network.hpp"
@@ -25,32 +31,223 @@ namespace {
 
 namespace F = torch::nn::functional;
 
-// Inverted dropout; each splitmix64(seed + k) output decides two elements, 32 bits each.
+// The dropout masks: one seed per mask from LibTorch's generator (so runs stay reproducible and
+// resumable through the engine's checkpoint of it), expanded with a counter-based hash.
+std::uint64_t dropout_seed() {
+  return static_cast<std::uint64_t>(
+      torch::randint(std::numeric_limits<std::int64_t>::max(), {1}, torch::kInt64).item<std::int64_t>());
+}
+
+// Element e of a mask is kept when hash(e) < keep: two rounds of Wellons' lowbias32 keyed by the
+// seed's halves, a bijection of e per seed. 32-bit arithmetic, so the loops over elements
+// vectorize (masks have fewer than 2^32 elements).
+struct DropoutMask {
+  std::uint32_t lo, hi, keep;
+  float scale;
+
+  DropoutMask(std::uint64_t seed, double p)
+      : lo(static_cast<std::uint32_t>(seed)), hi(static_cast<std::uint32_t>(seed >> 32)),
+        keep(static_cast<std::uint32_t>(std::min((1.0 - p) * 4294967296.0, 4294967295.0))),
+        scale(static_cast<float>(1.0 / (1.0 - p))) {}
+
+  static std::uint32_t mix(std::uint32_t x) {
+    x ^= x >> 16;
+    x *= 0x7feb352dU;
+    x ^= x >> 15;
+    x *= 0x846ca68bU;
+    return x ^ (x >> 16);
+  }
+  bool kept(std::int64_t e) const { return mix(mix(static_cast<std::uint32_t>(e) ^ lo) ^ hi) < keep; }
+
+  // out[j] = x[j] * (mask value of element first + j: scale or 0), for j in [0, n).
+  void apply(const float* x, float* out, std::int64_t first, std::int64_t n) const {
+    for (std::int64_t j = 0; j < n; ++j) out[j] = kept(first + j) ? x[j] * scale : 0.0f;
+  }
+};
+
+// Inverted dropout with DropoutMask.
 torch::Tensor fast_dropout(const torch::Tensor& x, double p, bool training) {
   if (!training || p == 0) return x;
   if (p >= 1) return torch::zeros_like(x);
-  const auto seed = static_cast<std::uint64_t>(torch::randint(std::numeric_limits<std::int64_t>::max(), {1},
-                                                              torch::kInt64).item<std::int64_t>());
   auto mask = torch::empty(x.sizes(), x.options().requires_grad(false));
   float* m = mask.data_ptr<float>();
-  const auto keep = static_cast<std::uint32_t>(std::min((1.0 - p) * 4294967296.0, 4294967295.0));
-  const float scale = static_cast<float>(1.0 / (1.0 - p));
-  const std::int64_t n = mask.numel();
-  for (std::int64_t i = 0; i < n; i += 2) {
-    std::uint64_t z = seed + 0x9e3779b97f4a7c15ULL * static_cast<std::uint64_t>(i / 2 + 1);
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-    z ^= z >> 31;
-    m[i] = static_cast<std::uint32_t>(z) < keep ? scale : 0.0f;
-    if (i + 1 < n) m[i + 1] = static_cast<std::uint32_t>(z >> 32) < keep ? scale : 0.0f;
-  }
+  const DropoutMask dropout(dropout_seed(), p);
+  for (std::int64_t e = 0; e < mask.numel(); ++e) m[e] = dropout.kept(e) ? dropout.scale : 0.0f;
   return x * mask;
 }
+
+// exp(x) for x <= 0 (Cephes' expf: range reduction by ln 2 and a degree-6 polynomial, about 1 ulp),
+// branch-free so that the compiler vectorizes the loops that call it; 0 below -87.
+inline float exp_nonpositive(float x) {
+  const float c = x < -87.0f ? -87.0f : x;
+  const float n = (c * 1.44269504088896341f + 12582912.0f) - 12582912.0f;  // round to nearest
+  float r = c - n * 0.693359375f;
+  r = r + n * 2.12194440e-4f;
+  float y = 1.9875691500e-4f;
+  y = y * r + 1.3981999507e-3f;
+  y = y * r + 8.3334519073e-3f;
+  y = y * r + 4.1665795894e-2f;
+  y = y * r + 1.6666665459e-1f;
+  y = y * r + 5.0000001201e-1f;
+  y = y * r * r + r + 1.0f;
+  const float two_n = std::bit_cast<float>((static_cast<std::int32_t>(n) + 127) << 23);
+  return x > -87.0f ? y * two_n : 0.0f;
+}
+
+// The attention kernels are compiled twice, for AVX2 and for the x86-64 baseline, and the loader
+// picks one by CPU. Both give the same numbers: there is no FMA contraction (-ffp-contract=off) and
+// every reduction has the same 8-way order whatever the vector width.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define RLE_VECTOR_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define RLE_VECTOR_CLONES
+#endif
+
+// sum_j term(j) for j in [0, n) with 8 interleaved partial sums: a loop the compiler vectorizes
+// without -ffast-math, in a fixed order (so deterministic).
+template <class Term>
+inline float sum8(std::int64_t n, Term term) {
+  float acc[8] = {};
+  std::int64_t j = 0;
+  for (; j + 8 <= n; j += 8)
+    for (int l = 0; l < 8; ++l) acc[l] += term(j + l);
+  for (; j < n; ++j) acc[0] += term(j);
+  return ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]));
+}
+
+inline float dot8(const float* a, const float* b, std::int64_t n) {
+  return sum8(n, [&](std::int64_t j) { return a[j] * b[j]; });
+}
+
+inline float max8(const float* a, std::int64_t n) {
+  float top[8];
+  std::fill(top, top + 8, a[0]);
+  std::int64_t j = 0;
+  for (; j + 8 <= n; j += 8)
+    for (int l = 0; l < 8; ++l) top[l] = top[l] > a[j + l] ? top[l] : a[j + l];
+  for (; j < n; ++j) top[0] = top[0] > a[j] ? top[0] : a[j];
+  return *std::max_element(top, top + 8);
+}
+
+// Scaled dot-product attention of S queries over L keys in each of H heads, with inverted dropout
+// on the attention weights: LibTorch's reshape/bmm/softmax/dropout/bmm as one kernel with its
+// backward pass, the unfused path's op count being what a TQN training step spends most on.
+// q [S, E], k and v [L, E] (any row stride, unit column stride), E = H D. The masks are
+// fast_dropout's over the weights [H, S, L], drawn at the same point of the generator's stream, so
+// the fused and the op-by-op attention differ by float rounding alone (unit-tested to 1e-6).
+class Attend : public torch::autograd::Function<Attend> {
+ public:
+  RLE_VECTOR_CLONES static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& q, const torch::Tensor& k,
+                               const torch::Tensor& v, std::int64_t heads, double p) {
+    const Shape n(q, k, heads);
+    const bool drop = p > 0;
+    const DropoutMask mask(drop ? dropout_seed() : 0, p);
+    const auto kt = n.columns(k), vt = n.columns(v);
+    const auto options = q.options().requires_grad(false);
+    auto weights = torch::empty({heads, n.S, n.L}, options), dropped = drop ? torch::empty({heads, n.S, n.L}, options) : weights;
+    auto out = torch::empty({n.S, n.E}, options);
+    float *w = weights.data_ptr<float>(), *a = dropped.data_ptr<float>(), *o = out.data_ptr<float>();
+    const float* qp = q.data_ptr<float>();
+    for (std::int64_t h = 0; h < heads; ++h)
+      for (std::int64_t i = 0; i < n.S; ++i) {
+        float* pw = w + (h * n.S + i) * n.L;
+        std::fill(pw, pw + n.L, 0.0f);
+        for (std::int64_t c = h * n.D; c < (h + 1) * n.D; ++c) {
+          const float qc = qp[i * q.stride(0) + c] / n.root;  // as LibTorch's q / sqrt(D)
+          const float* kc = kt.data() + c * n.L;
+          for (std::int64_t j = 0; j < n.L; ++j) pw[j] += qc * kc[j];
+        }
+        const float top = max8(pw, n.L);
+        for (std::int64_t j = 0; j < n.L; ++j) pw[j] = exp_nonpositive(pw[j] - top);
+        const float sum = sum8(n.L, [&](std::int64_t j) { return pw[j]; });
+        for (std::int64_t j = 0; j < n.L; ++j) pw[j] /= sum;
+        float* pa = a + (h * n.S + i) * n.L;
+        if (drop) mask.apply(pw, pa, (h * n.S + i) * n.L, n.L);
+        for (std::int64_t c = h * n.D; c < (h + 1) * n.D; ++c) o[i * n.E + c] = dot8(pa, vt.data() + c * n.L, n.L);
+      }
+    ctx->save_for_backward({q, k, v, weights, dropped});
+    ctx->saved_data["heads"] = heads;
+    ctx->saved_data["scale"] = static_cast<double>(mask.scale);
+    return out;
+  }
+
+  // With A = M * P (M: the mask values), O_i = sum_j A_ij v_j and P = softmax(S):
+  //   dv_j = sum_i A_ij dO_i,  dP_ij = M_ij (dO_i . v_j),  dS_ij = P_ij (dP_ij - sum_l P_il dP_il),
+  //   dq_i = sum_j dS_ij k_j / sqrt(D),  dk_j = sum_i dS_ij q_i / sqrt(D).
+  RLE_VECTOR_CLONES static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx,
+                                                                 torch::autograd::tensor_list grads) {
+    const auto saved = ctx->get_saved_variables();
+    const auto &q = saved[0], &k = saved[1], &v = saved[2], &weights = saved[3], &dropped = saved[4];
+    const Shape n(q, k, ctx->saved_data["heads"].toInt());
+    const bool drop = !weights.is_same(dropped);
+    const auto scale = static_cast<float>(ctx->saved_data["scale"].toDouble());
+    const auto d_out = grads[0].contiguous();
+    const auto kt = n.columns(k), vt = n.columns(v);
+    std::vector<float> dkt(kt.size()), dvt(vt.size()), d_score(static_cast<std::size_t>(n.L));
+    auto dq = torch::empty({n.S, n.E}, q.options().requires_grad(false));
+    const float *go = d_out.data_ptr<float>(), *w = weights.data_ptr<float>(), *a = dropped.data_ptr<float>();
+    const float* qp = q.data_ptr<float>();
+    float* gq = dq.data_ptr<float>();
+    for (std::int64_t h = 0; h < n.H; ++h)
+      for (std::int64_t i = 0; i < n.S; ++i) {
+        const float *pw = w + (h * n.S + i) * n.L, *pa = a + (h * n.S + i) * n.L;
+        std::fill(d_score.begin(), d_score.end(), 0.0f);
+        for (std::int64_t c = h * n.D; c < (h + 1) * n.D; ++c) {
+          const float g = go[i * n.E + c];
+          const float* vc = vt.data() + c * n.L;
+          float* gv = dvt.data() + c * n.L;
+          for (std::int64_t j = 0; j < n.L; ++j) {
+            d_score[j] += g * vc[j];
+            gv[j] += pa[j] * g;
+          }
+        }
+        // M_ij is scale where A_ij != 0; where P_ij = 0 the mask does not matter (dS_ij = 0).
+        if (drop)
+          for (std::int64_t j = 0; j < n.L; ++j) d_score[j] = pa[j] != 0 ? d_score[j] * scale : 0.0f;
+        const float dot = dot8(pw, d_score.data(), n.L);
+        for (std::int64_t j = 0; j < n.L; ++j) d_score[j] = pw[j] * (d_score[j] - dot);
+        for (std::int64_t c = h * n.D; c < (h + 1) * n.D; ++c) {
+          const float qc = qp[i * q.stride(0) + c] / n.root;
+          float* gk = dkt.data() + c * n.L;
+          for (std::int64_t j = 0; j < n.L; ++j) gk[j] += d_score[j] * qc;
+          gq[i * n.E + c] = dot8(d_score.data(), kt.data() + c * n.L, n.L) / n.root;
+        }
+      }
+    return {dq, n.rows(dkt), n.rows(dvt), torch::Tensor(), torch::Tensor()};
+  }
+
+ private:
+  struct Shape {
+    Shape(const torch::Tensor& q, const torch::Tensor& k, std::int64_t heads)
+        : S(q.size(0)), L(k.size(0)), E(q.size(1)), H(heads), D(E / H),
+          root(static_cast<float>(std::sqrt(static_cast<double>(D)))) {}
+    // x [L, E] (row stride as given) column by column: element (j, c) at c * L + j, so that the
+    // loops over keys read contiguous memory.
+    std::vector<float> columns(const torch::Tensor& x) const {
+      std::vector<float> out(static_cast<std::size_t>(E * L));
+      const float* p = x.data_ptr<float>();
+      for (std::int64_t j = 0; j < L; ++j)
+        for (std::int64_t c = 0; c < E; ++c) out[c * L + j] = p[j * x.stride(0) + c];
+      return out;
+    }
+    // The inverse of columns(), as a new [L, E] tensor.
+    torch::Tensor rows(const std::vector<float>& cols) const {
+      auto out = torch::empty({L, E});
+      float* p = out.data_ptr<float>();
+      for (std::int64_t j = 0; j < L; ++j)
+        for (std::int64_t c = 0; c < E; ++c) p[j * E + c] = cols[c * L + j];
+      return out;
+    }
+    std::int64_t S, L, E, H, D;
+    float root;
+  };
+};
 
 // nn.MultiheadAttention for one sequence [S, E], packed in_proj as in PyTorch.
 class AttentionImpl : public torch::nn::Module {
  public:
-  AttentionImpl(std::int64_t embed, std::int64_t heads, double dropout_p) : embed_(embed), heads_(heads), p_(dropout_p) {
+  AttentionImpl(std::int64_t embed, std::int64_t heads, double dropout_p, bool fused)
+      : embed_(embed), heads_(heads), p_(dropout_p), fused_(fused) {
     in_proj_weight = register_parameter("in_proj_weight", torch::empty({3 * embed, embed}));
     in_proj_bias = register_parameter("in_proj_bias", torch::zeros({3 * embed}));
     out_proj = register_module("out_proj", torch::nn::Linear(embed, embed));
@@ -70,6 +267,7 @@ class AttentionImpl : public torch::nn::Module {
       auto kv = F::linear(memory, torch::cat({w[1], w[2]}), torch::cat({b[1], b[2]})).chunk(2, -1);
       k = kv[0], v = kv[1];
     }
+    if (fused_) return out_proj->forward(Attend::apply(q, k, v, heads_, is_training() ? p_ : 0.0));
     q = q.reshape({S, heads_, D}).transpose(0, 1) / std::sqrt(static_cast<double>(D));
     k = k.reshape({L, heads_, D}).transpose(0, 1);
     v = v.reshape({L, heads_, D}).transpose(0, 1);
@@ -92,20 +290,23 @@ class AttentionImpl : public torch::nn::Module {
  private:
   std::int64_t embed_, heads_;
   double p_;
+  bool fused_;
 };
 TORCH_MODULE(Attention);
 
 struct LayerOptions {
   std::int64_t d_model, heads, feedforward;
   double dropout;
+  bool fused_attention;
 };
 
 // nn.TransformerEncoderLayer (post-norm) and nn.TransformerDecoderLayer, PyTorch's names.
 class LayerImpl : public torch::nn::Module {
  public:
   LayerImpl(const LayerOptions& o, bool decoder) : p_(o.dropout) {
-    self_attn = register_module("self_attn", Attention(o.d_model, o.heads, o.dropout));
-    if (decoder) multihead_attn = register_module("multihead_attn", Attention(o.d_model, o.heads, o.dropout));
+    self_attn = register_module("self_attn", Attention(o.d_model, o.heads, o.dropout, o.fused_attention));
+    if (decoder)
+      multihead_attn = register_module("multihead_attn", Attention(o.d_model, o.heads, o.dropout, o.fused_attention));
     linear1 = register_module("linear1", torch::nn::Linear(o.d_model, o.feedforward));
     linear2 = register_module("linear2", torch::nn::Linear(o.feedforward, o.d_model));
     const auto norm = torch::nn::LayerNormOptions({o.d_model}).eps(1e-5);
@@ -193,6 +394,9 @@ class Tqn final : public rle::QNetwork {
         rle::Key("dim_feedforward", std::int64_t{256}, "width of each transformer layer's feed-forward block").min(1),
         rle::Key("dropout", 0.1, "dropout inside the transformer layers").min(0).max(1),
         rle::Key("hidden_sizes", rle::IntList{128, 256}, "widths of the ReLU head after the decoder").min(1),
+        rle::Key("fused_attention", true,
+                 "attention (and its dropout and backward pass) as one kernel rather than LibTorch's ops: the same "
+                 "function, equal up to float rounding, about 3x faster training steps"),
     };
   }
 
@@ -202,7 +406,8 @@ class Tqn final : public rle::QNetwork {
     if (d_model % heads != 0)
       throw rle::ConfigError("network.heads", "network.heads = " + std::to_string(heads) +
                                                   " must divide the observation size " + std::to_string(d_model));
-    const LayerOptions layer{d_model, heads, config.get_int("dim_feedforward"), config.get_double("dropout")};
+    const LayerOptions layer{d_model, heads, config.get_int("dim_feedforward"), config.get_double("dropout"),
+                             config.get_bool("fused_attention")};
     dropout_ = layer.dropout;
     encoder_ = register_module("encoder", Stack(layer, false, config.get_int("encoder_layers")));
     decoder_ = register_module("decoder", Stack(layer, true, config.get_int("decoder_layers")));
@@ -239,6 +444,6 @@ class Tqn final : public rle::QNetwork {
 
 }  // namespace
 
-RLE_PLUGIN("tqn", "1.1.0",
-           rle::network<Tqn>("tqn", "1.1.0",
+RLE_PLUGIN("tqn", "1.2.0",
+           rle::network<Tqn>("tqn", "1.2.0",
                              "the paper's Transformer Q-Network: encoder-decoder over the minibatch, then a ReLU head"))
