@@ -19,6 +19,7 @@
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
+#include "adam.hpp"
 #include "evaluate.hpp"
 #include "faults.hpp"
 #include "model_io.hpp"
@@ -76,7 +77,7 @@ struct Hyperparameters {
 
 std::atomic<int> g_stop_signal{0};
 
-constexpr std::string_view kCheckpointMagic = "rle checkpoint 1\n";
+constexpr std::string_view kCheckpointMagic = "rle checkpoint 2\n";
 
 // Where the training loop stands: everything besides the components' own state that a resumed
 // run needs to go on exactly as the uninterrupted one.
@@ -173,8 +174,7 @@ struct Trainer::Impl {
     check_network_output();
     target_update(1.0);
     q_target->train(!hp.eval_mode);
-    optimizer = std::make_unique<torch::optim::Adam>(
-        q->parameters(), torch::optim::AdamOptions(hp.learning_rate).eps(hp.adam_eps));
+    optimizer = std::make_unique<Adam>(q->parameters(), hp.learning_rate, hp.adam_eps);
     replay = built("replay", plan.replay, [&] {
       return factory<ReplayFactory>(*plan.replay.component).make(plan.replay.config, ReplayContext{obs_size, hp.gamma});
     });
@@ -310,7 +310,7 @@ struct Trainer::Impl {
     }
     optimizer->zero_grad();
     loss.backward();
-    torch::nn::utils::clip_grad_norm_(q->parameters(), hp.max_grad_norm);
+    optimizer->clip_grad_norm(hp.max_grad_norm);
     optimizer->step();
     if (replay->uses_priorities()) {
       auto td_error = (predicted.detach() - td_target).abs().contiguous();
@@ -431,7 +431,7 @@ struct Trainer::Impl {
   EnvSpec spec;
   std::int64_t obs_size = 0, n_actions = 0, max_steps = 0, total_timesteps = 0, checkpoint_interval = 0;
   std::shared_ptr<QNetwork> q, q_target;
-  std::unique_ptr<torch::optim::Adam> optimizer;
+  std::unique_ptr<Adam> optimizer;
   std::unique_ptr<ReplayBuffer> replay;
   std::unique_ptr<Explorer> explorer;
   Batch batch;
