@@ -14,6 +14,7 @@
 
 #include <fmt/format.h>
 
+#include "blas.hpp"
 #include "config.hpp"
 #include "json.hpp"
 #include "model_io.hpp"
@@ -471,6 +472,7 @@ int cmd_plugins(const Args& args) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  select_blas_kernels(argv);
   // A first SIGINT/SIGTERM asks the trainer to checkpoint and stop; a second one ends it at once.
   for (int signal : {SIGINT, SIGTERM}) {
     struct sigaction action {};
@@ -486,7 +488,8 @@ int main(int argc, char** argv) {
       return command.empty() ? kBadInput : 0;
     }
     if (command == "--version") {
-      std::cout << "rle " RLE_SDK_VERSION " (plugin ABI " << RLE_ABI_VERSION << ", " RLE_BUILD_FINGERPRINT ")\n";
+      std::cout << "rle " RLE_SDK_VERSION " (plugin ABI " << RLE_ABI_VERSION << ", " RLE_BUILD_FINGERPRINT ")\n"
+                << "BLAS: " << blas_description() << "\n";
       return 0;
     }
     struct Command {

@@ -20,6 +20,7 @@
 #include <fmt/ranges.h>
 
 #include "adam.hpp"
+#include "blas.hpp"
 #include "evaluate.hpp"
 #include "faults.hpp"
 #include "model_io.hpp"
@@ -325,6 +326,7 @@ struct Trainer::Impl {
         .field("abi", std::int64_t{RLE_ABI_VERSION})
         .field("torch", TORCH_VERSION)
         .field("fingerprint", RLE_BUILD_FINGERPRINT)
+        .field("blas", blas_description())
         .end_object();
     json.begin_object("plugins");
     const std::pair<const char*, const Role*> roles[] = {

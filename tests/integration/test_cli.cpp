@@ -45,6 +45,23 @@ TEST_CASE("--help on every command, and the version") {
   CHECK(run_engine({}).code == 2);
 }
 
+TEST_CASE("the BLAS kernels: the user's OPENBLAS_CORETYPE is kept; unset, AVX-512 CPUs get AVX-512 kernels") {
+  const auto chosen = run_engine({"--version"}, "OPENBLAS_CORETYPE=Haswell");
+  CAPTURE(chosen.out);
+  CHECK(chosen.out.find("\nBLAS: OpenBLAS ") != std::string::npos);  // tools/setup installs OpenBLAS
+  CHECK(chosen.out.find("(Haswell kernels)") != std::string::npos);
+  const auto detected = run_engine({"--version"}, "unset OPENBLAS_CORETYPE;");
+  CAPTURE(detected.out);
+  __builtin_cpu_init();
+  if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512bw") &&
+      __builtin_cpu_supports("avx512vl"))
+    CHECK((detected.out.find("(SkylakeX kernels)") != std::string::npos ||
+           detected.out.find("(Cooperlake kernels)") != std::string::npos ||
+           detected.out.find("(SapphireRapids kernels)") != std::string::npos));
+  else
+    MESSAGE("no AVX-512 here: " << detected.out);
+}
+
 TEST_CASE("engine plugins lists components and rejected files; --describe shows keys") {
   const auto r = run_engine({"plugins", "--plugin-path", kBadPlugins + "/wrong_abi"});
   CHECK(r.code == 0);

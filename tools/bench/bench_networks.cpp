@@ -1,6 +1,7 @@
 // Acting latency (one greedy action: batch-1 forward in eval mode, no autograd) and update
 // latency (one full gradient step at the paper's batch size: target-network forward, online
-// forward and backward, gradient clipping, Adam) of each network plugin, on Acrobot's sizes.
+// forward and backward, gradient clipping, Adam: the engine's) of each network plugin, on
+// Acrobot's sizes.
 // Median and range over repeats. Figures only.
 #include <torch/torch.h>
 
@@ -10,6 +11,7 @@
 
 #include <fmt/format.h>
 
+#include "adam.hpp"
 #include "registry.hpp"
 #include "rle/network.hpp"
 #include "trainer.hpp"
@@ -47,7 +49,7 @@ int main() {
     const auto& make = factory<NetworkFactory>(component);
     const ConfigView config("network", component.factory->keys(), {});
     auto online = make.make(config, NetworkContext{6, 3}), target = make.make(config, NetworkContext{6, 3});
-    torch::optim::Adam adam(online->parameters(), 6.3e-4);
+    Adam adam(online->parameters(), 6.3e-4, 1e-8);
     const auto one = torch::randn({1, 6}), obs = torch::randn({128, 6}), next = torch::randn({128, 6});
     const auto actions = torch::randint(3, {128, 1}, torch::kInt64);
     online->eval();
@@ -69,7 +71,7 @@ int main() {
       auto loss = (online->forward(obs).gather(1, actions).squeeze(1) - y).pow(2).mean();
       adam.zero_grad();
       loss.backward();
-      torch::nn::utils::clip_grad_norm_(online->parameters(), 10.0);
+      adam.clip_grad_norm(10.0);
       adam.step();
     });
     const std::string fast_text = has_fast ? fmt::format("{:10.1f}  [{:7.1f}, {:7.1f}]", fast.median, fast.low, fast.high)
