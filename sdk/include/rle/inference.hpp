@@ -12,8 +12,16 @@
 
 namespace rle::inference {
 
+// Compiled for AVX2 and for the x86-64 baseline, picked by CPU at load time; the same numbers on
+// both (no FMA contraction: the SDK builds with -ffp-contract=off; the same summation order).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define RLE_INFERENCE_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define RLE_INFERENCE_CLONES
+#endif
+
 // y = W[rows] x + b[rows] for the rows [first, first + count) of a [out, in] weight.
-inline void linear(const torch::Tensor& weight, const torch::Tensor& bias, const std::vector<double>& x,
+RLE_INFERENCE_CLONES inline void linear(const torch::Tensor& weight, const torch::Tensor& bias, const std::vector<double>& x,
                    std::vector<double>& y, std::int64_t first = 0, std::int64_t count = -1) {
   const std::int64_t in = weight.size(1);
   if (count < 0) count = weight.size(0) - first;
@@ -22,12 +30,12 @@ inline void linear(const torch::Tensor& weight, const torch::Tensor& bias, const
   y.assign(static_cast<std::size_t>(count), 0.0);
   for (std::int64_t r = 0; r < count; ++r) {
     const float* row = w + r * in;
-    double s[4] = {0, 0, 0, 0};  // independent chains: the multiply-adds overlap
+    double s[8] = {};  // independent chains: the multiply-adds overlap, and vectorize
     std::int64_t i = 0;
-    for (; i + 4 <= in; i += 4)
-      for (int k = 0; k < 4; ++k) s[k] += static_cast<double>(row[i + k]) * x[static_cast<std::size_t>(i + k)];
+    for (; i + 8 <= in; i += 8)
+      for (int k = 0; k < 8; ++k) s[k] += static_cast<double>(row[i + k]) * x[static_cast<std::size_t>(i + k)];
     for (; i < in; ++i) s[0] += static_cast<double>(row[i]) * x[static_cast<std::size_t>(i)];
-    y[static_cast<std::size_t>(r)] = b[r] + ((s[0] + s[1]) + (s[2] + s[3]));
+    y[static_cast<std::size_t>(r)] = b[r] + (((s[0] + s[1]) + (s[2] + s[3])) + ((s[4] + s[5]) + (s[6] + s[7])));
   }
 }
 
