@@ -65,14 +65,23 @@ struct DropoutMask {
   }
 };
 
+// The dropout and attention kernels are compiled twice, for AVX2 and for the x86-64 baseline, and the loader
+// picks one by CPU. Both give the same numbers: there is no FMA contraction (-ffp-contract=off) and
+// every reduction has the same 8-way order whatever the vector width.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define RLE_VECTOR_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define RLE_VECTOR_CLONES
+#endif
+
 // Inverted dropout with DropoutMask.
-torch::Tensor fast_dropout(const torch::Tensor& x, double p, bool training) {
+RLE_VECTOR_CLONES torch::Tensor fast_dropout(const torch::Tensor& x, double p, bool training) {
   if (!training || p == 0) return x;
   if (p >= 1) return torch::zeros_like(x);
   auto mask = torch::empty(x.sizes(), x.options().requires_grad(false));
   float* m = mask.data_ptr<float>();
   const DropoutMask dropout(dropout_seed(), p);
-  for (std::int64_t e = 0; e < mask.numel(); ++e) m[e] = dropout.kept(e) ? dropout.scale : 0.0f;
+  for (std::int64_t e = 0, n = mask.numel(); e < n; ++e) m[e] = dropout.kept(e) ? dropout.scale : 0.0f;
   return x * mask;
 }
 
@@ -94,15 +103,6 @@ inline float exp_nonpositive(float x) {
   return x > -87.0f ? y * two_n : 0.0f;
 }
 
-// The attention kernels are compiled twice, for AVX2 and for the x86-64 baseline, and the loader
-// picks one by CPU. Both give the same numbers: there is no FMA contraction (-ffp-contract=off) and
-// every reduction has the same 8-way order whatever the vector width.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-#define RLE_VECTOR_CLONES __attribute__((target_clones("avx2", "default")))
-#else
-#define RLE_VECTOR_CLONES
-#endif
-
 // sum_j term(j) for j in [0, n) with 8 interleaved partial sums: a loop the compiler vectorizes
 // without -ffast-math, in a fixed order (so deterministic).
 template <class Term>
@@ -118,6 +118,8 @@ inline float sum8(std::int64_t n, Term term) {
 inline float dot8(const float* a, const float* b, std::int64_t n) {
   return sum8(n, [&](std::int64_t j) { return a[j] * b[j]; });
 }
+
+inline float head_max(float q, float k_low, float k_high) { return q >= 0 ? q * k_high : q * k_low; }
 
 inline float max8(const float* a, std::int64_t n) {
   float top[8];
@@ -148,6 +150,14 @@ class Attend : public torch::autograd::Function<Attend> {
     auto out = torch::empty({n.S, n.E}, options);
     float *w = weights.data_ptr<float>(), *a = dropped.data_ptr<float>(), *o = out.data_ptr<float>();
     const float* qp = q.data_ptr<float>();
+    // With one dimension per head the scores of row i are q_i k_j, whose largest is q_i times the
+    // largest or the smallest k_j (rounding is monotonic): exactly the scanned maximum.
+    std::vector<float> k_range(2 * static_cast<std::size_t>(heads));
+    if (n.D == 1)
+      for (std::int64_t h = 0; h < heads; ++h) {
+        const auto [low, high] = std::minmax_element(kt.data() + h * n.L, kt.data() + (h + 1) * n.L);
+        k_range[2 * h] = *low, k_range[2 * h + 1] = *high;
+      }
     for (std::int64_t h = 0; h < heads; ++h)
       for (std::int64_t i = 0; i < n.S; ++i) {
         float* pw = w + (h * n.S + i) * n.L;
@@ -157,7 +167,8 @@ class Attend : public torch::autograd::Function<Attend> {
           const float* kc = kt.data() + c * n.L;
           for (std::int64_t j = 0; j < n.L; ++j) pw[j] += qc * kc[j];
         }
-        const float top = max8(pw, n.L);
+        const float top = n.D == 1 ? head_max(qp[i * q.stride(0) + h] / n.root, k_range[2 * h], k_range[2 * h + 1])
+                                   : max8(pw, n.L);
         for (std::int64_t j = 0; j < n.L; ++j) pw[j] = exp_nonpositive(pw[j] - top);
         const float sum = sum8(n.L, [&](std::int64_t j) { return pw[j]; });
         for (std::int64_t j = 0; j < n.L; ++j) pw[j] /= sum;
