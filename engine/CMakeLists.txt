@@ -2,6 +2,8 @@
 add_library(rle_engine STATIC src/adam.cpp src/blas.cpp src/config.cpp src/evaluate.cpp src/json.cpp src/model_io.cpp src/output.cpp src/progress.cpp
   src/registry.cpp src/report.cpp src/run_eval.cpp src/stats.cpp src/sweep.cpp src/tensorboard.cpp src/trainer.cpp)
 target_include_directories(rle_engine PUBLIC src)
+# sqrt of the (never negative) second moments vectorizes only without errno.
+set_source_files_properties(src/adam.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)
 target_link_libraries(rle_engine PUBLIC rle::sdk PRIVATE ${TORCH_LIBRARIES} fmt::fmt tomlplusplus::tomlplusplus
   Boost::filesystem ${CMAKE_DL_LIBS})
 

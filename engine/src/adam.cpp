@@ -6,6 +6,14 @@
 
 #include "rle/error.hpp"
 
+// The loops are compiled for AVX2 and the x86-64 baseline (the same numbers: no FMA contraction,
+// the same order), with -fno-math-errno (engine/CMakeLists.txt) so that sqrt vectorizes.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define RLE_ADAM_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define RLE_ADAM_CLONES
+#endif
+
 namespace rle::engine {
 
 Adam::Adam(std::vector<at::Tensor> parameters, double learning_rate, double eps, double beta1, double beta2)
@@ -34,14 +42,18 @@ void Adam::zero_grad() {
   for (auto& p : parameters_) p.mutable_grad().reset();
 }
 
-double Adam::clip_grad_norm(double max_norm) {
-  double sum = 0;
+RLE_ADAM_CLONES double Adam::clip_grad_norm(double max_norm) {
+  double sums[8] = {};  // independent chains, so that the loop vectorizes; a fixed order
   for (auto& p : parameters_) {
     if (!p.grad().defined()) continue;
     const float* g = gradient(p);
-    for (std::int64_t i = 0, n = p.numel(); i < n; ++i) sum += static_cast<double>(g[i]) * g[i];
+    const std::int64_t n = p.numel();
+    std::int64_t i = 0;
+    for (; i + 8 <= n; i += 8)
+      for (int k = 0; k < 8; ++k) sums[k] += static_cast<double>(g[i + k]) * g[i + k];
+    for (; i < n; ++i) sums[0] += static_cast<double>(g[i]) * g[i];
   }
-  const double norm = std::sqrt(sum);
+  const double norm = std::sqrt(((sums[0] + sums[1]) + (sums[2] + sums[3])) + ((sums[4] + sums[5]) + (sums[6] + sums[7])));
   const auto factor = static_cast<float>(max_norm / (norm + 1e-6));
   if (factor < 1.0f)
     for (auto& p : parameters_) {
@@ -52,7 +64,7 @@ double Adam::clip_grad_norm(double max_norm) {
   return norm;
 }
 
-void Adam::step() {
+RLE_ADAM_CLONES void Adam::step() {
   ++steps_;
   // LibTorch computes these in double and applies them as float scalars.
   const double correction1 = 1 - std::pow(beta1_, static_cast<double>(steps_));

@@ -6,6 +6,7 @@
 
 #include <torch/torch.h>
 
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -79,6 +80,27 @@ struct Hyperparameters {
 std::atomic<int> g_stop_signal{0};
 
 constexpr std::string_view kCheckpointMagic = "rle checkpoint 2\n";
+
+// Wall time of the training loop by phase, lap by lap: each lap() charges the time since the
+// previous one to its phase. Reported in summary.json (the last segment's, if resumed).
+class Profile {
+ public:
+  enum Phase { acting, environment, replay, target_forward, forward, backward, optimizer, records, checkpoints, kPhases };
+  static constexpr std::array<const char*, kPhases> kNames = {
+      "acting", "environment", "replay", "target_forward", "forward_loss", "backward", "optimizer", "records", "checkpoints"};
+
+  void lap(Phase phase) {
+    const auto now = Clock::now();
+    seconds_[phase] += std::chrono::duration<double>(now - mark_).count();
+    mark_ = now;
+  }
+  double seconds(int phase) const { return seconds_[static_cast<std::size_t>(phase)]; }
+
+ private:
+  using Clock = std::chrono::steady_clock;
+  std::array<double, kPhases> seconds_{};
+  Clock::time_point mark_ = Clock::now();
+};
 
 // Where the training loop stands: everything besides the components' own state that a resumed
 // run needs to go on exactly as the uninterrupted one.
@@ -279,6 +301,7 @@ struct Trainer::Impl {
     auto actions = torch::from_blob(batch.actions.data(), {B, 1}, torch::kInt64);
     auto rewards = as_tensor(batch.rewards, B).view({B}), discounts = as_tensor(batch.discounts, B).view({B});
     auto weights = as_tensor(batch.weights, B).view({B});
+    profile.lap(Profile::replay);
 
     torch::Tensor td_target;
     {
@@ -294,12 +317,14 @@ struct Trainer::Impl {
       }
       td_target = rewards + discounts * next_q;
     }
+    profile.lap(Profile::target_forward);
     q->train();
     auto predicted = q->forward(observations).gather(1, actions).squeeze(1);
     auto elementwise = hp.huber ? torch::smooth_l1_loss(predicted, td_target, torch::Reduction::None)
                                 : (predicted - td_target).pow(2);
     auto loss = (weights * elementwise).mean();
     const UpdateStats stats{loss.item<float>(), predicted.detach().mean().item<float>()};
+    profile.lap(Profile::forward);
     if (!std::isfinite(stats.loss) || !std::isfinite(stats.q_mean)) {
       if (hp.skip_nonfinite_updates) {
         ++counters.skipped_updates;
@@ -311,8 +336,10 @@ struct Trainer::Impl {
     }
     optimizer->zero_grad();
     loss.backward();
+    profile.lap(Profile::backward);
     optimizer->clip_grad_norm(hp.max_grad_norm);
     optimizer->step();
+    profile.lap(Profile::optimizer);
     if (replay->uses_priorities()) {
       auto td_error = (predicted.detach() - td_target).abs().contiguous();
       replay->update_priorities(batch.indices, {td_error.data_ptr<float>(), static_cast<std::size_t>(B)});
@@ -440,6 +467,7 @@ struct Trainer::Impl {
   torch::Tensor acting_q;
   std::vector<float> acting_values;  // the fast path's Q-values
   Counters counters;
+  Profile profile;
 };
 
 Trainer::Trainer(Plan plan, int threads) : impl_(std::make_unique<Impl>(std::move(plan), threads)) {}
@@ -452,6 +480,7 @@ void Trainer::run(const fs::path& run_dir, bool resume) {
   Counters& c = m.counters;
   const auto segment_start = std::chrono::steady_clock::now();
   const std::string value_name(m.explorer->value_name());
+  Profile& profile = m.profile;
   std::unique_ptr<CsvFile> episodes, updates;
   if (resume) {
     m.read_checkpoint(run_dir);
@@ -480,19 +509,23 @@ void Trainer::run(const fs::path& run_dir, bool resume) {
     c.train_seconds -= std::chrono::duration<double>(std::chrono::steady_clock::now() - segment_start).count();
   };
 
+  profile = Profile();  // from here
   while (c.t < m.total_timesteps) {
     const double explore_value = m.explorer->value(c.t);
     const QValues q_of_obs = [&] { return m.q_values(c.obs); };
     const std::int64_t action = m.explorer->act(q_of_obs, c.t, m.streams.explore);
     if (action < 0 || action >= m.n_actions)
       m.plugin_fault(fmt::format("explorer plugin '{}' chose action {} of {}", m.plan.explorer.component->name, action, m.n_actions));
+    profile.lap(Profile::acting);
     const Step s = m.checked_step(*m.env, action);
+    profile.lap(Profile::environment);
     ++c.t, ++c.episode_length, c.episode_return += s.reward;
     c.actions.push_back(static_cast<std::int32_t>(action));
     const bool truncated = c.episode_length >= m.max_steps;
     m.replay->add({c.obs, action, s.reward, s.observation,
                    s.terminated || (truncated && !hp.bootstrap_on_truncation), truncated});
     c.obs.assign(s.observation.begin(), s.observation.end());
+    profile.lap(Profile::replay);
 
     if (s.terminated || truncated) {
       episodes->row(fmt::format("{},{},{},{},{:d},{:d}", c.episode, c.t, number(c.episode_return), c.episode_length,
@@ -509,9 +542,11 @@ void Trainer::run(const fs::path& run_dir, bool resume) {
       c.recent.push_back(c.episode_return);
       if (c.recent.size() > 20) c.recent.erase(c.recent.begin());
       ++c.episode, c.episode_return = 0, c.episode_length = 0;
+      profile.lap(Profile::records);
       const auto reset = m.env->reset(std::nullopt);
       m.check_observation(reset, "reset()");
       c.obs.assign(reset.begin(), reset.end());
+      profile.lap(Profile::environment);
     }
 
     // `t` counts the environment steps taken, as SB3's num_timesteps.
@@ -528,9 +563,13 @@ void Trainer::run(const fs::path& run_dir, bool resume) {
                                  number(explore_value)));
         tensorboard.scalar("charts/loss", c.t, stats.loss);
         tensorboard.scalar("charts/q_values", c.t, stats.q_mean);
+        profile.lap(Profile::records);
       }
     }
-    if (c.t >= hp.learning_starts && c.t % hp.target_update_interval == 0) m.target_update(hp.tau);
+    if (c.t >= hp.learning_starts && c.t % hp.target_update_interval == 0) {
+      m.target_update(hp.tau);
+      profile.lap(Profile::optimizer);
+    }
 
     if (const int signal = g_stop_signal.load()) {
       checkpoint();
@@ -539,7 +578,10 @@ void Trainer::run(const fs::path& run_dir, bool resume) {
                                             "engine run --resume {}",
                                             signal, c.t, run_dir.string()));
     }
-    if (m.checkpoint_interval > 0 && c.t % m.checkpoint_interval == 0 && c.t < m.total_timesteps) checkpoint();
+    if (m.checkpoint_interval > 0 && c.t % m.checkpoint_interval == 0 && c.t < m.total_timesteps) {
+      checkpoint();
+      profile.lap(Profile::checkpoints);
+    }
     const double mean_recent =
         c.recent.empty() ? std::nan("") : std::accumulate(c.recent.begin(), c.recent.end(), 0.0) / c.recent.size();
     progress.update(c.t, mean_recent, explore_value, value_name);
@@ -596,7 +638,11 @@ void Trainer::run(const fs::path& run_dir, bool resume) {
       .field("steps_per_second", m.total_timesteps / c.train_seconds)
       .field("segments", c.segments)
       .field("threads", std::int64_t{m.threads})
-      .field("host", std::string(host))
+      .field("host", std::string(host));
+  json.begin_object("profile_s");  // this segment's training loop by phase
+  for (int phase = 0; phase < Profile::kPhases; ++phase)
+    json.field(Profile::kNames[static_cast<std::size_t>(phase)], profile.seconds(phase));
+  json.end_object()
       .field("finished_at", fmt::format("{:%Y-%m-%dT%H:%M:%SZ}", fmt::gmtime(std::chrono::system_clock::to_time_t(
                                                                        std::chrono::system_clock::now()))))
       .end_object();
