@@ -76,7 +76,13 @@ int main() {
     });
     const std::string fast_text = has_fast ? fmt::format("{:10.1f}  [{:7.1f}, {:7.1f}]", fast.median, fast.low, fast.high)
                                            : std::string("none");
-    std::printf("%-8s %10.1f  [%7.1f, %7.1f] %28s %14.1f  [%7.1f, %7.1f]\n", component.name.c_str(), act.median, act.low,
-                act.high, fast_text.c_str(), update.median, update.low, update.high);
+    // The acting targets, for the fastest path each network has.
+    const double goal = component.name == "mlp" ? 10 : component.name == "tqn" ? 30 : 0;
+    const double best = has_fast ? std::min(fast.median, act.median) : act.median;
+    const std::string verdict = goal == 0 ? ""
+                                : best <= goal ? fmt::format("  (acting target {:.0f} us: met)", goal)
+                                                 : fmt::format("  (acting target {:.0f} us: missed by {:.1f} us)", goal, best - goal);
+    std::printf("%-8s %10.1f  [%7.1f, %7.1f] %28s %14.1f  [%7.1f, %7.1f]%s\n", component.name.c_str(), act.median, act.low,
+                act.high, fast_text.c_str(), update.median, update.low, update.high, verdict.c_str());
   }
 }
