@@ -192,13 +192,13 @@ TEST_CASE("model files save and load") {
   CHECK_THROWS_WITH(engine::load_model(*b, dir / "bad.pt"), doctest::Contains("bad.pt: not a model file"));
 }
 
-TEST_CASE("tqn's fused attention computes what LibTorch's ops do: outputs, dropout masks and gradients") {
+TEST_CASE("tqn's fused kernels compute what LibTorch's ops do: outputs, dropout masks and gradients") {
   for (const std::int64_t heads : {6, 3, 1})
     for (const std::int64_t batch : {128, 37, 1}) {
       CAPTURE(heads);
       CAPTURE(batch);
       auto fused = make_network("tqn", {{"heads", heads}});
-      auto plain = make_network("tqn", {{"heads", heads}, {"fused_attention", false}});
+      auto plain = make_network("tqn", {{"heads", heads}, {"fused", false}});
       {
         torch::NoGradGuard no_grad;
         auto from = fused->named_parameters(), to = plain->named_parameters();

@@ -11,7 +11,8 @@
 // generator and expands it with a counter-based hash, so runs stay reproducible and resumable
 // through the engine's checkpoint of that generator. Attention: over a minibatch of 128 with
 // head size 1 it is many small ops on [heads, 128, 128] tensors, so it is one hand-written
-// kernel with its backward pass (`fused_attention`; the op-by-op form stays as the reference).
+// kernel with its backward pass, and so is each add & norm (`fused`; the op-by-op form stays as
+// the reference).
 #include <torch/nn/functional/linear.h>
 #include <torch/nn/modules/container/modulelist.h>
 #include <torch/nn/modules/linear.h>
@@ -38,15 +39,16 @@ std::uint64_t dropout_seed() {
       torch::randint(std::numeric_limits<std::int64_t>::max(), {1}, torch::kInt64).item<std::int64_t>());
 }
 
-// Element e of a mask is kept when hash(e) < keep: two rounds of Wellons' lowbias32 keyed by the
-// seed's halves, a bijection of e per seed. 32-bit arithmetic, so the loops over elements
-// vectorize (masks have fewer than 2^32 elements).
+// Element e of a mask is kept when hash(e) < keep: Wellons' lowbias32 of e keyed by the seed's
+// halves (xor, times an odd number), a bijection of e per seed. 32-bit arithmetic, so the loops
+// over elements vectorize (masks have fewer than 2^32 elements).
 struct DropoutMask {
+  std::uint64_t seed;
   std::uint32_t lo, hi, keep;
   float scale;
 
-  DropoutMask(std::uint64_t seed, double p)
-      : lo(static_cast<std::uint32_t>(seed)), hi(static_cast<std::uint32_t>(seed >> 32)),
+  DropoutMask(std::uint64_t s, double p)
+      : seed(s), lo(static_cast<std::uint32_t>(s)), hi(static_cast<std::uint32_t>(s >> 32) | 1),
         keep(static_cast<std::uint32_t>(std::min((1.0 - p) * 4294967296.0, 4294967295.0))),
         scale(static_cast<float>(1.0 / (1.0 - p))) {}
 
@@ -57,7 +59,7 @@ struct DropoutMask {
     x *= 0x846ca68bU;
     return x ^ (x >> 16);
   }
-  bool kept(std::int64_t e) const { return mix(mix(static_cast<std::uint32_t>(e) ^ lo) ^ hi) < keep; }
+  bool kept(std::int64_t e) const { return mix((static_cast<std::uint32_t>(e) ^ lo) * hi) < keep; }
 
   // out[j] = x[j] * (mask value of element first + j: scale or 0), for j in [0, n).
   void apply(const float* x, float* out, std::int64_t first, std::int64_t n) const {
@@ -171,7 +173,8 @@ class Attend : public torch::autograd::Function<Attend> {
                                    : max8(pw, n.L);
         for (std::int64_t j = 0; j < n.L; ++j) pw[j] = exp_nonpositive(pw[j] - top);
         const float sum = sum8(n.L, [&](std::int64_t j) { return pw[j]; });
-        for (std::int64_t j = 0; j < n.L; ++j) pw[j] /= sum;
+        const float inverse = 1.0f / sum;
+        for (std::int64_t j = 0; j < n.L; ++j) pw[j] *= inverse;
         float* pa = a + (h * n.S + i) * n.L;
         if (drop) mask.apply(pw, pa, (h * n.S + i) * n.L, n.L);
         for (std::int64_t c = h * n.D; c < (h + 1) * n.D; ++c) o[i * n.E + c] = dot8(pa, vt.data() + c * n.L, n.L);
@@ -254,6 +257,77 @@ class Attend : public torch::autograd::Function<Attend> {
   };
 };
 
+// LayerNorm(x + dropout(r)) over the last dimension (post-norm's "add & norm"), as one kernel with
+// its backward pass: a transformer layer has two or three, each 5 LibTorch ops forward and as many
+// backward on [B, d_model] tensors of a few hundred elements. The mask is fast_dropout's over r,
+// drawn at the same point of the generator's stream; statistics in double (LibTorch: float).
+class AddNorm : public torch::autograd::Function<AddNorm> {
+ public:
+  static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& x_in,
+                               const torch::Tensor& r_in, const torch::Tensor& weight, const torch::Tensor& bias,
+                               double p, double eps) {
+    const bool drop = p > 0;
+    const DropoutMask mask(drop ? dropout_seed() : 0, p);
+    const auto x = x_in.contiguous(), r = r_in.contiguous();
+    const auto S = x.size(0), E = x.size(1);
+    const auto options = x.options().requires_grad(false);
+    auto out = torch::empty({S, E}, options), normalized = torch::empty({S, E}, options), rstd = torch::empty({S}, options);
+    const float *px = x.data_ptr<float>(), *pr = r.data_ptr<float>(), *w = weight.data_ptr<float>(), *b = bias.data_ptr<float>();
+    float *po = out.data_ptr<float>(), *pn = normalized.data_ptr<float>(), *ps = rstd.data_ptr<float>();
+    std::vector<float> z(static_cast<std::size_t>(E));
+    for (std::int64_t i = 0; i < S; ++i) {
+      if (drop) mask.apply(pr + i * E, z.data(), i * E, E);
+      else std::copy(pr + i * E, pr + (i + 1) * E, z.begin());
+      double mean = 0, var = 0;
+      for (std::int64_t j = 0; j < E; ++j) mean += z[j] = px[i * E + j] + z[j];
+      mean /= static_cast<double>(E);
+      for (std::int64_t j = 0; j < E; ++j) var += (z[j] - mean) * (z[j] - mean);
+      const double inv = 1.0 / std::sqrt(var / static_cast<double>(E) + eps);
+      ps[i] = static_cast<float>(inv);
+      for (std::int64_t j = 0; j < E; ++j) {
+        pn[i * E + j] = static_cast<float>((z[j] - mean) * inv);
+        po[i * E + j] = pn[i * E + j] * w[j] + b[j];
+      }
+    }
+    ctx->save_for_backward({normalized, rstd, weight});
+    ctx->saved_data["p"] = p;
+    ctx->saved_data["seed"] = static_cast<std::int64_t>(drop ? mask.seed : 0);
+    return out;
+  }
+
+  // With n = (z - mean) rstd and y = n w + b:  dw = sum_i dy n,  db = sum_i dy,
+  // dz = rstd (g - mean_j g - n mean_j(g n)) with g = dy w;  dx = dz,  dr = M dz.
+  static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx, torch::autograd::tensor_list grads) {
+    const auto saved = ctx->get_saved_variables();
+    const auto &normalized = saved[0], &rstd = saved[1], &weight = saved[2];
+    const double p = ctx->saved_data["p"].toDouble();
+    const DropoutMask mask(static_cast<std::uint64_t>(ctx->saved_data["seed"].toInt()), p);
+    const auto dy = grads[0].contiguous();
+    const auto S = normalized.size(0), E = normalized.size(1);
+    auto dx = torch::empty({S, E}, normalized.options()), dr = torch::empty({S, E}, normalized.options());
+    auto dw = torch::zeros({E}, normalized.options()), db = torch::zeros({E}, normalized.options());
+    const float *pn = normalized.data_ptr<float>(), *ps = rstd.data_ptr<float>(), *w = weight.data_ptr<float>();
+    const float* g = dy.data_ptr<float>();
+    float *px = dx.data_ptr<float>(), *pr = dr.data_ptr<float>(), *pw = dw.data_ptr<float>(), *pb = db.data_ptr<float>();
+    std::vector<double> sum_w(static_cast<std::size_t>(E)), sum_b(static_cast<std::size_t>(E));
+    for (std::int64_t i = 0; i < S; ++i) {
+      double mean_g = 0, mean_gn = 0;
+      for (std::int64_t j = 0; j < E; ++j) {
+        const double gj = static_cast<double>(g[i * E + j]) * w[j];
+        mean_g += gj, mean_gn += gj * pn[i * E + j];
+        sum_w[j] += static_cast<double>(g[i * E + j]) * pn[i * E + j], sum_b[j] += g[i * E + j];
+      }
+      mean_g /= static_cast<double>(E), mean_gn /= static_cast<double>(E);
+      for (std::int64_t j = 0; j < E; ++j)
+        px[i * E + j] = static_cast<float>(ps[i] * (static_cast<double>(g[i * E + j]) * w[j] - mean_g - pn[i * E + j] * mean_gn));
+      if (p > 0) mask.apply(px + i * E, pr + i * E, i * E, E);
+      else std::copy(px + i * E, px + (i + 1) * E, pr + i * E);
+    }
+    for (std::int64_t j = 0; j < E; ++j) pw[j] = static_cast<float>(sum_w[j]), pb[j] = static_cast<float>(sum_b[j]);
+    return {dx, dr, dw, db, torch::Tensor(), torch::Tensor()};
+  }
+};
+
 // nn.MultiheadAttention for one sequence [S, E], packed in_proj as in PyTorch.
 class AttentionImpl : public torch::nn::Module {
  public:
@@ -273,9 +347,9 @@ class AttentionImpl : public torch::nn::Module {
       auto qkv = F::linear(query, in_proj_weight, in_proj_bias).chunk(3, -1);
       q = qkv[0], k = qkv[1], v = qkv[2];
     } else {
-      auto w = in_proj_weight.split(embed_), b = in_proj_bias.split(embed_);
-      q = F::linear(query, w[0], b[0]);
-      auto kv = F::linear(memory, torch::cat({w[1], w[2]}), torch::cat({b[1], b[2]})).chunk(2, -1);
+      q = F::linear(query, in_proj_weight.narrow(0, 0, embed_), in_proj_bias.narrow(0, 0, embed_));
+      auto kv = F::linear(memory, in_proj_weight.narrow(0, embed_, 2 * embed_), in_proj_bias.narrow(0, embed_, 2 * embed_))
+                    .chunk(2, -1);
       k = kv[0], v = kv[1];
     }
     if (fused_) return out_proj->forward(Attend::apply(q, k, v, heads_, is_training() ? p_ : 0.0));
@@ -308,16 +382,15 @@ TORCH_MODULE(Attention);
 struct LayerOptions {
   std::int64_t d_model, heads, feedforward;
   double dropout;
-  bool fused_attention;
+  bool fused;
 };
 
 // nn.TransformerEncoderLayer (post-norm) and nn.TransformerDecoderLayer, PyTorch's names.
 class LayerImpl : public torch::nn::Module {
  public:
-  LayerImpl(const LayerOptions& o, bool decoder) : p_(o.dropout) {
-    self_attn = register_module("self_attn", Attention(o.d_model, o.heads, o.dropout, o.fused_attention));
-    if (decoder)
-      multihead_attn = register_module("multihead_attn", Attention(o.d_model, o.heads, o.dropout, o.fused_attention));
+  LayerImpl(const LayerOptions& o, bool decoder) : p_(o.dropout), fused_(o.fused) {
+    self_attn = register_module("self_attn", Attention(o.d_model, o.heads, o.dropout, o.fused));
+    if (decoder) multihead_attn = register_module("multihead_attn", Attention(o.d_model, o.heads, o.dropout, o.fused));
     linear1 = register_module("linear1", torch::nn::Linear(o.d_model, o.feedforward));
     linear2 = register_module("linear2", torch::nn::Linear(o.feedforward, o.d_model));
     const auto norm = torch::nn::LayerNormOptions({o.d_model}).eps(1e-5);
@@ -328,14 +401,18 @@ class LayerImpl : public torch::nn::Module {
 
   torch::Tensor forward(torch::Tensor x, const torch::Tensor& memory) {
     const bool training = is_training();
-    x = norm1->forward(x + fast_dropout(self_attn->forward(x, x, true), p_, training));
-    auto last = norm2;
+    // norm(x + dropout(r))
+    auto add_norm = [&](const torch::Tensor& r, torch::nn::LayerNorm& norm) {
+      return fused_ ? AddNorm::apply(x, r, norm->weight, norm->bias, training ? p_ : 0.0, 1e-5)
+                    : norm->forward(x + fast_dropout(r, p_, training));
+    };
+    x = add_norm(self_attn->forward(x, x, true), norm1);
+    auto* last = &norm2;
     if (multihead_attn) {
-      x = norm2->forward(x + fast_dropout(multihead_attn->forward(x, memory, false), p_, training));
-      last = norm3;
+      x = add_norm(multihead_attn->forward(x, memory, false), norm2);
+      last = &norm3;
     }
-    auto ff = linear2->forward(fast_dropout(torch::relu(linear1->forward(x)), p_, training));
-    return last->forward(x + fast_dropout(ff, p_, training));
+    return add_norm(linear2->forward(fast_dropout(torch::relu(linear1->forward(x)), p_, training)), *last);
   }
 
   // forward() for a sequence of one token, in eval mode.
@@ -365,6 +442,7 @@ class LayerImpl : public torch::nn::Module {
 
  private:
   double p_;
+  bool fused_;
 };
 TORCH_MODULE(Layer);
 
@@ -405,9 +483,9 @@ class Tqn final : public rle::QNetwork {
         rle::Key("dim_feedforward", std::int64_t{256}, "width of each transformer layer's feed-forward block").min(1),
         rle::Key("dropout", 0.1, "dropout inside the transformer layers").min(0).max(1),
         rle::Key("hidden_sizes", rle::IntList{128, 256}, "widths of the ReLU head after the decoder").min(1),
-        rle::Key("fused_attention", true,
-                 "attention (and its dropout and backward pass) as one kernel rather than LibTorch's ops: the same "
-                 "function, equal up to float rounding, about 3x faster training steps"),
+        rle::Key("fused", true,
+                 "attention, and each dropout + residual + layer norm, as hand-written kernels with their backward "
+                 "passes rather than LibTorch's ops: the same function, equal up to float rounding, faster"),
     };
   }
 
@@ -418,7 +496,7 @@ class Tqn final : public rle::QNetwork {
       throw rle::ConfigError("network.heads", "network.heads = " + std::to_string(heads) +
                                                   " must divide the observation size " + std::to_string(d_model));
     const LayerOptions layer{d_model, heads, config.get_int("dim_feedforward"), config.get_double("dropout"),
-                             config.get_bool("fused_attention")};
+                             config.get_bool("fused")};
     dropout_ = layer.dropout;
     encoder_ = register_module("encoder", Stack(layer, false, config.get_int("encoder_layers")));
     decoder_ = register_module("decoder", Stack(layer, true, config.get_int("decoder_layers")));
@@ -455,6 +533,6 @@ class Tqn final : public rle::QNetwork {
 
 }  // namespace
 
-RLE_PLUGIN("tqn", "1.2.0",
-           rle::network<Tqn>("tqn", "1.2.0",
+RLE_PLUGIN("tqn", "1.3.0",
+           rle::network<Tqn>("tqn", "1.3.0",
                              "the paper's Transformer Q-Network: encoder-decoder over the minibatch, then a ReLU head"))
