@@ -12,6 +12,7 @@
 #include <cstring>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <thread>
 
 #include <fmt/chrono.h>
@@ -157,9 +158,35 @@ int run_local(const std::vector<RunSpec>& runs, const SweepOptions& options, int
 }
 
 // SLURM backend: one job array, one task per pending run, then wait for it.
+// Whether SLURM still has job `id` (pending, running or completing); nullopt when squeue fails.
+std::optional<bool> job_queued(const std::string& id) {
+  std::string queue;
+  FILE* p = popen("squeue -h -r --me -t PD,R,CG,CF,S,RQ,RS,RH,RF,SI,SO,ST -o %F 2>/dev/null", "r");
+  if (p) {
+    char buf[256];
+    while (std::fgets(buf, sizeof buf, p)) queue += buf;
+  }
+  if (!p || pclose(p) != 0) return std::nullopt;
+  for (std::size_t at = 0; at < queue.size();) {
+    const auto end = std::min(queue.find('\n', at), queue.size());
+    if (queue.substr(at, end - at) == id) return true;
+    at = end + 1;
+  }
+  return false;
+}
+
 int run_slurm(const std::vector<RunSpec>& runs, const SweepOptions& options, int threads, std::vector<Outcome>& outcomes) {
   const fs::path dir = options.out / "slurm";
   fs::create_directories(dir);
+  // A sweep that died while its job array ran leaves the array running: submitting the unfinished
+  // runs again would give them two writers.
+  if (std::ifstream in(dir / "job_id"); in) {
+    std::string earlier;
+    std::getline(in, earlier);
+    if (!earlier.empty() && job_queued(earlier).value_or(true))
+      throw Error("job array " + earlier + " of an earlier start of this sweep is still in SLURM's queue (or squeue "
+                  "fails); wait for it to finish, or scancel " + earlier + ", then start the sweep again");
+  }
   std::string tasks;
   std::vector<std::size_t> pending;
   for (std::size_t i = 0; i < runs.size(); ++i) {
@@ -189,6 +216,7 @@ int run_slurm(const std::vector<RunSpec>& runs, const SweepOptions& options, int
   job_id.erase(std::remove_if(job_id.begin(), job_id.end(), [](char c) { return std::isspace(static_cast<unsigned char>(c)); }),
                job_id.end());
   if (job_id.empty()) throw Error("sbatch failed (is SLURM reachable? `" + submit + "`)");
+  write_file_atomic(dir / "job_id", job_id + "\n");
   std::fprintf(stderr, "sweep: submitted job array %s (%zu tasks)\n", job_id.c_str(), pending.size());
   int stop_signal = 0;
   const auto started = std::chrono::steady_clock::now();
@@ -197,24 +225,14 @@ int run_slurm(const std::vector<RunSpec>& runs, const SweepOptions& options, int
   int failures = 0;
   bool cancelled = false;
   while (true) {
-    std::string queue;
-    FILE* p = popen("squeue -h -r --me -t PD,R,CG,CF,S,RQ,RS,RH,RF,SI,SO,ST -o %F 2>/dev/null", "r");
-    if (p) {
-      char buf[256];
-      while (std::fgets(buf, sizeof buf, p)) queue += buf;
-    }
-    if (!p || pclose(p) != 0) {
+    const auto queued = job_queued(job_id);
+    if (!queued) {
       if (++failures > 300) throw Error("squeue keeps failing; the runs of job " + job_id + " may still be running");
       std::this_thread::sleep_for(std::chrono::seconds(1));
       continue;
     }
     failures = 0;
-    bool active = false;
-    for (std::size_t at = 0; at < queue.size();) {
-      const auto end = std::min(queue.find('\n', at), queue.size());
-      active |= queue.substr(at, end - at) == job_id;
-      at = end + 1;
-    }
+    const bool active = *queued;
     if (!active) break;
     if (const int s = stop_requested(); s && !cancelled) {
       // Pending tasks are dropped; running ones get SIGINT in every process, so they checkpoint.

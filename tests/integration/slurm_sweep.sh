@@ -2,13 +2,15 @@
 # usage: slurm_sweep.sh ENGINE CONFIG_DIR
 # `engine sweep --backend slurm` against a real single-node SLURM cluster on loopback
 # (tools/slurm-ci.sh): 2 configs x 2 seeds as one job array, then the same sweep again (must skip
-# everything and submit nothing), then the local backend, whose records must be byte-identical.
+# everything and submit nothing), then the local backend, whose records must be byte-identical;
+# last, a sweep killed (-9) while its job array runs: a restart is refused while the array is in
+# SLURM's queue (two writers per run otherwise), and completes the sweep once it has left.
 set -euo pipefail
 engine=$1 configs=$2
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 . "$here/../../tools/slurm-ci.sh"
 
-out=$(mktemp -d) out2=$(mktemp -d) logs=$(mktemp -d)
+out=$(mktemp -d) out2=$(mktemp -d) out3=$(mktemp -d) logs=$(mktemp -d)
 names=(dqn_cartpole dqn_acrobot) seeds=(1693526400 1693612800)
 t0=$SECONDS
 
@@ -21,7 +23,7 @@ cleanup() {
     done >&2
   fi
   slurm_down
-  rm -rf "$out" "$out2" "$logs"
+  rm -rf "$out" "$out2" "$out3" "$logs"
 }
 trap cleanup EXIT
 
@@ -87,4 +89,32 @@ for n in "${names[@]}"; do
   done
 done
 
-echo "slurm_sweep: ok (4 runs through SLURM job array $jid, rerun skipped all, identical to local; $((SECONDS - t0)) s)"
+# 4. the sweep process dies while its job array runs
+"$engine" sweep "$configs/dqn_cartpole.toml" "$configs/dqn_acrobot.toml" --seeds 2 \
+  --set experiment.total_timesteps=20000 --set experiment.eval_episodes=2 --jobs 2 \
+  --backend slurm --out "$out3" >"$logs/killed.out" 2>"$logs/killed.err" &
+pid=$!
+for _ in $(seq 600); do grep -q 'submitted job array' "$logs/killed.err" && break; sleep 0.1; done
+kill -9 "$pid"
+wait "$pid" 2>/dev/null || true
+kid=$(sed -n 's/^sweep: submitted job array \([0-9]*\) .*/\1/p' "$logs/killed.err")
+[ -n "$kid" ] || fail "killed sweep did not report 'submitted job array'"
+rc=0
+"$engine" sweep "$configs/dqn_cartpole.toml" "$configs/dqn_acrobot.toml" --seeds 2 \
+  --set experiment.total_timesteps=20000 --set experiment.eval_episodes=2 --jobs 2 \
+  --backend slurm --out "$out3" >"$logs/early.out" 2>"$logs/early.err" || rc=$?
+[ $rc -eq 2 ] || fail "restart while job array $kid runs exited $rc, expected 2"
+grep -q "job array $kid of an earlier start of this sweep is still in SLURM's queue" "$logs/early.err" ||
+  fail "restart while job array $kid runs: $(cat "$logs/early.err")"
+slurm_wait "$kid" 120 >/dev/null || fail "job array $kid did not complete"
+rc=0
+"$engine" sweep "$configs/dqn_cartpole.toml" "$configs/dqn_acrobot.toml" --seeds 2 \
+  --set experiment.total_timesteps=20000 --set experiment.eval_episodes=2 --jobs 2 \
+  --backend slurm --out "$out3" >"$logs/after.out" 2>"$logs/after.err" || rc=$?
+[ $rc -eq 0 ] || fail "restart after job array $kid exited $rc: $(cat "$logs/after.err")"
+for n in "${names[@]}"; do
+  for s in "${seeds[@]}"; do [ -s "$out3/$n/seed_$s/summary.json" ] || fail "killed sweep: no $n/seed_$s/summary.json"; done
+done
+
+echo "slurm_sweep: ok (4 runs through SLURM job array $jid, rerun skipped all, identical to local; a killed" \
+  "sweep's restart refused while array $kid ran, completed after; $((SECONDS - t0)) s)"
