@@ -280,6 +280,20 @@ EventWriter::EventWriter(const fs::path& file, double start_time)
   }
 }
 
+EventWriter::EventWriter(const fs::path& file, int fd, std::int64_t flushed) : path_(file), fd_(fd), flushed_(flushed) {}
+
+EventWriter EventWriter::resume(const fs::path& file, std::int64_t size) {
+  std::error_code ec;
+  const auto actual = fs::file_size(file, ec);
+  if (ec || static_cast<std::int64_t>(actual) < size)
+    throw TensorBoardError(fmt::format("{}: shorter than the checkpoint says ({} bytes)", file.string(), size));
+  fs::resize_file(file, static_cast<std::uintmax_t>(size), ec);
+  if (ec) throw TensorBoardError(fmt::format("{}: cannot cut back to the checkpoint: {}", file.string(), ec.message()));
+  const int fd = ::open(file.c_str(), O_WRONLY | O_APPEND | O_CLOEXEC);
+  if (fd < 0) throw io_error(file, "cannot open", errno);
+  return EventWriter(file, fd, size);
+}
+
 EventWriter EventWriter::in_directory(const fs::path& dir) {
   std::error_code ec;
   fs::create_directories(dir, ec);
@@ -293,7 +307,8 @@ EventWriter::EventWriter(EventWriter&& other) noexcept
     : path_(std::move(other.path_)),
       fd_(std::exchange(other.fd_, -1)),
       buffer_(std::move(other.buffer_)),
-      event_(std::move(other.event_)) {}
+      event_(std::move(other.event_)),
+      flushed_(other.flushed_) {}
 
 EventWriter& EventWriter::operator=(EventWriter&& other) noexcept {
   if (this != &other) {
@@ -302,6 +317,7 @@ EventWriter& EventWriter::operator=(EventWriter&& other) noexcept {
     fd_ = std::exchange(other.fd_, -1);
     buffer_ = std::move(other.buffer_);
     event_ = std::move(other.event_);
+    flushed_ = other.flushed_;
   }
   return *this;
 }
@@ -349,6 +365,7 @@ void EventWriter::flush() {
       throw io_error(path_, "cannot write", err);
     }
     done += static_cast<std::size_t>(n);
+    flushed_ += n;
   }
   buffer_.clear();
 }

@@ -42,6 +42,10 @@ class EventWriter {
   explicit EventWriter(const std::filesystem::path& file, double start_time = wall_time_now());
   // Creates `dir` if needed and writes `dir / event_file_name()`.
   static EventWriter in_directory(const std::filesystem::path& dir);
+  // Continues `file` from its first `size` bytes (a resumed run's checkpoint): what came after is
+  // cut off, so the file holds the events of an uninterrupted run. TensorBoardError if the file
+  // is missing or shorter.
+  static EventWriter resume(const std::filesystem::path& file, std::int64_t size);
   ~EventWriter();  // flushes, ignoring errors: call close() to see them
   EventWriter(EventWriter&& other) noexcept;
   EventWriter& operator=(EventWriter&& other) noexcept;
@@ -56,8 +60,11 @@ class EventWriter {
   // Flushes and closes; the writer is unusable afterwards.
   void close();
   const std::filesystem::path& path() const { return path_; }
+  // Bytes in the file: everything flushed so far.
+  std::int64_t flushed_size() const { return flushed_; }
 
  private:
+  EventWriter(const std::filesystem::path& file, int fd, std::int64_t flushed);
   void require_open() const;
   void release() noexcept;
 
@@ -65,6 +72,7 @@ class EventWriter {
   int fd_ = -1;
   std::string buffer_;  // whole framed records not yet written
   std::string event_;   // scratch for one encoded Event, reused to avoid allocations
+  std::int64_t flushed_ = 0;
 };
 
 struct Scalar {

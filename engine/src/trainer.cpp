@@ -79,7 +79,7 @@ struct Hyperparameters {
 
 std::atomic<int> g_stop_signal{0};
 
-constexpr std::string_view kCheckpointMagic = "rle checkpoint 2\n";
+constexpr std::string_view kCheckpointMagic = "rle checkpoint 3\n";
 
 // Wall time of the training loop by phase, lap by lap: each lap() charges the time since the
 // previous one to its phase. Reported in summary.json (the last segment's, if resumed).
@@ -113,21 +113,24 @@ struct Counters {
   std::vector<double> recent;        // the last 20 returns, for the progress line
   std::vector<float> obs;            // the current observation
   std::vector<std::int32_t> actions;  // every action so far: replaying them restores the environment
-  std::int64_t episodes_csv_size = 0, updates_csv_size = 0;
+  std::int64_t episodes_csv_size = 0, updates_csv_size = 0, tensorboard_size = 0;
+  std::string tensorboard_file;  // the run's one event file, under tensorboard/
   double train_seconds = 0;  // over every segment of a resumed run
   std::int64_t segments = 1;
 
   void save(ByteWriter& out) const {
     for (auto v : {t, episode, update, skipped_updates, episode_length, best_episode, best_step, episodes_csv_size,
-                   updates_csv_size, segments})
+                   updates_csv_size, tensorboard_size, segments})
       out.put(v);
+    out.put_string(tensorboard_file);
     for (auto v : {episode_return, return_sum, best_return, last_return, train_seconds}) out.put(v);
     out.put_vector(recent), out.put_vector(obs), out.put_vector(actions);
   }
   void load(ByteReader& in) {
     for (auto* v : {&t, &episode, &update, &skipped_updates, &episode_length, &best_episode, &best_step,
-                    &episodes_csv_size, &updates_csv_size, &segments})
+                    &episodes_csv_size, &updates_csv_size, &tensorboard_size, &segments})
       *v = in.get<std::int64_t>();
+    tensorboard_file = in.get_string();
     for (auto* v : {&episode_return, &return_sum, &best_return, &last_return, &train_seconds}) *v = in.get<double>();
     recent = in.get_vector<double>(), obs = in.get_vector<float>(), actions = in.get_vector<std::int32_t>();
   }
@@ -498,12 +501,16 @@ void Trainer::run(const fs::path& run_dir, bool resume) {
   }
   Progress progress(m.plan.name() + " seed " + std::to_string(m.plan.seed()), m.total_timesteps,
                     m.plan.experiment.get_double("progress_interval"));
-  // TensorBoard scalars under the paper's tags; a resumed run adds one file per segment.
+  // TensorBoard scalars under the paper's tags, in one event file that a resumed run cuts back to
+  // its checkpoint and continues, as the CSV records.
   fs::create_directories(run_dir / "tensorboard");
-  EventWriter tensorboard(run_dir / "tensorboard" / (event_file_name() + "." + std::to_string(c.segments)));
+  if (!resume) c.tensorboard_file = event_file_name();
+  EventWriter tensorboard = resume ? EventWriter::resume(run_dir / "tensorboard" / c.tensorboard_file, c.tensorboard_size)
+                                   : EventWriter(run_dir / "tensorboard" / c.tensorboard_file);
   auto checkpoint = [&] {
     episodes->flush(), updates->flush(), tensorboard.flush();
     c.episodes_csv_size = episodes->size(), c.updates_csv_size = updates->size();
+    c.tensorboard_size = tensorboard.flushed_size();
     c.train_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - segment_start).count();
     m.write_checkpoint(run_dir);
     c.train_seconds -= std::chrono::duration<double>(std::chrono::steady_clock::now() - segment_start).count();

@@ -7,6 +7,7 @@
 #include <fstream>
 
 #include "../support/process.hpp"
+#include "tensorboard.hpp"
 
 namespace fs = std::filesystem;
 using rle::test::read_file;
@@ -39,6 +40,22 @@ void check_identical(const fs::path& a, const fs::path& b) {
   }
   CHECK(summary_without_timing(a / "summary.json") == summary_without_timing(b / "summary.json"));
   CHECK_FALSE(fs::exists(b / "checkpoint.rle"));  // spent once the run completes
+  // One TensorBoard file, cut back to each checkpoint and continued: the same scalars (wall times
+  // aside) as the uninterrupted run's, none twice.
+  auto scalars = [](const fs::path& run) {
+    std::vector<fs::path> files;
+    for (const auto& e : fs::directory_iterator(run / "tensorboard")) files.push_back(e.path());
+    REQUIRE(files.size() == 1);
+    return rle::engine::read_scalars(files[0]);
+  };
+  const auto expected = scalars(a), got = scalars(b);
+  REQUIRE(got.size() == expected.size());
+  for (std::size_t i = 0; i < got.size(); ++i) {
+    CAPTURE(i);
+    CHECK(got[i].tag == expected[i].tag);
+    CHECK(got[i].step == expected[i].step);
+    CHECK(got[i].value == expected[i].value);
+  }
 }
 
 // Interrupts a run twice and resumes it: `first` seconds after its first periodic checkpoint, then

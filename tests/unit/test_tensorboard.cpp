@@ -470,3 +470,32 @@ TEST_CASE("in_directory, close and moves") {
   REQUIRE(read.size() == 3);
   CHECK(read[2].step == 3);
 }
+
+TEST_CASE("resume cuts a file back to a checkpoint's size and continues it") {
+  TempDir dir;
+  const fs::path path = dir.path / "events";
+  std::int64_t at_checkpoint = 0;
+  {
+    EventWriter w(path, 1.0);
+    for (int i = 0; i < 3; ++i) w.scalar("charts/loss", i, float(i), 2.0);
+    w.flush();
+    at_checkpoint = w.flushed_size();
+    CHECK(at_checkpoint == static_cast<std::int64_t>(fs::file_size(path)));
+    for (int i = 3; i < 6; ++i) w.scalar("charts/loss", i, -1.0f, 2.0);  // lost in the interruption
+  }
+  {
+    EventWriter w = EventWriter::resume(path, at_checkpoint);
+    CHECK(w.flushed_size() == at_checkpoint);
+    for (int i = 3; i < 5; ++i) w.scalar("charts/loss", i, float(i), 3.0);
+  }
+  const auto read = read_scalars(path);
+  REQUIRE(read.size() == 5);
+  for (int i = 0; i < 5; ++i) {
+    CHECK(read[static_cast<std::size_t>(i)].step == i);
+    CHECK(read[static_cast<std::size_t>(i)].value == float(i));
+  }
+  CHECK(error_of([&] { EventWriter::resume(path, 1 << 20); }) ==
+        path.string() + ": shorter than the checkpoint says (1048576 bytes)");
+  CHECK(error_of([&] { EventWriter::resume(dir.path / "missing", 0); }).find("shorter than the checkpoint says") !=
+        std::string::npos);
+}
