@@ -11,8 +11,8 @@
 // generator and expands it with a counter-based hash, so runs stay reproducible and resumable
 // through the engine's checkpoint of that generator. Attention: over a minibatch of 128 with
 // head size 1 it is many small ops on [heads, 128, 128] tensors, so it is one hand-written
-// kernel with its backward pass, and so is each add & norm (`fused`; the op-by-op form stays as
-// the reference).
+// kernel with its backward pass, and so are each add & norm and the feed-forward block (`fused`;
+// the op-by-op form stays as the reference).
 #include <torch/nn/functional/linear.h>
 #include <torch/nn/modules/container/modulelist.h>
 #include <torch/nn/modules/linear.h>
@@ -163,15 +163,20 @@ class Attend : public torch::autograd::Function<Attend> {
     for (std::int64_t h = 0; h < heads; ++h)
       for (std::int64_t i = 0; i < n.S; ++i) {
         float* pw = w + (h * n.S + i) * n.L;
-        std::fill(pw, pw + n.L, 0.0f);
-        for (std::int64_t c = h * n.D; c < (h + 1) * n.D; ++c) {
-          const float qc = qp[i * q.stride(0) + c] / n.root;  // as LibTorch's q / sqrt(D)
-          const float* kc = kt.data() + c * n.L;
-          for (std::int64_t j = 0; j < n.L; ++j) pw[j] += qc * kc[j];
+        if (n.D == 1) {  // scores and their exp in one pass (q_i k_j, as 0 + q_i k_j)
+          const float qc = qp[i * q.stride(0) + h] / n.root, *kc = kt.data() + h * n.L;
+          const float top = head_max(qc, k_range[2 * h], k_range[2 * h + 1]);
+          for (std::int64_t j = 0; j < n.L; ++j) pw[j] = exp_nonpositive(qc * kc[j] - top);
+        } else {
+          std::fill(pw, pw + n.L, 0.0f);
+          for (std::int64_t c = h * n.D; c < (h + 1) * n.D; ++c) {
+            const float qc = qp[i * q.stride(0) + c] / n.root;  // as LibTorch's q / sqrt(D)
+            const float* kc = kt.data() + c * n.L;
+            for (std::int64_t j = 0; j < n.L; ++j) pw[j] += qc * kc[j];
+          }
+          const float top = max8(pw, n.L);
+          for (std::int64_t j = 0; j < n.L; ++j) pw[j] = exp_nonpositive(pw[j] - top);
         }
-        const float top = n.D == 1 ? head_max(qp[i * q.stride(0) + h] / n.root, k_range[2 * h], k_range[2 * h + 1])
-                                   : max8(pw, n.L);
-        for (std::int64_t j = 0; j < n.L; ++j) pw[j] = exp_nonpositive(pw[j] - top);
         const float sum = sum8(n.L, [&](std::int64_t j) { return pw[j]; });
         const float inverse = 1.0f / sum;
         for (std::int64_t j = 0; j < n.L; ++j) pw[j] *= inverse;
@@ -328,6 +333,46 @@ class AddNorm : public torch::autograd::Function<AddNorm> {
   }
 };
 
+// linear2(dropout(relu(linear1(x)))), the feed-forward block, as one autograd Function: its two
+// matrix products are LibTorch's addmm as F::linear calls them, its backward pass the four
+// products and two sums autograd would run, without a graph node per op. The mask is
+// fast_dropout's over relu's output [B, feedforward], drawn at the same point of the stream.
+class FeedForward : public torch::autograd::Function<FeedForward> {
+ public:
+  RLE_VECTOR_CLONES static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& x,
+                                                 const torch::Tensor& w1, const torch::Tensor& b1,
+                                                 const torch::Tensor& w2, const torch::Tensor& b2, double p) {
+    const bool drop = p > 0;
+    const DropoutMask mask(drop ? dropout_seed() : 0, p);
+    auto hidden = torch::addmm(b1, x, w1.t());  // relu(hidden) in place, then its dropout
+    float* h = hidden.data_ptr<float>();
+    const std::int64_t n = hidden.numel();
+    for (std::int64_t e = 0; e < n; ++e) h[e] = h[e] > 0 ? h[e] : 0.0f;
+    auto dropped = hidden;
+    if (drop) {
+      dropped = torch::empty_like(hidden);
+      mask.apply(h, dropped.data_ptr<float>(), 0, n);
+    }
+    ctx->save_for_backward({x, w1, w2, dropped});
+    ctx->saved_data["scale"] = static_cast<double>(drop ? mask.scale : 1.0f);
+    return torch::addmm(b2, dropped, w2.t());
+  }
+
+  // a = M relu(h): where a > 0 the unit was active and kept (gradient scale), elsewhere 0.
+  RLE_VECTOR_CLONES static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx,
+                                                                 torch::autograd::tensor_list grads) {
+    const auto saved = ctx->get_saved_variables();
+    const auto &x = saved[0], &w1 = saved[1], &w2 = saved[2], &dropped = saved[3];
+    const auto scale = static_cast<float>(ctx->saved_data["scale"].toDouble());
+    const auto d_out = grads[0];
+    auto d_hidden = d_out.mm(w2);
+    float* g = d_hidden.data_ptr<float>();
+    const float* a = dropped.data_ptr<float>();
+    for (std::int64_t e = 0, n = d_hidden.numel(); e < n; ++e) g[e] = a[e] > 0 ? g[e] * scale : 0.0f;
+    return {d_hidden.mm(w1), d_hidden.t().mm(x), d_hidden.sum(0), d_out.t().mm(dropped), d_out.sum(0), torch::Tensor()};
+  }
+};
+
 // nn.MultiheadAttention for one sequence [S, E], packed in_proj as in PyTorch.
 class AttentionImpl : public torch::nn::Module {
  public:
@@ -412,7 +457,10 @@ class LayerImpl : public torch::nn::Module {
       x = add_norm(multihead_attn->forward(x, memory, false), norm2);
       last = &norm3;
     }
-    return add_norm(linear2->forward(fast_dropout(torch::relu(linear1->forward(x)), p_, training)), *last);
+    const auto ff = fused_ ? FeedForward::apply(x, linear1->weight, linear1->bias, linear2->weight, linear2->bias,
+                                                training ? p_ : 0.0)
+                           : linear2->forward(fast_dropout(torch::relu(linear1->forward(x)), p_, training));
+    return add_norm(ff, *last);
   }
 
   // forward() for a sequence of one token, in eval mode.
@@ -484,8 +532,9 @@ class Tqn final : public rle::QNetwork {
         rle::Key("dropout", 0.1, "dropout inside the transformer layers").min(0).max(1),
         rle::Key("hidden_sizes", rle::IntList{128, 256}, "widths of the ReLU head after the decoder").min(1),
         rle::Key("fused", true,
-                 "attention, and each dropout + residual + layer norm, as hand-written kernels with their backward "
-                 "passes rather than LibTorch's ops: the same function, equal up to float rounding, faster"),
+                 "attention, each dropout + residual + layer norm, and the feed-forward blocks as hand-written "
+                 "kernels with their backward passes rather than LibTorch's ops: the same function, equal up to "
+                 "float rounding, faster"),
     };
   }
 
@@ -533,6 +582,6 @@ class Tqn final : public rle::QNetwork {
 
 }  // namespace
 
-RLE_PLUGIN("tqn", "1.3.0",
-           rle::network<Tqn>("tqn", "1.3.0",
+RLE_PLUGIN("tqn", "1.4.0",
+           rle::network<Tqn>("tqn", "1.4.0",
                              "the paper's Transformer Q-Network: encoder-decoder over the minibatch, then a ReLU head"))
