@@ -24,8 +24,11 @@ class Mlp final : public rle::QNetwork {
   }
 
   torch::Tensor forward(torch::Tensor x) override {
-    for (std::size_t i = 0; i + 1 < layers_.size(); ++i) x = torch::relu(layers_[i]->forward(x));
-    return layers_.back()->forward(x);
+    for (std::size_t i = 0; i < layers_.size(); ++i) {
+      x = rle::inference::linear_rows(x, layers_[i]->weight, layers_[i]->bias);
+      if (i + 1 < layers_.size()) x = torch::relu(x);
+    }
+    return x;
   }
 
   // The same layers on one observation, no dispatch: no dropout, so valid in either mode.
@@ -40,5 +43,5 @@ class Mlp final : public rle::QNetwork {
 
 }  // namespace
 
-RLE_PLUGIN("mlp", "1.0.0",
-           rle::network<Mlp>("mlp", "1.0.0", "the paper's DQN baseline: an MLP with ReLU hidden layers (256, 256)"))
+RLE_PLUGIN("mlp", "1.1.0",
+           rle::network<Mlp>("mlp", "1.1.0", "the paper's DQN baseline: an MLP with ReLU hidden layers (256, 256)"))

@@ -16,6 +16,8 @@
 #include <limits>
 #include <vector>
 
+#include "rle/inference.hpp"
+
 namespace tqn {
 
 // The dropout masks: one seed per mask from LibTorch's generator (so runs stay reproducible and
@@ -320,7 +322,7 @@ class AddNorm : public torch::autograd::Function<AddNorm> {
 };
 
 // linear2(dropout(relu(linear1(x)))), the feed-forward block, as one autograd Function: its two
-// matrix products are LibTorch's addmm as F::linear calls them, its backward pass the four
+// matrix products are LibTorch's, as linear_rows calls them, its backward pass the four
 // products and two sums autograd would run, without a graph node per op. The mask is
 // fast_dropout's over relu's output [B, feedforward], drawn at the same point of the stream.
 class FeedForward : public torch::autograd::Function<FeedForward> {
@@ -330,7 +332,7 @@ class FeedForward : public torch::autograd::Function<FeedForward> {
                                                  const torch::Tensor& w2, const torch::Tensor& b2, double p) {
     const bool drop = p > 0;
     const DropoutMask mask(drop ? dropout_seed() : 0, p);
-    auto hidden = torch::addmm(b1, x, w1.t());  // relu(hidden) in place, then its dropout
+    auto hidden = rle::inference::linear_rows(x, w1, b1);  // relu(hidden) in place, then its dropout
     float* h = hidden.data_ptr<float>();
     const std::int64_t n = hidden.numel();
     for (std::int64_t e = 0; e < n; ++e) h[e] = h[e] > 0 ? h[e] : 0.0f;
@@ -341,7 +343,7 @@ class FeedForward : public torch::autograd::Function<FeedForward> {
     }
     ctx->save_for_backward({x, w1, w2, dropped});
     ctx->saved_data["scale"] = static_cast<double>(drop ? mask.scale : 1.0f);
-    return torch::addmm(b2, dropped, w2.t());
+    return rle::inference::linear_rows(dropped, w2, b2);
   }
 
   // a = M relu(h): where a > 0 the unit was active and kept (gradient scale), elsewhere 0.

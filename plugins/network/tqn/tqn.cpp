@@ -13,7 +13,6 @@
 // head size 1 it is many small ops on [heads, 128, 128] tensors, so it is one hand-written
 // kernel with its backward pass, and so are each add & norm and the feed-forward block (`fused`,
 // in kernels.hpp; the op-by-op form here stays as the reference).
-#include <torch/nn/functional/linear.h>
 #include <torch/nn/modules/container/modulelist.h>
 #include <torch/nn/modules/linear.h>
 #include <torch/nn/modules/normalization.h>
@@ -28,7 +27,7 @@
 
 namespace {
 
-namespace F = torch::nn::functional;
+using rle::inference::linear_rows;
 using tqn::AddNorm;
 using tqn::Attend;
 using tqn::FeedForward;
@@ -50,15 +49,16 @@ class AttentionImpl : public torch::nn::Module {
     const auto S = query.size(0), L = memory.size(0), D = embed_ / heads_;
     torch::Tensor q, k, v;
     if (self) {
-      auto qkv = F::linear(query, in_proj_weight, in_proj_bias).chunk(3, -1);
+      auto qkv = linear_rows(query, in_proj_weight, in_proj_bias).chunk(3, -1);
       q = qkv[0], k = qkv[1], v = qkv[2];
     } else {
-      q = F::linear(query, in_proj_weight.narrow(0, 0, embed_), in_proj_bias.narrow(0, 0, embed_));
-      auto kv = F::linear(memory, in_proj_weight.narrow(0, embed_, 2 * embed_), in_proj_bias.narrow(0, embed_, 2 * embed_))
+      q = linear_rows(query, in_proj_weight.narrow(0, 0, embed_), in_proj_bias.narrow(0, 0, embed_));
+      auto kv = linear_rows(memory, in_proj_weight.narrow(0, embed_, 2 * embed_), in_proj_bias.narrow(0, embed_, 2 * embed_))
                     .chunk(2, -1);
       k = kv[0], v = kv[1];
     }
-    if (fused_) return out_proj->forward(Attend::apply(q, k, v, heads_, is_training() ? p_ : 0.0));
+    if (fused_)
+      return linear_rows(Attend::apply(q, k, v, heads_, is_training() ? p_ : 0.0), out_proj->weight, out_proj->bias);
     q = q.reshape({S, heads_, D}).transpose(0, 1) / std::sqrt(static_cast<double>(D));
     k = k.reshape({L, heads_, D}).transpose(0, 1);
     v = v.reshape({L, heads_, D}).transpose(0, 1);
@@ -231,8 +231,11 @@ class Tqn final : public rle::QNetwork {
   torch::Tensor forward(torch::Tensor x) override {
     auto memory = encoder_->forward(x, {});
     auto y = decoder_->forward(x, memory);
-    for (std::size_t i = 0; i + 1 < head_.size(); ++i) y = torch::relu(head_[i]->forward(y));
-    return head_.back()->forward(y);
+    for (std::size_t i = 0; i < head_.size(); ++i) {
+      y = linear_rows(y, head_[i]->weight, head_[i]->bias);
+      if (i + 1 < head_.size()) y = torch::relu(y);
+    }
+    return y;
   }
 
  private:
@@ -243,6 +246,6 @@ class Tqn final : public rle::QNetwork {
 
 }  // namespace
 
-RLE_PLUGIN("tqn", "1.4.0",
-           rle::network<Tqn>("tqn", "1.4.0",
+RLE_PLUGIN("tqn", "1.5.0",
+           rle::network<Tqn>("tqn", "1.5.0",
                              "the paper's Transformer Q-Network: encoder-decoder over the minibatch, then a ReLU head"))

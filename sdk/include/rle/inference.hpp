@@ -1,5 +1,6 @@
-// Helpers for QNetwork::act fast paths: small dense layers on one vector, accumulated in double,
-// reading the parameters where LibTorch keeps them (contiguous float32, updated in place).
+// Helpers for acting: linear_rows for forward() on one observation, and for QNetwork::act fast
+// paths small dense layers on one vector, accumulated in double, reading the parameters where
+// LibTorch keeps them (contiguous float32, updated in place).
 #pragma once
 
 #include <torch/nn/modules/linear.h>
@@ -54,6 +55,14 @@ inline void layer_norm(std::vector<double>& x, const torch::Tensor& weight, cons
   const float* b = bias.data_ptr<float>();
   const double inv = 1.0 / std::sqrt(var + eps);
   for (std::size_t i = 0; i < x.size(); ++i) x[i] = (x[i] - mean) * inv * w[i] + b[i];
+}
+
+// F::linear(x, weight, bias) for x [B, in]; a single row as a matrix-vector product: GEMM would
+// pack the whole weight for one row, most of a batch-1 forward's time with OpenBLAS (MLP: 26 ->
+// 8 us). LibTorch ops, so autograd and dropout work as ever.
+inline torch::Tensor linear_rows(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias) {
+  if (x.dim() == 2 && x.size(0) == 1) return torch::addmv(bias, weight, x[0]).unsqueeze(0);
+  return torch::addmm(bias, x, weight.t());
 }
 
 // Linear layers with ReLU between them (not after the last), the output written to `out`.
