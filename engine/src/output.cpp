@@ -154,13 +154,17 @@ CsvFile::CsvFile(const fs::path& path, std::string_view header) : path_(path), f
   row(header);
 }
 
-CsvFile::CsvFile(const fs::path& path, std::int64_t size) : path_(path), file_(nullptr), size_(size) {
+void cut_back(const fs::path& path, std::int64_t size) {
   std::error_code ec;
   const auto actual = fs::file_size(path, ec);
   if (ec || static_cast<std::int64_t>(actual) < size)
     throw Error(path.string() + ": shorter than the checkpoint says (" + std::to_string(size) + " bytes)");
   fs::resize_file(path, static_cast<std::uintmax_t>(size), ec);
   if (ec) throw Error(path.string() + ": cannot cut back to the checkpoint: " + ec.message());
+}
+
+CsvFile::CsvFile(const fs::path& path, std::int64_t size) : path_(path), file_(nullptr), size_(size) {
+  cut_back(path, size);
   file_ = std::fopen(path.c_str(), "a");
   if (!file_) throw io_error(path, "cannot open");
 }

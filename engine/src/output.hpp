@@ -17,6 +17,10 @@ void write_file_atomic(const std::filesystem::path& path, std::string_view conte
 std::string sha256_file(const std::filesystem::path& path);
 std::string sha256_hex(std::string_view bytes);
 
+// Cuts `path` back to its first `size` bytes (what a checkpoint recorded of it), for a resumed
+// run to append to; Error if the file is missing or shorter.
+void cut_back(const std::filesystem::path& path, std::int64_t size);
+
 // An append-only CSV record file with a header row.
 class CsvFile {
  public:

@@ -157,7 +157,6 @@ int run_local(const std::vector<RunSpec>& runs, const SweepOptions& options, int
   return stop_signal;
 }
 
-// SLURM backend: one job array, one task per pending run, then wait for it.
 // Whether SLURM still has job `id` (pending, running or completing); nullopt when squeue fails.
 std::optional<bool> job_queued(const std::string& id) {
   std::string queue;
@@ -175,6 +174,7 @@ std::optional<bool> job_queued(const std::string& id) {
   return false;
 }
 
+// SLURM backend: one job array, one task per pending run, then wait for it.
 int run_slurm(const std::vector<RunSpec>& runs, const SweepOptions& options, int threads, std::vector<Outcome>& outcomes) {
   const fs::path dir = options.out / "slurm";
   fs::create_directories(dir);
@@ -232,8 +232,7 @@ int run_slurm(const std::vector<RunSpec>& runs, const SweepOptions& options, int
       continue;
     }
     failures = 0;
-    const bool active = *queued;
-    if (!active) break;
+    if (!*queued) break;
     if (const int s = stop_requested(); s && !cancelled) {
       // Pending tasks are dropped; running ones get SIGINT in every process, so they checkpoint.
       stop_signal = s, cancelled = true;

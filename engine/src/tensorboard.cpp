@@ -14,6 +14,8 @@
 
 #include <fmt/format.h>
 
+#include "output.hpp"
+
 namespace fs = std::filesystem;
 
 namespace rle::engine {
@@ -283,12 +285,7 @@ EventWriter::EventWriter(const fs::path& file, double start_time)
 EventWriter::EventWriter(const fs::path& file, int fd, std::int64_t flushed) : path_(file), fd_(fd), flushed_(flushed) {}
 
 EventWriter EventWriter::resume(const fs::path& file, std::int64_t size) {
-  std::error_code ec;
-  const auto actual = fs::file_size(file, ec);
-  if (ec || static_cast<std::int64_t>(actual) < size)
-    throw TensorBoardError(fmt::format("{}: shorter than the checkpoint says ({} bytes)", file.string(), size));
-  fs::resize_file(file, static_cast<std::uintmax_t>(size), ec);
-  if (ec) throw TensorBoardError(fmt::format("{}: cannot cut back to the checkpoint: {}", file.string(), ec.message()));
+  cut_back(file, size);
   const int fd = ::open(file.c_str(), O_WRONLY | O_APPEND | O_CLOEXEC);
   if (fd < 0) throw io_error(file, "cannot open", errno);
   return EventWriter(file, fd, size);

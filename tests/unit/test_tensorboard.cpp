@@ -13,6 +13,7 @@
 #include <iterator>
 #include <limits>
 
+#include "rle/error.hpp"
 #include "tensorboard.hpp"
 
 using namespace rle::engine;
@@ -494,8 +495,9 @@ TEST_CASE("resume cuts a file back to a checkpoint's size and continues it") {
     CHECK(read[static_cast<std::size_t>(i)].step == i);
     CHECK(read[static_cast<std::size_t>(i)].value == float(i));
   }
-  CHECK(error_of([&] { EventWriter::resume(path, 1 << 20); }) ==
-        path.string() + ": shorter than the checkpoint says (1048576 bytes)");
-  CHECK(error_of([&] { EventWriter::resume(dir.path / "missing", 0); }).find("shorter than the checkpoint says") !=
-        std::string::npos);
+  // A checkpoint that does not match its event file is refused as the CSV records are (rle::Error).
+  CHECK_THROWS_WITH_AS(EventWriter::resume(path, 1 << 20),
+                       (path.string() + ": shorter than the checkpoint says (1048576 bytes)").c_str(), rle::Error);
+  CHECK_THROWS_WITH_AS(EventWriter::resume(dir.path / "missing", 0),
+                       doctest::Contains("shorter than the checkpoint says"), rle::Error);
 }
