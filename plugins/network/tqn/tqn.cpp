@@ -230,12 +230,7 @@ class Tqn final : public rle::QNetwork {
   // [B, obs] is one sequence of B tokens.
   torch::Tensor forward(torch::Tensor x) override {
     auto memory = encoder_->forward(x, {});
-    auto y = decoder_->forward(x, memory);
-    for (std::size_t i = 0; i < head_.size(); ++i) {
-      y = linear_rows(y, head_[i]->weight, head_[i]->bias);
-      if (i + 1 < head_.size()) y = torch::relu(y);
-    }
-    return y;
+    return rle::inference::relu_stack(head_, decoder_->forward(x, memory));
   }
 
  private:

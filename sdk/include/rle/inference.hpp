@@ -65,7 +65,16 @@ inline torch::Tensor linear_rows(const torch::Tensor& x, const torch::Tensor& we
   return torch::addmm(bias, x, weight.t());
 }
 
-// Linear layers with ReLU between them (not after the last), the output written to `out`.
+// forward() of linear layers with ReLU between them (not after the last), through linear_rows.
+inline torch::Tensor relu_stack(const std::vector<torch::nn::Linear>& layers, torch::Tensor x) {
+  for (std::size_t i = 0; i < layers.size(); ++i) {
+    x = linear_rows(x, layers[i]->weight, layers[i]->bias);
+    if (i + 1 < layers.size()) x = torch::relu(x);
+  }
+  return x;
+}
+
+// The same on one vector in double, the output written to `out` (fast paths).
 inline void relu_stack(const std::vector<torch::nn::Linear>& layers, std::vector<double> x, std::span<float> out) {
   std::vector<double> y;
   for (std::size_t i = 0; i < layers.size(); ++i) {
