@@ -13,12 +13,58 @@
 #include <bit>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <limits>
+#include <type_traits>
 #include <vector>
 
 #include "rle/inference.hpp"
 
 namespace tqn {
+
+// The dropout and attention kernels are compiled for AVX-512, AVX2 and the x86-64 baseline, and
+// the loader picks one by CPU. All give the same numbers: there is no FMA contraction
+// (-ffp-contract=off), the hot loops are written on 16-float vectors (GCC's vector extensions: one
+// AVX-512 register, two AVX2 or four SSE ones) whose lanes each do the scalar code's operations,
+// and every reduction has the same 8-way order whatever the vector width.
+// RLE_WIDE_CLONES adds AVX-512 for the kernels written on f16 (it makes the autovectorized ones
+// slower here).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define RLE_VECTOR_CLONES __attribute__((target_clones("avx2", "default")))
+#define RLE_WIDE_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
+#else
+#define RLE_VECTOR_CLONES
+#define RLE_WIDE_CLONES
+#endif
+// For the loops that the clones call: inlined, so that they are compiled for the clone's target.
+#define RLE_INLINE inline __attribute__((always_inline))
+
+using f16 = float __attribute__((vector_size(64)));
+using i16 = std::int32_t __attribute__((vector_size(64)));
+using u16 = std::uint32_t __attribute__((vector_size(64)));
+using f8 = float __attribute__((vector_size(32)));
+
+// The kernels' terms are generic over F = float (one element) or f16 (16 consecutive ones).
+template <class F>
+RLE_INLINE F load(const float* p) {
+  F x;
+  std::memcpy(&x, p, sizeof x);
+  return x;
+}
+template <class F>
+RLE_INLINE void store(float* p, F x) {
+  std::memcpy(p, &x, sizeof x);
+}
+// The element indices first, first + 1, ... as 32-bit integers.
+template <class F>
+RLE_INLINE auto indices(std::int64_t first) {
+  const auto e = static_cast<std::uint32_t>(first);
+  if constexpr (std::is_same_v<F, float>) return e;
+  else return e + u16{0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15};
+}
+// 2^n for integral n in [-126, 127].
+RLE_INLINE float pow2(float n) { return std::bit_cast<float>((static_cast<std::int32_t>(n) + 127) << 23); }
+RLE_INLINE f16 pow2(f16 n) { return reinterpret_cast<f16>((__builtin_convertvector(n, i16) + 127) << 23); }
 
 // The dropout masks: one seed per mask from LibTorch's generator (so runs stay reproducible and
 // resumable through the engine's checkpoint of it), expanded with a counter-based hash.
@@ -40,29 +86,29 @@ struct DropoutMask {
         keep(static_cast<std::uint32_t>(std::min((1.0 - p) * 4294967296.0, 4294967295.0))),
         scale(static_cast<float>(1.0 / (1.0 - p))) {}
 
-  static std::uint32_t mix(std::uint32_t x) {
+  template <class U>
+  RLE_INLINE static U mix(U x) {
     x ^= x >> 16;
     x *= 0x7feb352dU;
     x ^= x >> 15;
     x *= 0x846ca68bU;
     return x ^ (x >> 16);
   }
-  bool kept(std::int64_t e) const { return mix((static_cast<std::uint32_t>(e) ^ lo) * hi) < keep; }
+  RLE_INLINE bool kept(std::int64_t e) const { return mix((static_cast<std::uint32_t>(e) ^ lo) * hi) < keep; }
 
-  // out[j] = x[j] * (mask value of element first + j: scale or 0), for j in [0, n).
-  void apply(const float* x, float* out, std::int64_t first, std::int64_t n) const {
-    for (std::int64_t j = 0; j < n; ++j) out[j] = kept(first + j) ? x[j] * scale : 0.0f;
+  // x times the mask value of element e (or of e, e + 1, ...): scale or 0. x * scale is taken
+  // whether kept or not, so that loops load x unmasked.
+  template <class F>
+  RLE_INLINE F value(F x, std::int64_t e) const {
+    const F y = x * scale;
+    return mix((indices<F>(e) ^ lo) * hi) < keep ? y : F{};
+  }
+  // out[j] = value(x[j], first + j) for j in [0, n).
+  RLE_INLINE void apply(const float* x, float* out, std::int64_t first, std::int64_t n) const {
+    for (std::int64_t j = 0; j < n; ++j) out[j] = value(x[j], first + j);
   }
 };
 
-// The dropout and attention kernels are compiled twice, for AVX2 and for the x86-64 baseline, and the loader
-// picks one by CPU. Both give the same numbers: there is no FMA contraction (-ffp-contract=off) and
-// every reduction has the same 8-way order whatever the vector width.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-#define RLE_VECTOR_CLONES __attribute__((target_clones("avx2", "default")))
-#else
-#define RLE_VECTOR_CLONES
-#endif
 
 // Inverted dropout with DropoutMask.
 RLE_VECTOR_CLONES inline torch::Tensor fast_dropout(const torch::Tensor& x, double p, bool training) {
@@ -77,26 +123,26 @@ RLE_VECTOR_CLONES inline torch::Tensor fast_dropout(const torch::Tensor& x, doub
 
 // exp(x) for x <= 0 (Cephes' expf: range reduction by ln 2 and a degree-6 polynomial, about 1 ulp),
 // branch-free so that the compiler vectorizes the loops that call it; 0 below -87.
-inline float exp_nonpositive(float x) {
-  const float c = x < -87.0f ? -87.0f : x;
-  const float n = (c * 1.44269504088896341f + 12582912.0f) - 12582912.0f;  // round to nearest
-  float r = c - n * 0.693359375f;
+template <class F>
+RLE_INLINE F exp_nonpositive(F x) {
+  const F c = x < -87.0f ? F{} - 87.0f : x;
+  const F n = (c * 1.44269504088896341f + 12582912.0f) - 12582912.0f;  // round to nearest
+  F r = c - n * 0.693359375f;
   r = r + n * 2.12194440e-4f;
-  float y = 1.9875691500e-4f;
+  F y = F{} + 1.9875691500e-4f;
   y = y * r + 1.3981999507e-3f;
   y = y * r + 8.3334519073e-3f;
   y = y * r + 4.1665795894e-2f;
   y = y * r + 1.6666665459e-1f;
   y = y * r + 5.0000001201e-1f;
   y = y * r * r + r + 1.0f;
-  const float two_n = std::bit_cast<float>((static_cast<std::int32_t>(n) + 127) << 23);
-  return x > -87.0f ? y * two_n : 0.0f;
+  return x > -87.0f ? y * pow2(n) : F{};
 }
 
 // sum_j term(j) for j in [0, n) with 8 interleaved partial sums: a loop the compiler vectorizes
 // without -ffast-math, in a fixed order (so deterministic).
 template <class Term>
-inline float sum8(std::int64_t n, Term term) {
+RLE_INLINE float sum8(std::int64_t n, Term term) {
   float acc[8] = {};
   std::int64_t j = 0;
   for (; j + 8 <= n; j += 8)
@@ -105,13 +151,32 @@ inline float sum8(std::int64_t n, Term term) {
   return ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]));
 }
 
-inline float dot8(const float* a, const float* b, std::int64_t n) {
+// sum8 of term(F, j), the terms generic over F (a float j, or f16 with the terms j .. j + 15), in
+// sum8's order: 16 at a time, adding the two halves to the 8 partial sums in turn.
+template <class Term>
+RLE_INLINE float sum8_wide(std::int64_t n, Term term) {
+  f8 chains{};
+  std::int64_t j = 0;
+  for (; j + 16 <= n; j += 16) {
+    const f16 t = term(f16{}, j);
+    chains += __builtin_shufflevector(t, t, 0, 1, 2, 3, 4, 5, 6, 7);
+    chains += __builtin_shufflevector(t, t, 8, 9, 10, 11, 12, 13, 14, 15);
+  }
+  float acc[8];
+  std::memcpy(acc, &chains, sizeof acc);
+  for (; j + 8 <= n; j += 8)
+    for (int l = 0; l < 8; ++l) acc[l] += term(0.0f, j + l);
+  for (; j < n; ++j) acc[0] += term(0.0f, j);
+  return ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]));
+}
+
+RLE_INLINE float dot8(const float* a, const float* b, std::int64_t n) {
   return sum8(n, [&](std::int64_t j) { return a[j] * b[j]; });
 }
 
 inline float head_max(float q, float k_low, float k_high) { return q >= 0 ? q * k_high : q * k_low; }
 
-inline float max8(const float* a, std::int64_t n) {
+RLE_INLINE float max8(const float* a, std::int64_t n) {
   float top[8];
   std::fill(top, top + 8, a[0]);
   std::int64_t j = 0;
@@ -129,16 +194,20 @@ inline float max8(const float* a, std::int64_t n) {
 // the fused and the op-by-op attention differ by float rounding alone (unit-tested to 1e-6).
 class Attend : public torch::autograd::Function<Attend> {
  public:
-  RLE_VECTOR_CLONES static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& q, const torch::Tensor& k,
-                               const torch::Tensor& v, std::int64_t heads, double p) {
+  RLE_WIDE_CLONES static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& q,
+                                                 const torch::Tensor& k, const torch::Tensor& v, std::int64_t heads,
+                                                 double p) {
     const Shape n(q, k, heads);
     const bool drop = p > 0;
+    // The weights are kept for backward only when there is one (not for the target network).
+    const bool keep = q.requires_grad() || k.requires_grad() || v.requires_grad();
     const DropoutMask mask(drop ? dropout_seed() : 0, p);
     const auto kt = n.columns(k), vt = n.columns(v);
     const auto options = q.options().requires_grad(false);
-    auto weights = torch::empty({heads, n.S, n.L}, options), dropped = drop ? torch::empty({heads, n.S, n.L}, options) : weights;
+    const auto rows = keep ? std::vector<std::int64_t>{heads, n.S, n.L} : std::vector<std::int64_t>{n.L};
+    auto weights = torch::empty(rows, options), dropped = drop ? torch::empty(rows, options) : weights;
     auto out = torch::empty({n.S, n.E}, options);
-    float *w = weights.data_ptr<float>(), *a = dropped.data_ptr<float>(), *o = out.data_ptr<float>();
+    float* o = out.data_ptr<float>();
     const float* qp = q.data_ptr<float>();
     // With one dimension per head the scores of row i are q_i k_j, whose largest is q_i times the
     // largest or the smallest k_j (rounding is monotonic): exactly the scanned maximum.
@@ -150,29 +219,46 @@ class Attend : public torch::autograd::Function<Attend> {
       }
     for (std::int64_t h = 0; h < heads; ++h)
       for (std::int64_t i = 0; i < n.S; ++i) {
-        float* pw = w + (h * n.S + i) * n.L;
-        if (n.D == 1) {  // scores and their exp in one pass (q_i k_j, as 0 + q_i k_j)
-          const float qc = qp[i * q.stride(0) + h] / n.root, *kc = kt.data() + h * n.L;
-          const float top = head_max(qc, k_range[2 * h], k_range[2 * h + 1]);
-          for (std::int64_t j = 0; j < n.L; ++j) pw[j] = exp_nonpositive(qc * kc[j] - top);
+        const std::int64_t row = (h * n.S + i) * n.L;
+        float* pw = weights.data_ptr<float>() + (keep ? row : 0);
+        float* pa = dropped.data_ptr<float>() + (keep ? row : 0);
+        // Scores and their exp in one pass (with one dimension per head, q_i k_j as 0 + q_i k_j).
+        float qc = 1.0f;
+        const float* scores = pw;
+        float top;
+        if (n.D == 1) {
+          qc = qp[i * q.stride(0) + h] / n.root, scores = kt.data() + h * n.L;
+          top = head_max(qc, k_range[2 * h], k_range[2 * h + 1]);
         } else {
           std::fill(pw, pw + n.L, 0.0f);
           for (std::int64_t c = h * n.D; c < (h + 1) * n.D; ++c) {
-            const float qc = qp[i * q.stride(0) + c] / n.root;  // as LibTorch's q / sqrt(D)
+            const float qd = qp[i * q.stride(0) + c] / n.root;  // as LibTorch's q / sqrt(D)
             const float* kc = kt.data() + c * n.L;
-            for (std::int64_t j = 0; j < n.L; ++j) pw[j] += qc * kc[j];
+            for (std::int64_t j = 0; j < n.L; ++j) pw[j] += qd * kc[j];
           }
-          const float top = max8(pw, n.L);
-          for (std::int64_t j = 0; j < n.L; ++j) pw[j] = exp_nonpositive(pw[j] - top);
+          top = max8(pw, n.L);
         }
-        const float sum = sum8(n.L, [&](std::int64_t j) { return pw[j]; });
-        const float inverse = 1.0f / sum;
-        for (std::int64_t j = 0; j < n.L; ++j) pw[j] *= inverse;
-        float* pa = a + (h * n.S + i) * n.L;
-        if (drop) mask.apply(pw, pa, (h * n.S + i) * n.L, n.L);
-        for (std::int64_t c = h * n.D; c < (h + 1) * n.D; ++c) o[i * n.E + c] = dot8(pa, vt.data() + c * n.L, n.L);
+        const float inverse = 1.0f / sum8_wide(n.L, [&](auto f, std::int64_t j) {
+          using F = decltype(f);
+          const F e = exp_nonpositive(qc * load<F>(scores + j) - top);
+          store(pw + j, e);
+          return e;
+        });
+        // Normalize and drop out; with one dimension per head, weigh the values in the same pass.
+        const float* vc = vt.data() + h * n.D * n.L;
+        const float one_head = sum8_wide(n.L, [&](auto f, std::int64_t j) {
+          using F = decltype(f);
+          const F w = load<F>(pw + j) * inverse;
+          store(pw + j, w);
+          const F a = drop ? mask.value(w, row + j) : w;
+          if (drop) store(pa + j, a);
+          return n.D == 1 ? a * load<F>(vc + j) : F{};
+        });
+        if (n.D == 1) o[i * n.E + h] = one_head;
+        else
+          for (std::int64_t c = 0; c < n.D; ++c) o[i * n.E + h * n.D + c] = dot8(pa, vc + c * n.L, n.L);
       }
-    ctx->save_for_backward({q, k, v, weights, dropped});
+    if (keep) ctx->save_for_backward({q, k, v, weights, dropped});
     ctx->saved_data["heads"] = heads;
     ctx->saved_data["scale"] = static_cast<double>(mask.scale);
     return out;
