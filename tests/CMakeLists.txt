@@ -54,6 +54,7 @@ add_test(NAME integration_sdk_template
 set_tests_properties(integration_sdk_template PROPERTIES LABELS integration TIMEOUT 900)
 rle_test(unit_networks LABEL unit TIMEOUT 120 SOURCES unit/test_networks.cpp unit/test_optimizer.cpp)
 target_link_libraries(unit_networks PRIVATE ${TORCH_LIBRARIES})
+target_compile_options(unit_networks PRIVATE -Wno-psabi)  # tqn/kernels.hpp, for its dropout seeds
 rle_test(parity_lunar_lander LABEL parity TIMEOUT 300 SOURCES parity/test_lunar_lander.cpp)
 rle_test(integration_paper_configs LABEL integration TIMEOUT 600 SOURCES integration/test_paper_configs.cpp)
 rle_test(integration_reliability LABEL integration TIMEOUT 900 SOURCES integration/test_reliability.cpp)

@@ -308,7 +308,7 @@ struct Trainer::Impl {
 
     torch::Tensor td_target;
     {
-      torch::NoGradGuard no_grad;
+      c10::InferenceMode no_grad;
       auto next_q_target = q_target->forward(next_observations);
       torch::Tensor next_q;
       if (hp.double_q) {
@@ -320,6 +320,7 @@ struct Trainer::Impl {
       }
       td_target = rewards + discounts * next_q;
     }
+    td_target = td_target.clone();
     profile.lap(Profile::target_forward);
     q->train();
     auto predicted = q->forward(observations).gather(1, actions).squeeze(1);

@@ -6,6 +6,7 @@
 
 #include "../support/plugins.hpp"
 #include "../support/temp_dir.hpp"
+#include "../../plugins/network/tqn/kernels.hpp"
 #include "json.hpp"
 #include "model_io.hpp"
 #include "rle/network.hpp"
@@ -90,12 +91,40 @@ TEST_CASE("the batch-1 fast paths agree with forward(): reference weights, rando
     random->eval();
     check(*random, torch::randn({64, 6}) * 3, 1e-6);
   }
-  // With dropout active the TQN declines; the MLP has none and acts fast in train mode too.
-  auto tqn = make_network("tqn");
-  tqn->train();
+  // In train mode the TQN's fast path draws forward()'s dropout masks, fused or not: from the same
+  // generator state, the same Q-values, and the generator left in the same state. At dropout 1 it
+  // declines (the op-by-op form draws no masks there).
+  for (const bool fused : {true, false}) {
+    CAPTURE(fused);
+    auto tqn = make_network("tqn", {{"fused", fused}});
+    tqn->train();
+    torch::NoGradGuard no_grad;
+    const auto rows = torch::randn({32, 6}) * 2;
+    int dropped = 0;
+    for (std::int64_t i = 0; i < rows.size(0); ++i) {
+      const auto row = rows.slice(0, i, i + 1).contiguous();
+      torch::manual_seed(100 + i);
+      const auto slow = tqn->forward(row).contiguous();
+      const auto next_slow = torch::randint(1 << 30, {1}).item<std::int64_t>();
+      std::vector<float> fast(3);
+      torch::manual_seed(100 + i);
+      REQUIRE(tqn->act({row.data_ptr<float>(), 6}, fast));
+      CHECK(torch::randint(1 << 30, {1}).item<std::int64_t>() == next_slow);
+      const float* s = slow.data_ptr<float>();
+      for (std::size_t a = 0; a < 3; ++a) CHECK(std::abs(fast[a] - s[a]) <= 1e-6 * std::max(1.0f, std::abs(s[a])));
+      CHECK(std::max_element(fast.begin(), fast.end()) - fast.begin() == std::max_element(s, s + 3) - s);
+      torch::manual_seed(100 + i);
+      tqn->eval();
+      dropped += !torch::equal(tqn->forward(row), slow);  // the masks did change the output
+      tqn->train();
+    }
+    CHECK(dropped >= 30);
+  }
+  auto all_dropped = make_network("tqn", {{"dropout", 1.0}});
+  all_dropped->train();
   std::vector<float> q(3);
   const float obs[6] = {0.1f, 0.2f, 0.3f, 0.4f, 0.5f, 0.6f};
-  CHECK_FALSE(tqn->act(obs, q));
+  CHECK_FALSE(all_dropped->act(obs, q));
   auto mlp = make_network("mlp");
   mlp->train();
   check(*mlp, torch::randn({8, 6}), 1e-6);
@@ -190,6 +219,15 @@ TEST_CASE("model files save and load") {
   CHECK(engine::state_dict_json(*a) == engine::state_dict_json(*b));
   dir.write("bad.pt", "garbage");
   CHECK_THROWS_WITH(engine::load_model(*b, dir / "bad.pt"), doctest::Contains("bad.pt: not a model file"));
+}
+
+TEST_CASE("tqn's dropout seeds are torch::randint(INT64_MAX)'s draws") {
+  torch::manual_seed(5);
+  std::vector<std::int64_t> expected;
+  for (int i = 0; i < 1000; ++i)
+    expected.push_back(torch::randint(std::numeric_limits<std::int64_t>::max(), {1}, torch::kInt64).item<std::int64_t>());
+  torch::manual_seed(5);
+  for (int i = 0; i < 1000; ++i) REQUIRE(static_cast<std::int64_t>(tqn::dropout_seed()) == expected[static_cast<std::size_t>(i)]);
 }
 
 TEST_CASE("tqn's fused kernels compute what LibTorch's ops do: outputs, dropout masks and gradients") {

@@ -6,6 +6,7 @@
 // by tqn.cpp alone.
 #pragma once
 
+#include <ATen/CPUGeneratorImpl.h>
 #include <torch/csrc/autograd/custom_function.h>
 #include <torch/types.h>
 
@@ -15,6 +16,7 @@
 #include <cstdint>
 #include <cstring>
 #include <limits>
+#include <mutex>
 #include <type_traits>
 #include <vector>
 
@@ -67,10 +69,14 @@ RLE_INLINE float pow2(float n) { return std::bit_cast<float>((static_cast<std::i
 RLE_INLINE f16 pow2(f16 n) { return reinterpret_cast<f16>((__builtin_convertvector(n, i16) + 127) << 23); }
 
 // The dropout masks: one seed per mask from LibTorch's generator (so runs stay reproducible and
-// resumable through the engine's checkpoint of it), expanded with a counter-based hash.
+// resumable through the engine's checkpoint of it), expanded with a counter-based hash. The seed
+// is what torch::randint(INT64_MAX, {1}) draws (random64() modulo the range: its CPU kernel for
+// ranges of 2^32 and more; unit-tested), without the op's dispatch, about a microsecond.
 inline std::uint64_t dropout_seed() {
-  return static_cast<std::uint64_t>(
-      torch::randint(std::numeric_limits<std::int64_t>::max(), {1}, torch::kInt64).item<std::int64_t>());
+  auto generator = at::detail::getDefaultCPUGenerator();
+  std::lock_guard<std::mutex> lock(generator.mutex());
+  return at::check_generator<at::CPUGeneratorImpl>(generator)->random64() %
+         static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max());
 }
 
 // Element e of a mask is kept when hash(e) < keep: Wellons' lowbias32 of e keyed by the seed's
@@ -149,6 +155,14 @@ RLE_INLINE float sum8(std::int64_t n, Term term) {
     for (int l = 0; l < 8; ++l) acc[l] += term(j + l);
   for (; j < n; ++j) acc[0] += term(j);
   return ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]));
+}
+
+// body(F, j) for j in [0, n), 16 at a time (F = f16) and then one at a time (F = float).
+template <class Body>
+RLE_INLINE void for_wide(std::int64_t n, Body body) {
+  std::int64_t j = 0;
+  for (; j + 16 <= n; j += 16) body(f16{}, j);
+  for (; j < n; ++j) body(0.0f, j);
 }
 
 // sum8 of term(F, j), the terms generic over F (a float j, or f16 with the terms j .. j + 15), in
@@ -267,7 +281,7 @@ class Attend : public torch::autograd::Function<Attend> {
   // With A = M * P (M: the mask values), O_i = sum_j A_ij v_j and P = softmax(S):
   //   dv_j = sum_i A_ij dO_i,  dP_ij = M_ij (dO_i . v_j),  dS_ij = P_ij (dP_ij - sum_l P_il dP_il),
   //   dq_i = sum_j dS_ij k_j / sqrt(D),  dk_j = sum_i dS_ij q_i / sqrt(D).
-  RLE_VECTOR_CLONES static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx,
+  RLE_WIDE_CLONES static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx,
                                                                  torch::autograd::tensor_list grads) {
     const auto saved = ctx->get_saved_variables();
     const auto &q = saved[0], &k = saved[1], &v = saved[2], &weights = saved[3], &dropped = saved[4];
@@ -284,26 +298,46 @@ class Attend : public torch::autograd::Function<Attend> {
     for (std::int64_t h = 0; h < n.H; ++h)
       for (std::int64_t i = 0; i < n.S; ++i) {
         const float *pw = w + (h * n.S + i) * n.L, *pa = a + (h * n.S + i) * n.L;
-        std::fill(d_score.begin(), d_score.end(), 0.0f);
+        float* ds = d_score.data();
         for (std::int64_t c = h * n.D; c < (h + 1) * n.D; ++c) {
           const float g = go[i * n.E + c];
           const float* vc = vt.data() + c * n.L;
           float* gv = dvt.data() + c * n.L;
-          for (std::int64_t j = 0; j < n.L; ++j) {
-            d_score[j] += g * vc[j];
-            gv[j] += pa[j] * g;
-          }
+          const bool first = c == h * n.D;
+          for_wide(n.L, [&](auto f, std::int64_t j) {
+            using F = decltype(f);
+            store(ds + j, (first ? F{} : load<F>(ds + j)) + g * load<F>(vc + j));
+            store(gv + j, load<F>(gv + j) + load<F>(pa + j) * g);
+          });
         }
         // M_ij is scale where A_ij != 0; where P_ij = 0 the mask does not matter (dS_ij = 0).
-        if (drop)
-          for (std::int64_t j = 0; j < n.L; ++j) d_score[j] = pa[j] != 0 ? d_score[j] * scale : 0.0f;
-        const float dot = dot8(pw, d_score.data(), n.L);
-        for (std::int64_t j = 0; j < n.L; ++j) d_score[j] = pw[j] * (d_score[j] - dot);
+        const float dot = sum8_wide(n.L, [&](auto f, std::int64_t j) {
+          using F = decltype(f);
+          F d = load<F>(ds + j);
+          if (drop) {
+            d = load<F>(pa + j) != 0.0f ? d * scale : F{};
+            store(ds + j, d);
+          }
+          return load<F>(pw + j) * d;
+        });
+        if (n.D == 1) {  // dS, and its products with q and k, in one pass
+          const float qc = qp[i * q.stride(0) + h] / n.root, *kc = kt.data() + h * n.L;
+          float* gk = dkt.data() + h * n.L;
+          gq[i * n.E + h] = sum8_wide(n.L, [&](auto f, std::int64_t j) {
+                              using F = decltype(f);
+                              const F score = load<F>(pw + j) * (load<F>(ds + j) - dot);
+                              store(gk + j, load<F>(gk + j) + score * qc);
+                              return score * load<F>(kc + j);
+                            }) /
+                            n.root;
+          continue;
+        }
+        for (std::int64_t j = 0; j < n.L; ++j) ds[j] = pw[j] * (ds[j] - dot);
         for (std::int64_t c = h * n.D; c < (h + 1) * n.D; ++c) {
           const float qc = qp[i * q.stride(0) + c] / n.root;
           float* gk = dkt.data() + c * n.L;
-          for (std::int64_t j = 0; j < n.L; ++j) gk[j] += d_score[j] * qc;
-          gq[i * n.E + c] = dot8(d_score.data(), kt.data() + c * n.L, n.L) / n.root;
+          for (std::int64_t j = 0; j < n.L; ++j) gk[j] += ds[j] * qc;
+          gq[i * n.E + c] = dot8(ds, kt.data() + c * n.L, n.L) / n.root;
         }
       }
     return {dq, n.rows(dkt), n.rows(dvt), torch::Tensor(), torch::Tensor()};

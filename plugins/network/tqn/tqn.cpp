@@ -19,6 +19,7 @@
 #include <torch/nn/init.h>
 
 #include <cmath>
+#include <optional>
 #include <vector>
 
 #include "kernels.hpp"
@@ -32,6 +33,20 @@ using tqn::AddNorm;
 using tqn::Attend;
 using tqn::FeedForward;
 using tqn::fast_dropout;
+
+// Dropout on a sequence of one token (the fast path): draws each mask at the point where forward()
+// draws it, when active.
+struct TokenDropout {
+  double p;
+  std::optional<tqn::DropoutMask> draw() const {
+    if (p == 0) return std::nullopt;
+    return tqn::DropoutMask(tqn::dropout_seed(), p);
+  }
+  void apply(std::vector<double>& x) const {
+    if (const auto mask = draw())
+      for (std::size_t j = 0; j < x.size(); ++j) x[j] *= mask->value(1.0f, static_cast<std::int64_t>(j));
+  }
+};
 
 // nn.MultiheadAttention for one sequence [S, E], packed in_proj as in PyTorch.
 class AttentionImpl : public torch::nn::Module {
@@ -66,11 +81,14 @@ class AttentionImpl : public torch::nn::Module {
     return out_proj->forward(torch::bmm(weights, v).transpose(0, 1).reshape({S, embed_}));
   }
 
-  // Attention over a single key: the softmax weight is exactly 1, so the output is
-  // out_proj(v_proj(key)) whatever the query.
-  std::vector<double> single_key(const std::vector<double>& key) {
+  // Attention over a single key: each head's softmax weight is exactly 1 (or, under dropout,
+  // what the mask makes of it, element h of the weights [heads, 1, 1]), so the output is
+  // out_proj(weight_h v_proj(key)) whatever the query.
+  std::vector<double> single_key(const std::vector<double>& key, const TokenDropout& dropout) {
     std::vector<double> v, out;
     rle::inference::linear(in_proj_weight, in_proj_bias, key, v, 2 * embed_, embed_);
+    if (const auto mask = dropout.draw())
+      for (std::size_t c = 0; c < v.size(); ++c) v[c] *= mask->value(1.0f, static_cast<std::int64_t>(c) / (embed_ / heads_));
     rle::inference::linear(out_proj->weight, out_proj->bias, v, out);
     return out;
   }
@@ -124,22 +142,25 @@ class LayerImpl : public torch::nn::Module {
     return add_norm(ff, *last);
   }
 
-  // forward() for a sequence of one token, in eval mode.
+  // forward() for a sequence of one token, with its dropout masks when in training mode.
   std::vector<double> act(std::vector<double> x, const std::vector<double>& memory) {
     using namespace rle::inference;
-    auto add_norm = [&](const std::vector<double>& residual, torch::nn::LayerNorm& norm) {
+    const TokenDropout dropout{is_training() ? p_ : 0.0};
+    auto add_norm = [&](std::vector<double> residual, torch::nn::LayerNorm& norm) {
+      dropout.apply(residual);
       for (std::size_t i = 0; i < x.size(); ++i) x[i] += residual[i];
       layer_norm(x, norm->weight, norm->bias, 1e-5);
     };
-    add_norm(self_attn->single_key(x), norm1);
+    add_norm(self_attn->single_key(x, dropout), norm1);
     auto* last = &norm2;
     if (multihead_attn) {
-      add_norm(multihead_attn->single_key(memory), norm2);
+      add_norm(multihead_attn->single_key(memory, dropout), norm2);
       last = &norm3;
     }
     std::vector<double> hidden, ff;
     linear(linear1->weight, linear1->bias, x, hidden);
     relu(hidden);
+    dropout.apply(hidden);
     linear(linear2->weight, linear2->bias, hidden, ff);
     add_norm(ff, *last);
     return x;
@@ -218,10 +239,11 @@ class Tqn final : public rle::QNetwork {
     head_.push_back(register_module("fc" + std::to_string(head_.size() + 1), torch::nn::Linear(in, context.n_actions)));
   }
 
-  // Acting: a sequence of one token, where every attention has a single key. Valid when no
-  // dropout is active.
+  // Acting: a sequence of one token, where every attention has a single key. In training mode it
+  // draws forward()'s dropout masks (fused or not: both draw one seed per mask, in the same order,
+  // below p = 1, where the op-by-op form draws none).
   bool act(std::span<const float> observation, std::span<float> q_values) override {
-    if (is_training() && dropout_ > 0) return false;
+    if (is_training() && dropout_ >= 1) return false;
     const std::vector<double> x(observation.begin(), observation.end());
     rle::inference::relu_stack(head_, decoder_->act(x, encoder_->act(x, {})), q_values);
     return true;

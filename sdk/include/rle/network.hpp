@@ -30,8 +30,9 @@ class QNetwork : public torch::nn::Module {
 
   // Optional fast path for acting: the Q-values of one observation, without autograd or LibTorch's
   // per-op dispatch (a batch-1 forward pays several microseconds per op). It must agree with
-  // forward() in the network's current mode to float precision and give the same argmax, and
-  // return false whenever it cannot (e.g. dropout active); the engine then calls forward().
+  // forward() in the network's current mode to float precision and give the same argmax, draw
+  // from LibTorch's generator what forward() would (e.g. dropout masks in training mode), and
+  // return false whenever it cannot; the engine then calls forward().
   virtual bool act(std::span<const float> /*observation*/, std::span<float> /*q_values*/) { return false; }
 };
 
