@@ -1,9 +1,9 @@
 // The TQN's fused path: hand-written kernels, each with its backward pass, for what a TQN training
 // step spends most of its time on as LibTorch ops (many small ops on [B, d_model] tensors, and
 // the [heads, B, B] attention weights): dropout masks, the attention over the minibatch, add &
-// norm, the feed-forward block. Each equals the op-by-op form in tqn.cpp up to float rounding
-// (tests/unit/test_networks.cpp) and draws from LibTorch's generator at the same points. Included
-// by tqn.cpp alone.
+// norm, the feed-forward block, and a whole layer over them as one autograd Function. Each equals
+// the op-by-op form in tqn.cpp up to float rounding (tests/unit/test_networks.cpp) and draws from
+// LibTorch's generator at the same points. Included by tqn.cpp (and the unit test).
 #pragma once
 
 #include <ATen/CPUGeneratorImpl.h>
@@ -11,10 +11,12 @@
 #include <torch/types.h>
 
 #include <algorithm>
+#include <array>
 #include <bit>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <initializer_list>
 #include <limits>
 #include <mutex>
 #include <type_traits>
@@ -200,21 +202,37 @@ RLE_INLINE float max8(const float* a, std::int64_t n) {
   return *std::max_element(top, top + 8);
 }
 
+// What a layer's forward keeps for its backward pass: pushed in forward order, popped in reverse.
+struct Tape {
+  std::vector<torch::Tensor> tensors;
+  std::vector<std::int64_t> seeds;
+  void push(std::initializer_list<torch::Tensor> list) { tensors.insert(tensors.end(), list); }
+  torch::Tensor pop() {
+    auto t = std::move(tensors.back());
+    tensors.pop_back();
+    return t;
+  }
+  std::uint64_t pop_seed() {
+    const auto seed = seeds.back();
+    seeds.pop_back();
+    return static_cast<std::uint64_t>(seed);
+  }
+};
+
 // Scaled dot-product attention of S queries over L keys in each of H heads, with inverted dropout
 // on the attention weights: LibTorch's reshape/bmm/softmax/dropout/bmm as one kernel with its
 // backward pass, the unfused path's op count being what a TQN training step spends most on.
 // q [S, E], k and v [L, E] (any row stride, unit column stride), E = H D. The masks are
 // fast_dropout's over the weights [H, S, L], drawn at the same point of the generator's stream, so
 // the fused and the op-by-op attention differ by float rounding alone (unit-tested to 1e-6).
-class Attend : public torch::autograd::Function<Attend> {
- public:
-  RLE_WIDE_CLONES static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& q,
-                                                 const torch::Tensor& k, const torch::Tensor& v, std::int64_t heads,
-                                                 double p) {
+struct Attend {
+  // With a tape (there is a backward pass: not for the target network), pushes the weights before
+  // and after dropout (the same tensor without dropout).
+  RLE_WIDE_CLONES static torch::Tensor forward(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v,
+                                               std::int64_t heads, double p, Tape* tape) {
     const Shape n(q, k, heads);
     const bool drop = p > 0;
-    // The weights are kept for backward only when there is one (not for the target network).
-    const bool keep = q.requires_grad() || k.requires_grad() || v.requires_grad();
+    const bool keep = tape != nullptr;
     const DropoutMask mask(drop ? dropout_seed() : 0, p);
     const auto kt = n.columns(k), vt = n.columns(v);
     const auto options = q.options().requires_grad(false);
@@ -272,23 +290,22 @@ class Attend : public torch::autograd::Function<Attend> {
         else
           for (std::int64_t c = 0; c < n.D; ++c) o[i * n.E + h * n.D + c] = dot8(pa, vc + c * n.L, n.L);
       }
-    if (keep) ctx->save_for_backward({q, k, v, weights, dropped});
-    ctx->saved_data["heads"] = heads;
-    ctx->saved_data["scale"] = static_cast<double>(mask.scale);
+    if (keep) tape->push({weights, dropped});
     return out;
   }
 
   // With A = M * P (M: the mask values), O_i = sum_j A_ij v_j and P = softmax(S):
   //   dv_j = sum_i A_ij dO_i,  dP_ij = M_ij (dO_i . v_j),  dS_ij = P_ij (dP_ij - sum_l P_il dP_il),
   //   dq_i = sum_j dS_ij k_j / sqrt(D),  dk_j = sum_i dS_ij q_i / sqrt(D).
-  RLE_WIDE_CLONES static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx,
-                                                                 torch::autograd::tensor_list grads) {
-    const auto saved = ctx->get_saved_variables();
-    const auto &q = saved[0], &k = saved[1], &v = saved[2], &weights = saved[3], &dropped = saved[4];
-    const Shape n(q, k, ctx->saved_data["heads"].toInt());
+  // Returns dq, dk, dv.
+  RLE_WIDE_CLONES static std::array<torch::Tensor, 3> backward(const torch::Tensor& d_out_in, const torch::Tensor& q,
+                                                               const torch::Tensor& k, const torch::Tensor& v,
+                                                               std::int64_t heads, double p, Tape& tape) {
+    const auto dropped = tape.pop(), weights = tape.pop();
+    const Shape n(q, k, heads);
     const bool drop = !weights.is_same(dropped);
-    const auto scale = static_cast<float>(ctx->saved_data["scale"].toDouble());
-    const auto d_out = grads[0].contiguous();
+    const float scale = DropoutMask(0, p).scale;
+    const auto d_out = d_out_in.contiguous();
     const auto kt = n.columns(k), vt = n.columns(v);
     std::vector<float> dkt(kt.size()), dvt(vt.size()), d_score(static_cast<std::size_t>(n.L));
     auto dq = torch::empty({n.S, n.E}, q.options().requires_grad(false));
@@ -340,7 +357,7 @@ class Attend : public torch::autograd::Function<Attend> {
           gq[i * n.E + c] = dot8(ds, kt.data() + c * n.L, n.L) / n.root;
         }
       }
-    return {dq, n.rows(dkt), n.rows(dvt), torch::Tensor(), torch::Tensor()};
+    return {dq, n.rows(dkt), n.rows(dvt)};
   }
 
  private:
@@ -374,11 +391,10 @@ class Attend : public torch::autograd::Function<Attend> {
 // its backward pass: a transformer layer has two or three, each 5 LibTorch ops forward and as many
 // backward on [B, d_model] tensors of a few hundred elements. The mask is fast_dropout's over r,
 // drawn at the same point of the generator's stream; statistics in double (LibTorch: float).
-class AddNorm : public torch::autograd::Function<AddNorm> {
- public:
-  static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& x_in,
-                               const torch::Tensor& r_in, const torch::Tensor& weight, const torch::Tensor& bias,
-                               double p, double eps) {
+struct AddNorm {
+  // With a tape, pushes the normalized rows and their 1 / std, and the mask's seed.
+  static torch::Tensor forward(const torch::Tensor& x_in, const torch::Tensor& r_in, const torch::Tensor& weight,
+                               const torch::Tensor& bias, double p, double eps, Tape* tape) {
     const bool drop = p > 0;
     const DropoutMask mask(drop ? dropout_seed() : 0, p);
     const auto x = x_in.contiguous(), r = r_in.contiguous();
@@ -402,20 +418,21 @@ class AddNorm : public torch::autograd::Function<AddNorm> {
         po[i * E + j] = pn[i * E + j] * w[j] + b[j];
       }
     }
-    ctx->save_for_backward({normalized, rstd, weight});
-    ctx->saved_data["p"] = p;
-    ctx->saved_data["seed"] = static_cast<std::int64_t>(drop ? mask.seed : 0);
+    if (tape) {
+      tape->push({normalized, rstd});
+      tape->seeds.push_back(static_cast<std::int64_t>(mask.seed));
+    }
     return out;
   }
 
   // With n = (z - mean) rstd and y = n w + b:  dw = sum_i dy n,  db = sum_i dy,
   // dz = rstd (g - mean_j g - n mean_j(g n)) with g = dy w;  dx = dz,  dr = M dz.
-  static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx, torch::autograd::tensor_list grads) {
-    const auto saved = ctx->get_saved_variables();
-    const auto &normalized = saved[0], &rstd = saved[1], &weight = saved[2];
-    const double p = ctx->saved_data["p"].toDouble();
-    const DropoutMask mask(static_cast<std::uint64_t>(ctx->saved_data["seed"].toInt()), p);
-    const auto dy = grads[0].contiguous();
+  // Returns dx, dr, dw, db.
+  static std::array<torch::Tensor, 4> backward(const torch::Tensor& dy_in, const torch::Tensor& weight, double p,
+                                               Tape& tape) {
+    const DropoutMask mask(tape.pop_seed(), p);
+    const auto rstd = tape.pop(), normalized = tape.pop();
+    const auto dy = dy_in.contiguous();
     const auto S = normalized.size(0), E = normalized.size(1);
     auto dx = torch::empty({S, E}, normalized.options()), dr = torch::empty({S, E}, normalized.options());
     auto dw = torch::zeros({E}, normalized.options()), db = torch::zeros({E}, normalized.options());
@@ -437,19 +454,18 @@ class AddNorm : public torch::autograd::Function<AddNorm> {
       else std::copy(px + i * E, px + (i + 1) * E, pr + i * E);
     }
     for (std::int64_t j = 0; j < E; ++j) pw[j] = static_cast<float>(sum_w[j]), pb[j] = static_cast<float>(sum_b[j]);
-    return {dx, dr, dw, db, torch::Tensor(), torch::Tensor()};
+    return {dx, dr, dw, db};
   }
 };
 
-// linear2(dropout(relu(linear1(x)))), the feed-forward block, as one autograd Function: its two
-// matrix products are LibTorch's, as linear_rows calls them, its backward pass the four
-// products and two sums autograd would run, without a graph node per op. The mask is
-// fast_dropout's over relu's output [B, feedforward], drawn at the same point of the stream.
-class FeedForward : public torch::autograd::Function<FeedForward> {
- public:
-  RLE_VECTOR_CLONES static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& x,
-                                                 const torch::Tensor& w1, const torch::Tensor& b1,
-                                                 const torch::Tensor& w2, const torch::Tensor& b2, double p) {
+// linear2(dropout(relu(linear1(x)))), the feed-forward block: its two matrix products are
+// LibTorch's, as linear_rows calls them, its backward pass the four products and two sums
+// autograd would run. The mask is fast_dropout's over relu's output [B, feedforward], drawn at
+// the same point of the stream.
+struct FeedForward {
+  // With a tape, pushes relu's output after dropout.
+  RLE_VECTOR_CLONES static torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& w1, const torch::Tensor& b1,
+                                                 const torch::Tensor& w2, const torch::Tensor& b2, double p, Tape* tape) {
     const bool drop = p > 0;
     const DropoutMask mask(drop ? dropout_seed() : 0, p);
     auto hidden = rle::inference::linear_rows(x, w1, b1);  // relu(hidden) in place, then its dropout
@@ -461,23 +477,128 @@ class FeedForward : public torch::autograd::Function<FeedForward> {
       dropped = torch::empty_like(hidden);
       mask.apply(h, dropped.data_ptr<float>(), 0, n);
     }
-    ctx->save_for_backward({x, w1, w2, dropped});
-    ctx->saved_data["scale"] = static_cast<double>(drop ? mask.scale : 1.0f);
+    if (tape) tape->push({dropped});
     return rle::inference::linear_rows(dropped, w2, b2);
   }
 
   // a = M relu(h): where a > 0 the unit was active and kept (gradient scale), elsewhere 0.
-  RLE_VECTOR_CLONES static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx,
-                                                                 torch::autograd::tensor_list grads) {
-    const auto saved = ctx->get_saved_variables();
-    const auto &x = saved[0], &w1 = saved[1], &w2 = saved[2], &dropped = saved[3];
-    const auto scale = static_cast<float>(ctx->saved_data["scale"].toDouble());
-    const auto d_out = grads[0];
+  // Returns dx, dw1, db1, dw2, db2.
+  RLE_VECTOR_CLONES static std::array<torch::Tensor, 5> backward(const torch::Tensor& d_out, const torch::Tensor& x,
+                                                                 const torch::Tensor& w1, const torch::Tensor& w2,
+                                                                 double p, Tape& tape) {
+    const auto dropped = tape.pop();
+    const float scale = p > 0 ? DropoutMask(0, p).scale : 1.0f;
     auto d_hidden = d_out.mm(w2);
     float* g = d_hidden.data_ptr<float>();
     const float* a = dropped.data_ptr<float>();
     for (std::int64_t e = 0, n = d_hidden.numel(); e < n; ++e) g[e] = a[e] > 0 ? g[e] * scale : 0.0f;
-    return {d_hidden.mm(w1), d_hidden.t().mm(x), d_hidden.sum(0), d_out.t().mm(dropped), d_out.sum(0), torch::Tensor()};
+    return {d_hidden.mm(w1), d_hidden.t().mm(x), d_hidden.sum(0), d_out.t().mm(dropped), d_out.sum(0)};
+  }
+};
+
+// One post-norm transformer layer, PyTorch's nn.TransformerEncoderLayer (no memory) or
+// nn.TransformerDecoderLayer, as one autograd Function over the kernels above, so that a training
+// step has one graph node per layer instead of one per op:
+//   x = norm1(x + drop(self_attn(x)));  [x = norm2(x + drop(cross_attn(x, memory)));]
+//   x = norm_last(x + drop(linear2(drop(relu(linear1(x))))))
+// with attn(x, m) = out_proj(attend(x W_q + b_q, m W_k + b_k, m W_v + b_v)) and W = in_proj_weight.
+// params: for each attention (self, then cross) in_proj_weight, in_proj_bias, out_proj.weight,
+// out_proj.bias and its norm's weight and bias; then linear1's weight and bias, linear2's, the last
+// norm's. The masks are drawn in the order of the op-by-op form.
+class Layer : public torch::autograd::Function<Layer> {
+ public:
+  static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& x,
+                               const c10::optional<torch::Tensor>& memory, torch::TensorList params, std::int64_t heads,
+                               double p) {
+    Tape tape;
+    auto out = run(x, memory.value_or(torch::Tensor()), params, heads, p, &tape);
+    ctx->save_for_backward(params.vec());
+    ctx->saved_data["tensors"] = tape.tensors;
+    ctx->saved_data["seeds"] = tape.seeds;
+    ctx->saved_data["heads"] = heads;
+    ctx->saved_data["p"] = p;
+    return out;
+  }
+
+  // The forward pass itself; without a tape (no backward pass to come), it keeps nothing.
+  static torch::Tensor run(torch::Tensor x, const torch::Tensor& memory, torch::TensorList w, std::int64_t heads,
+                           double p, Tape* tape) {
+    const std::int64_t E = x.size(1);
+    for (std::size_t a = 0; a < (w.size() - 6) / 6; ++a) {
+      const auto* in = &w[6 * a];  // in_proj weight, bias; out_proj weight, bias; norm weight, bias
+      torch::Tensor q, k, v, projected, kv;
+      if (a == 0) {
+        projected = rle::inference::linear_rows(x, in[0], in[1]);
+        q = projected.narrow(1, 0, E), k = projected.narrow(1, E, E), v = projected.narrow(1, 2 * E, E);
+      } else {
+        projected = q = rle::inference::linear_rows(x, in[0].narrow(0, 0, E), in[1].narrow(0, 0, E));
+        kv = rle::inference::linear_rows(memory, in[0].narrow(0, E, 2 * E), in[1].narrow(0, E, 2 * E));
+        k = kv.narrow(1, 0, E), v = kv.narrow(1, E, E);
+      }
+      const auto attended = Attend::forward(q, k, v, heads, p, tape);
+      const auto r = rle::inference::linear_rows(attended, in[2], in[3]);
+      if (tape) tape->push(a == 0 ? std::initializer_list<torch::Tensor>{x, projected, attended}
+                                  : std::initializer_list<torch::Tensor>{x, memory, projected, kv, attended});
+      x = AddNorm::forward(x, r, in[4], in[5], p, 1e-5, tape);
+    }
+    const auto* ff = &w[w.size() - 6];  // linear1 weight, bias; linear2 weight, bias; last norm
+    const auto r = FeedForward::forward(x, ff[0], ff[1], ff[2], ff[3], p, tape);
+    if (tape) tape->push({x});
+    return AddNorm::forward(x, r, ff[4], ff[5], p, 1e-5, tape);
+  }
+
+  // Each block's backward in reverse: the norm's (dx to the residual, dr to the block), then the
+  // block's. A block's input gets the sum of both.
+  static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx, torch::autograd::tensor_list grads) {
+    const auto w = ctx->get_saved_variables();
+    Tape tape{ctx->saved_data["tensors"].toTensorVector(), ctx->saved_data["seeds"].toIntVector()};
+    const auto heads = ctx->saved_data["heads"].toInt();
+    const double p = ctx->saved_data["p"].toDouble();
+    const std::size_t attentions = (w.size() - 6) / 6;
+    std::vector<torch::Tensor> dw(w.size());
+    torch::Tensor d_memory;
+
+    const std::size_t f = w.size() - 6;
+    auto [dx, dr, dnw, dnb] = AddNorm::backward(grads[0], w[f + 4], p, tape);
+    dw[f + 4] = dnw, dw[f + 5] = dnb;
+    const auto ff_in = tape.pop();
+    const auto d_ff = FeedForward::backward(dr, ff_in, w[f], w[f + 2], p, tape);
+    dx = dx + d_ff[0];
+    for (int i = 0; i < 4; ++i) dw[f + static_cast<std::size_t>(i)] = d_ff[static_cast<std::size_t>(i) + 1];
+
+    for (std::size_t a = attentions; a-- > 0;) {
+      const std::size_t b = 6 * a;
+      auto [d_in, d_r, d_nw, d_nb] = AddNorm::backward(dx, w[b + 4], p, tape);
+      dw[b + 4] = d_nw, dw[b + 5] = d_nb;
+      const auto attended = tape.pop();
+      const auto kv = a == 0 ? torch::Tensor() : tape.pop();
+      const auto projected = tape.pop();
+      const auto memory = a == 0 ? torch::Tensor() : tape.pop();
+      const auto x = tape.pop();
+      const auto E = x.size(1);
+      dw[b + 2] = d_r.t().mm(attended), dw[b + 3] = d_r.sum(0);
+      const auto d_attended = d_r.mm(w[b + 2]);
+      if (a == 0) {
+        const auto q = projected.narrow(1, 0, E), k = projected.narrow(1, E, E), v = projected.narrow(1, 2 * E, E);
+        const auto [dq, dk, dv] = Attend::backward(d_attended, q, k, v, heads, p, tape);
+        const auto d_projected = torch::cat({dq, dk, dv}, 1);
+        dw[b] = d_projected.t().mm(x), dw[b + 1] = d_projected.sum(0);
+        dx = d_in + d_projected.mm(w[b]);
+      } else {
+        const auto k = kv.narrow(1, 0, E), v = kv.narrow(1, E, E);
+        const auto [dq, dk, dv] = Attend::backward(d_attended, projected, k, v, heads, p, tape);
+        const auto d_kv = torch::cat({dk, dv}, 1);
+        dw[b] = torch::cat({dq.t().mm(x), d_kv.t().mm(memory)}, 0);
+        dw[b + 1] = torch::cat({dq.sum(0), d_kv.sum(0)});
+        dx = d_in + dq.mm(w[b].narrow(0, 0, E));
+        d_memory = d_kv.mm(w[b].narrow(0, E, 2 * E));
+      }
+    }
+    torch::autograd::tensor_list out{dx, d_memory};
+    out.insert(out.end(), dw.begin(), dw.end());
+    out.emplace_back();  // heads
+    out.emplace_back();  // p
+    return out;
   }
 };
 

@@ -11,8 +11,9 @@
 // generator and expands it with a counter-based hash, so runs stay reproducible and resumable
 // through the engine's checkpoint of that generator. Attention: over a minibatch of 128 with
 // head size 1 it is many small ops on [heads, 128, 128] tensors, so it is one hand-written
-// kernel with its backward pass, and so are each add & norm and the feed-forward block (`fused`,
-// in kernels.hpp; the op-by-op form here stays as the reference).
+// kernel with its backward pass, and so are each add & norm and the feed-forward block, and each
+// whole layer is one autograd node over them (`fused`, in kernels.hpp; the op-by-op form here
+// stays as the reference).
 #include <torch/nn/modules/container/modulelist.h>
 #include <torch/nn/modules/linear.h>
 #include <torch/nn/modules/normalization.h>
@@ -29,9 +30,6 @@
 namespace {
 
 using rle::inference::linear_rows;
-using tqn::AddNorm;
-using tqn::Attend;
-using tqn::FeedForward;
 using tqn::fast_dropout;
 
 // Dropout on a sequence of one token (the fast path): draws each mask at the point where forward()
@@ -51,8 +49,8 @@ struct TokenDropout {
 // nn.MultiheadAttention for one sequence [S, E], packed in_proj as in PyTorch.
 class AttentionImpl : public torch::nn::Module {
  public:
-  AttentionImpl(std::int64_t embed, std::int64_t heads, double dropout_p, bool fused)
-      : embed_(embed), heads_(heads), p_(dropout_p), fused_(fused) {
+  AttentionImpl(std::int64_t embed, std::int64_t heads, double dropout_p)
+      : embed_(embed), heads_(heads), p_(dropout_p) {
     in_proj_weight = register_parameter("in_proj_weight", torch::empty({3 * embed, embed}));
     in_proj_bias = register_parameter("in_proj_bias", torch::zeros({3 * embed}));
     out_proj = register_module("out_proj", torch::nn::Linear(embed, embed));
@@ -72,8 +70,6 @@ class AttentionImpl : public torch::nn::Module {
                     .chunk(2, -1);
       k = kv[0], v = kv[1];
     }
-    if (fused_)
-      return linear_rows(Attend::apply(q, k, v, heads_, is_training() ? p_ : 0.0), out_proj->weight, out_proj->bias);
     q = q.reshape({S, heads_, D}).transpose(0, 1) / std::sqrt(static_cast<double>(D));
     k = k.reshape({L, heads_, D}).transpose(0, 1);
     v = v.reshape({L, heads_, D}).transpose(0, 1);
@@ -93,13 +89,14 @@ class AttentionImpl : public torch::nn::Module {
     return out;
   }
 
+  std::int64_t heads() const { return heads_; }
+
   torch::Tensor in_proj_weight, in_proj_bias;
   torch::nn::Linear out_proj{nullptr};
 
  private:
   std::int64_t embed_, heads_;
   double p_;
-  bool fused_;
 };
 TORCH_MODULE(Attention);
 
@@ -113,8 +110,8 @@ struct LayerOptions {
 class LayerImpl : public torch::nn::Module {
  public:
   LayerImpl(const LayerOptions& o, bool decoder) : p_(o.dropout), fused_(o.fused) {
-    self_attn = register_module("self_attn", Attention(o.d_model, o.heads, o.dropout, o.fused));
-    if (decoder) multihead_attn = register_module("multihead_attn", Attention(o.d_model, o.heads, o.dropout, o.fused));
+    self_attn = register_module("self_attn", Attention(o.d_model, o.heads, o.dropout));
+    if (decoder) multihead_attn = register_module("multihead_attn", Attention(o.d_model, o.heads, o.dropout));
     linear1 = register_module("linear1", torch::nn::Linear(o.d_model, o.feedforward));
     linear2 = register_module("linear2", torch::nn::Linear(o.feedforward, o.d_model));
     const auto norm = torch::nn::LayerNormOptions({o.d_model}).eps(1e-5);
@@ -125,10 +122,10 @@ class LayerImpl : public torch::nn::Module {
 
   torch::Tensor forward(torch::Tensor x, const torch::Tensor& memory) {
     const bool training = is_training();
+    if (fused_) return fused(x, memory, training ? p_ : 0.0);
     // norm(x + dropout(r))
     auto add_norm = [&](const torch::Tensor& r, torch::nn::LayerNorm& norm) {
-      return fused_ ? AddNorm::apply(x, r, norm->weight, norm->bias, training ? p_ : 0.0, 1e-5)
-                    : norm->forward(x + fast_dropout(r, p_, training));
+      return norm->forward(x + fast_dropout(r, p_, training));
     };
     x = add_norm(self_attn->forward(x, x, true), norm1);
     auto* last = &norm2;
@@ -136,10 +133,24 @@ class LayerImpl : public torch::nn::Module {
       x = add_norm(multihead_attn->forward(x, memory, false), norm2);
       last = &norm3;
     }
-    const auto ff = fused_ ? FeedForward::apply(x, linear1->weight, linear1->bias, linear2->weight, linear2->bias,
-                                                training ? p_ : 0.0)
-                           : linear2->forward(fast_dropout(torch::relu(linear1->forward(x)), p_, training));
-    return add_norm(ff, *last);
+    return add_norm(linear2->forward(fast_dropout(torch::relu(linear1->forward(x)), p_, training)), *last);
+  }
+
+  // The same through tqn::Layer: one graph node, or no graph at all without autograd.
+  torch::Tensor fused(const torch::Tensor& x, const torch::Tensor& memory, double p) {
+    std::vector<torch::Tensor> params;
+    auto attention = [&](Attention& a, torch::nn::LayerNorm& norm) {
+      params.insert(params.end(), {a->in_proj_weight, a->in_proj_bias, a->out_proj->weight, a->out_proj->bias,
+                                   norm->weight, norm->bias});
+    };
+    attention(self_attn, norm1);
+    if (multihead_attn) attention(multihead_attn, norm2);
+    auto& last = multihead_attn ? norm3 : norm2;
+    params.insert(params.end(), {linear1->weight, linear1->bias, linear2->weight, linear2->bias, last->weight, last->bias});
+    const std::int64_t heads = self_attn->heads();
+    if (!torch::GradMode::is_enabled()) return tqn::Layer::run(x, memory, params, heads, p, nullptr);
+    return tqn::Layer::apply(x, multihead_attn ? c10::optional<torch::Tensor>(memory) : c10::nullopt,
+                             torch::TensorList(params), heads, p);
   }
 
   // forward() for a sequence of one token, with its dropout masks when in training mode.
