@@ -23,7 +23,7 @@ class Mlp final : public rle::QNetwork {
         register_module("fc" + std::to_string(layers_.size() + 1), torch::nn::Linear(in, context.n_actions)));
   }
 
-  torch::Tensor forward(torch::Tensor x) override { return rle::inference::relu_stack(layers_, std::move(x)); }
+  torch::Tensor forward(torch::Tensor x) override { return rle::inference::relu_stack(layers_, x); }
 
   // The same layers on one observation, no dispatch: no dropout, so valid in either mode.
   bool act(std::span<const float> observation, std::span<float> q_values) override {

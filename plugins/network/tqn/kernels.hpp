@@ -7,6 +7,7 @@
 #pragma once
 
 #include <ATen/CPUGeneratorImpl.h>
+#include <ATen/core/LegacyTypeDispatch.h>
 #include <torch/csrc/autograd/custom_function.h>
 #include <torch/types.h>
 
@@ -511,6 +512,7 @@ class Layer : public torch::autograd::Function<Layer> {
                                const c10::optional<torch::Tensor>& memory, torch::TensorList params, std::int64_t heads,
                                double p) {
     Tape tape;
+    at::AutoDispatchBelowADInplaceOrView below_autograd;  // autograd's bookkeeping skipped: this is the node
     auto out = run(x, memory.value_or(torch::Tensor()), params, heads, p, &tape);
     ctx->save_for_backward(params.vec());
     ctx->saved_data["tensors"] = tape.tensors;
@@ -551,6 +553,7 @@ class Layer : public torch::autograd::Function<Layer> {
   // block's. A block's input gets the sum of both.
   static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx, torch::autograd::tensor_list grads) {
     const auto w = ctx->get_saved_variables();
+    at::AutoDispatchBelowADInplaceOrView below_autograd;
     Tape tape{ctx->saved_data["tensors"].toTensorVector(), ctx->saved_data["seeds"].toIntVector()};
     const auto heads = ctx->saved_data["heads"].toInt();
     const double p = ctx->saved_data["p"].toDouble();

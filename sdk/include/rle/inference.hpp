@@ -3,6 +3,8 @@
 // LibTorch keeps them (contiguous float32, updated in place).
 #pragma once
 
+#include <ATen/core/LegacyTypeDispatch.h>
+#include <torch/csrc/autograd/custom_function.h>
 #include <torch/nn/modules/linear.h>
 #include <torch/types.h>
 
@@ -65,13 +67,55 @@ inline torch::Tensor linear_rows(const torch::Tensor& x, const torch::Tensor& we
   return torch::addmm(bias, x, weight.t());
 }
 
-// forward() of linear layers with ReLU between them (not after the last), through linear_rows.
-inline torch::Tensor relu_stack(const std::vector<torch::nn::Linear>& layers, torch::Tensor x) {
-  for (std::size_t i = 0; i < layers.size(); ++i) {
-    x = linear_rows(x, layers[i]->weight, layers[i]->bias);
-    if (i + 1 < layers.size()) x = torch::relu(x);
+// Linear layers with ReLU between them (not after the last) as one autograd node: a training
+// step's graph gets one node for the stack instead of two per layer, and its backward pass runs
+// the products autograd would, in its layouts (the same numbers). params: weight, bias, ... .
+class ReluStack : public torch::autograd::Function<ReluStack> {
+ public:
+  static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& x, torch::TensorList params) {
+    at::AutoDispatchBelowADInplaceOrView below_autograd;  // this is the node
+    std::vector<torch::Tensor> inputs;  // of the layers after the first: ReLU outputs
+    auto y = run(x, params, &inputs);
+    ctx->save_for_backward(params.vec());
+    ctx->saved_data["inputs"] = inputs;
+    ctx->saved_data["x"] = x;
+    return y;
   }
-  return x;
+
+  static torch::Tensor run(torch::Tensor x, torch::TensorList params, std::vector<torch::Tensor>* inputs) {
+    for (std::size_t i = 0; i < params.size(); i += 2) {
+      if (inputs && i > 0) inputs->push_back(x);
+      x = linear_rows(x, params[i], params[i + 1]);
+      if (i + 2 < params.size()) x = torch::relu(x);
+    }
+    return x;
+  }
+
+  static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx, torch::autograd::tensor_list grads) {
+    const auto params = ctx->get_saved_variables();
+    at::AutoDispatchBelowADInplaceOrView below_autograd;
+    const auto inputs = ctx->saved_data["inputs"].toTensorVector();
+    const auto x = ctx->saved_data["x"].toTensor();
+    torch::autograd::tensor_list out(1 + params.size());
+    torch::Tensor d = grads[0];
+    for (std::size_t layer = params.size() / 2; layer-- > 0;) {
+      const auto& in = layer == 0 ? x : inputs[layer - 1];
+      out[1 + 2 * layer] = d.t().mm(in), out[2 + 2 * layer] = d.sum(0);
+      if (layer == 0 && !ctx->needs_input_grad(0)) break;
+      d = d.mm(params[2 * layer]);
+      if (layer > 0) d = at::threshold_backward(d, in, 0);  // ReLU's: where its output is 0, none
+    }
+    out[0] = ctx->needs_input_grad(0) ? d : torch::Tensor();
+    return out;
+  }
+};
+
+// forward() of linear layers with ReLU between them (not after the last), through linear_rows.
+inline torch::Tensor relu_stack(const std::vector<torch::nn::Linear>& layers, const torch::Tensor& x) {
+  std::vector<torch::Tensor> params;
+  for (const auto& layer : layers) params.insert(params.end(), {layer->weight, layer->bias});
+  if (!torch::GradMode::is_enabled()) return ReluStack::run(x, params, nullptr);
+  return ReluStack::apply(x, torch::TensorList(params));
 }
 
 // The same on one vector in double, the output written to `out` (fast paths).
