@@ -175,7 +175,7 @@ Keys agent_keys() {
       Key("double_q", true, "double DQN target (online argmax, target value); false: max over the target network"),
       Key("bootstrap_on_truncation", true, "bootstrap from the last state of a time-limited episode; false treats it as terminal (the paper's code)"),
       Key("skip_nonfinite_updates", false, "skip a gradient step whose loss or Q-value is not finite instead of stopping the run"),
-      Key("fast_act", false, "act through the network's batch-1 fast path when it has one (Q to float precision: a near-tie can flip an action)"),
+      Key("fast_act", true, "act through the network's batch-1 fast path when it has one (false: through forward(); they agree to 1e-6, so only a near-tie can flip an action)"),
       Key("eval_mode", true, "networks in eval mode (dropout off) when acting and computing TD targets; false: train mode throughout (the paper's code)"),
   };
 }

@@ -196,17 +196,20 @@ TEST_CASE("every run writes TensorBoard scalars under the paper's tags, equal to
   }
 }
 
-// Over a short run. Over 50,000 steps a near-tie can flip one greedy action (seen once on
-// dqn_cartpole_zoo seed 2, at episode 287), which is why agent.fast_act is off by default.
-TEST_CASE("the networks' batch-1 fast paths leave a short run's records unchanged (MLP, and TQN in eval mode)") {
-  for (const char* config : {"dqn_cartpole", "tqn_acrobot"}) {
+// Over a short run, and for the TQN in the paper's train mode too (the fast path draws forward()'s
+// dropout masks). Over 50,000 steps a near-tie can flip one greedy action (seen once on
+// dqn_cartpole_zoo seed 2, at episode 287), after which the runs differ.
+TEST_CASE("the networks' batch-1 fast paths leave a short run's records unchanged (MLP; TQN in eval and train mode)") {
+  for (const auto& [config, eval_mode] : {std::pair{"dqn_cartpole", "true"}, std::pair{"tqn_acrobot", "true"},
+                                          std::pair{"tqn_acrobot", "false"}}) {
     CAPTURE(config);
+    CAPTURE(eval_mode);
     std::string records[2];
     for (int fast = 0; fast < 2; ++fast) {
       TempDir out;
       const auto r = run_engine({"run", kConfigs + "/" + config + ".toml", "--out", out.path().string(), "--set",
                                  "experiment.total_timesteps=1500", "--set", "agent.learning_starts=100", "--set",
-                                 "agent.eval_mode=true", "--set", "experiment.eval_episodes=2", "--set",
+                                 std::string("agent.eval_mode=") + eval_mode, "--set", "experiment.eval_episodes=2", "--set",
                                  std::string("agent.fast_act=") + (fast ? "true" : "false")});
       REQUIRE(r.code == 0);
       const fs::path dir = out / config / "seed_1693526400";
