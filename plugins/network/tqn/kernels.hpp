@@ -28,18 +28,20 @@
 namespace tqn {
 
 // The dropout and attention kernels are compiled for AVX-512, AVX2 and the x86-64 baseline, and
-// the loader picks one by CPU. All give the same numbers: there is no FMA contraction
-// (-ffp-contract=off), the hot loops are written on 16-float vectors (GCC's vector extensions: one
+// the loader picks one by CPU. All give the same numbers: there is no implicit FMA contraction
+// (-ffp-contract=off; fused multiply-adds are explicit, fma() below), the hot loops are written on 16-float vectors (GCC's vector extensions: one
 // AVX-512 register, two AVX2 or four SSE ones) whose lanes each do the scalar code's operations,
 // and every reduction has the same 8-way order whatever the vector width.
 // RLE_WIDE_CLONES adds AVX-512 for the kernels written on f16 (it makes the autovectorized ones
-// slower here).
+// slower here), and FMA (x86-64-v3 and v4) for the fused multiply-adds of fma() below.
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
 #define RLE_VECTOR_CLONES __attribute__((target_clones("avx2", "default")))
-#define RLE_WIDE_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
+#define RLE_WIDE_CLONES __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+#define RLE_WIDE_NO_FMA_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
 #else
 #define RLE_VECTOR_CLONES
 #define RLE_WIDE_CLONES
+#define RLE_WIDE_NO_FMA_CLONES
 #endif
 // For the loops that the clones call: inlined, so that they are compiled for the clone's target.
 #define RLE_INLINE inline __attribute__((always_inline))
@@ -130,21 +132,33 @@ RLE_VECTOR_CLONES inline torch::Tensor fast_dropout(const torch::Tensor& x, doub
   return x * mask;
 }
 
-// exp(x) for x <= 0 (Cephes' expf: range reduction by ln 2 and a degree-6 polynomial, about 1 ulp),
-// branch-free so that the compiler vectorizes the loops that call it; 0 below -87.
+// a b + c rounded once. In the AVX2 and AVX-512 clones one instruction (per vector); the baseline
+// clone calls fmaf per element, slowly, for the same numbers.
+template <class F>
+RLE_INLINE F fma(F a, F b, F c) {
+  if constexpr (std::is_same_v<F, float>) {
+    return __builtin_fmaf(a, b, c);
+  } else {
+    F r;
+    for (int l = 0; l < 16; ++l) r[l] = __builtin_fmaf(a[l], b[l], c[l]);
+    return r;
+  }
+}
+
+// exp(x) for x <= 0 (Cephes' expf: range reduction by ln 2 and a degree-6 polynomial, about 1 ulp,
+// evaluated with fused multiply-adds), branch-free so that the loops that call it vectorize; 0
+// below -87.
 template <class F>
 RLE_INLINE F exp_nonpositive(F x) {
   const F c = x < -87.0f ? F{} - 87.0f : x;
   const F n = (c * 1.44269504088896341f + 12582912.0f) - 12582912.0f;  // round to nearest
-  F r = c - n * 0.693359375f;
-  r = r + n * 2.12194440e-4f;
-  F y = F{} + 1.9875691500e-4f;
-  y = y * r + 1.3981999507e-3f;
-  y = y * r + 8.3334519073e-3f;
-  y = y * r + 4.1665795894e-2f;
-  y = y * r + 1.6666665459e-1f;
-  y = y * r + 5.0000001201e-1f;
-  y = y * r * r + r + 1.0f;
+  const F r = fma(n, F{} + 2.12194440e-4f, fma(n, F{} - 0.693359375f, c));
+  F y = fma(F{} + 1.9875691500e-4f, r, F{} + 1.3981999507e-3f);
+  y = fma(y, r, F{} + 8.3334519073e-3f);
+  y = fma(y, r, F{} + 4.1665795894e-2f);
+  y = fma(y, r, F{} + 1.6666665459e-1f);
+  y = fma(y, r, F{} + 5.0000001201e-1f);
+  y = fma(y * r, r, r + 1.0f);
   return x > -87.0f ? y * pow2(n) : F{};
 }
 
@@ -299,7 +313,7 @@ struct Attend {
   //   dv_j = sum_i A_ij dO_i,  dP_ij = M_ij (dO_i . v_j),  dS_ij = P_ij (dP_ij - sum_l P_il dP_il),
   //   dq_i = sum_j dS_ij k_j / sqrt(D),  dk_j = sum_i dS_ij q_i / sqrt(D).
   // Returns dq, dk, dv.
-  RLE_WIDE_CLONES static std::array<torch::Tensor, 3> backward(const torch::Tensor& d_out_in, const torch::Tensor& q,
+  RLE_WIDE_NO_FMA_CLONES static std::array<torch::Tensor, 3> backward(const torch::Tensor& d_out_in, const torch::Tensor& q,
                                                                const torch::Tensor& k, const torch::Tensor& v,
                                                                std::int64_t heads, double p, Tape& tape) {
     const auto dropped = tape.pop(), weights = tape.pop();
