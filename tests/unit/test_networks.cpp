@@ -258,6 +258,13 @@ TEST_CASE("tqn's fused kernels compute what LibTorch's ops do: outputs, dropout 
         const double error = (out_fused - out_plain).abs().max().item<double>();
         CHECK(error <= 1e-6 * std::max(1.0, out_plain.abs().max().item<double>()));
         if (!training) CHECK(torch::equal(out_fused.argmax(1), out_plain.argmax(1)));
+        {
+          torch::NoGradGuard no_grad;  // the target network's path: no tape, one pass per row
+          torch::manual_seed(11);
+          const auto out_target = fused->forward(x);
+          CHECK(torch::randint(1 << 30, {1}).item<std::int64_t>() == after_plain);
+          CHECK((out_target - out_plain).abs().max().item<double>() <= 1e-6 * std::max(1.0, out_plain.abs().max().item<double>()));
+        }
 
         fused->zero_grad(), plain->zero_grad();
         (out_fused * weights).sum().backward();

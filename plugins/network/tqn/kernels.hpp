@@ -43,8 +43,11 @@ namespace tqn {
 #define RLE_WIDE_CLONES
 #define RLE_WIDE_NO_FMA_CLONES
 #endif
-// For the loops that the clones call: inlined, so that they are compiled for the clone's target.
+// For the loops that the clones call, and the lambdas they take: inlined, so that they are compiled
+// for the clone's target (a lambda left out of line is baseline code, its fma() a libm call per
+// element: 5x slower).
 #define RLE_INLINE inline __attribute__((always_inline))
+#define RLE_LAMBDA __attribute__((always_inline))
 
 using f16 = float __attribute__((vector_size(64)));
 using i16 = std::int32_t __attribute__((vector_size(64)));
@@ -111,8 +114,12 @@ struct DropoutMask {
   // whether kept or not, so that loops load x unmasked.
   template <class F>
   RLE_INLINE F value(F x, std::int64_t e) const {
-    const F y = x * scale;
-    return mix((indices<F>(e) ^ lo) * hi) < keep ? y : F{};
+    return masked(x * scale, e);
+  }
+  // x where element e (or e, e + 1, ...) is kept, else 0.
+  template <class F>
+  RLE_INLINE F masked(F x, std::int64_t e) const {
+    return mix((indices<F>(e) ^ lo) * hi) < keep ? x : F{};
   }
   // out[j] = value(x[j], first + j) for j in [0, n).
   RLE_INLINE void apply(const float* x, float* out, std::int64_t first, std::int64_t n) const {
@@ -183,26 +190,45 @@ RLE_INLINE void for_wide(std::int64_t n, Body body) {
 }
 
 // sum8 of term(F, j), the terms generic over F (a float j, or f16 with the terms j .. j + 15), in
-// sum8's order: 16 at a time, adding the two halves to the 8 partial sums in turn.
-template <class Term>
-RLE_INLINE float sum8_wide(std::int64_t n, Term term) {
-  f8 chains{};
+// sum8's order: 16 at a time, adding the two halves to the 8 partial sums in turn. sums8_wide
+// takes K such sums in one pass (term returns std::array<F, K>).
+template <std::size_t K, class Term>
+RLE_INLINE std::array<float, K> sums8_wide(std::int64_t n, Term term) {
+  std::array<f8, K> chains{};
   std::int64_t j = 0;
   for (; j + 16 <= n; j += 16) {
-    const f16 t = term(f16{}, j);
-    chains += __builtin_shufflevector(t, t, 0, 1, 2, 3, 4, 5, 6, 7);
-    chains += __builtin_shufflevector(t, t, 8, 9, 10, 11, 12, 13, 14, 15);
+    const std::array<f16, K> t = term(f16{}, j);
+    for (std::size_t k = 0; k < K; ++k) {
+      chains[k] += __builtin_shufflevector(t[k], t[k], 0, 1, 2, 3, 4, 5, 6, 7);
+      chains[k] += __builtin_shufflevector(t[k], t[k], 8, 9, 10, 11, 12, 13, 14, 15);
+    }
   }
-  float acc[8];
-  std::memcpy(acc, &chains, sizeof acc);
+  float acc[K][8];
+  std::memcpy(acc, chains.data(), sizeof acc);
   for (; j + 8 <= n; j += 8)
-    for (int l = 0; l < 8; ++l) acc[l] += term(0.0f, j + l);
-  for (; j < n; ++j) acc[0] += term(0.0f, j);
-  return ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]));
+    for (int l = 0; l < 8; ++l) {
+      const std::array<float, K> t = term(0.0f, j + l);
+      for (std::size_t k = 0; k < K; ++k) acc[k][l] += t[k];
+    }
+  for (; j < n; ++j) {
+    const std::array<float, K> t = term(0.0f, j);
+    for (std::size_t k = 0; k < K; ++k) acc[k][0] += t[k];
+  }
+  std::array<float, K> out;
+  for (std::size_t k = 0; k < K; ++k) {
+    const float* a = acc[k];
+    out[k] = ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7]));
+  }
+  return out;
+}
+
+template <class Term>
+RLE_INLINE float sum8_wide(std::int64_t n, Term term) {
+  return sums8_wide<1>(n, [&](auto f, std::int64_t j) RLE_LAMBDA { return std::array{term(f, j)}; })[0];
 }
 
 RLE_INLINE float dot8(const float* a, const float* b, std::int64_t n) {
-  return sum8(n, [&](std::int64_t j) { return a[j] * b[j]; });
+  return sum8(n, [&](std::int64_t j) RLE_LAMBDA { return a[j] * b[j]; });
 }
 
 inline float head_max(float q, float k_low, float k_high) { return q >= 0 ? q * k_high : q * k_low; }
@@ -285,7 +311,18 @@ struct Attend {
           }
           top = max8(pw, n.L);
         }
-        const float inverse = 1.0f / sum8_wide(n.L, [&](auto f, std::int64_t j) {
+        if (!keep && n.D == 1) {  // nothing to keep for a backward pass: normalize after the sum, one pass
+          const float* vc = vt.data() + h * n.L;
+          const auto [sum, weighed] = sums8_wide<2>(n.L, [&](auto f, std::int64_t j) RLE_LAMBDA {
+            using F = decltype(f);
+            const F e = exp_nonpositive(qc * load<F>(scores + j) - top);
+            const F ev = e * load<F>(vc + j);
+            return std::array{e, drop ? mask.masked(ev, row + j) : ev};
+          });
+          o[i * n.E + h] = weighed / sum * (drop ? mask.scale : 1.0f);
+          continue;
+        }
+        const float inverse = 1.0f / sum8_wide(n.L, [&](auto f, std::int64_t j) RLE_LAMBDA {
           using F = decltype(f);
           const F e = exp_nonpositive(qc * load<F>(scores + j) - top);
           store(pw + j, e);
@@ -293,7 +330,7 @@ struct Attend {
         });
         // Normalize and drop out; with one dimension per head, weigh the values in the same pass.
         const float* vc = vt.data() + h * n.D * n.L;
-        const float one_head = sum8_wide(n.L, [&](auto f, std::int64_t j) {
+        const float one_head = sum8_wide(n.L, [&](auto f, std::int64_t j) RLE_LAMBDA {
           using F = decltype(f);
           const F w = load<F>(pw + j) * inverse;
           store(pw + j, w);
@@ -336,14 +373,14 @@ struct Attend {
           const float* vc = vt.data() + c * n.L;
           float* gv = dvt.data() + c * n.L;
           const bool first = c == h * n.D;
-          for_wide(n.L, [&](auto f, std::int64_t j) {
+          for_wide(n.L, [&](auto f, std::int64_t j) RLE_LAMBDA {
             using F = decltype(f);
             store(ds + j, (first ? F{} : load<F>(ds + j)) + g * load<F>(vc + j));
             store(gv + j, load<F>(gv + j) + load<F>(pa + j) * g);
           });
         }
         // M_ij is scale where A_ij != 0; where P_ij = 0 the mask does not matter (dS_ij = 0).
-        const float dot = sum8_wide(n.L, [&](auto f, std::int64_t j) {
+        const float dot = sum8_wide(n.L, [&](auto f, std::int64_t j) RLE_LAMBDA {
           using F = decltype(f);
           F d = load<F>(ds + j);
           if (drop) {
@@ -355,7 +392,7 @@ struct Attend {
         if (n.D == 1) {  // dS, and its products with q and k, in one pass
           const float qc = qp[i * q.stride(0) + h] / n.root, *kc = kt.data() + h * n.L;
           float* gk = dkt.data() + h * n.L;
-          gq[i * n.E + h] = sum8_wide(n.L, [&](auto f, std::int64_t j) {
+          gq[i * n.E + h] = sum8_wide(n.L, [&](auto f, std::int64_t j) RLE_LAMBDA {
                               using F = decltype(f);
                               const F score = load<F>(pw + j) * (load<F>(ds + j) - dot);
                               store(gk + j, load<F>(gk + j) + score * qc);
