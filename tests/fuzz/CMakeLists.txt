@@ -4,11 +4,6 @@ if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(FATAL_ERROR "RLE_FUZZ=ON needs clang for libFuzzer, e.g. -DCMAKE_CXX_COMPILER=clang++-14 (see tools/fuzz)")
 endif()
 
-# Debian's toml++ is a shared library built without instrumentation. Compile the same version
-# header-only into the engine instead, so that the fuzzer gets the parser's coverage and the
-# sanitizers see its memory accesses.
-set_property(TARGET tomlplusplus::tomlplusplus PROPERTY INTERFACE_COMPILE_OPTIONS -DTOML_HEADER_ONLY=1)
-
 # libFuzzer, linked as a plain (whole) archive rather than by -fsanitize=fuzzer: with that flag the clang
 # driver puts libstdc++ ahead of the shared sanitizer runtime (-shared-libsan, which tools/fuzz uses so
 # that plugins keep linking with -Wl,--no-undefined), and ASan refuses to start unless it comes first.

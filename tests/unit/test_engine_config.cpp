@@ -114,6 +114,19 @@ TEST_CASE("errors name the file, line and column") {
   CHECK(message_of([&] { load_config(floats); }) == floats.string() + ":2:16: network.hidden_sizes: only lists of integers are supported");
 }
 
+// toml++ 3.3.0 reached __builtin_unreachable() testing these for whitespace; the engine compiles a
+// copy patched as upstream's (engine/CMakeLists.txt), which tools/sanitize's UBSan checks here.
+TEST_CASE("a code point in U+FB26..U+FEFE where whitespace may be is a parse error naming the place") {
+  TempDir dir;
+  for (const std::string point : {"\xEF\xAC\xA6", "\xEF\xBB\xBB", "\xEF\xBB\xBE"}) {  // U+FB26, U+FEFB, U+FEFE
+    CAPTURE(point);
+    for (const std::string& text : {point + "[agent]\n", "[agent]" + point + "\ngamma = 0.5\n", "[agent]\ngamma =" + point + " 0.5\n"}) {
+      auto file = dir.write("u.toml", text);
+      CHECK(message_of([&] { load_config(file); }).rfind(file.string() + ":", 0) == 0);
+    }
+  }
+}
+
 TEST_CASE("the resolved config is a loadable config that resolves to the same values") {
   TempDir dir;
   RawConfig raw = load_config(dir.write("c.toml", kBase));
