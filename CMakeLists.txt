@@ -12,8 +12,11 @@ set(CMAKE_VISIBILITY_INLINES_HIDDEN ON)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 # -ffp-contract=off: the environments are bit-exact ports of Gymnasium; an FMA would change bits.
 add_compile_options(-Wall -Wextra -ffp-contract=off)
-# GCC 12 reports false -Wrestrict positives inside std::string concatenation (GCC bug 105329).
-add_compile_options(-Wno-restrict)
+# GCC 12 reports false -Wrestrict positives inside std::string concatenation (GCC bug 105329);
+# clang (tools/fuzz) has no such warning and would warn about the option.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  add_compile_options(-Wno-restrict)
+endif()
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
