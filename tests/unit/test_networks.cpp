@@ -231,19 +231,29 @@ TEST_CASE("tqn's dropout seeds are torch::randint(INT64_MAX)'s draws") {
 }
 
 TEST_CASE("tqn's fused kernels compute what LibTorch's ops do: outputs, dropout masks and gradients") {
-  for (const std::int64_t heads : {6, 3, 1})
+  struct Shape {
+    std::int64_t obs, heads, feedforward;
+  };
+  // Acrobot's size with 6, 3 and 1 heads; LunarLander's with a feed-forward width that is not a
+  // multiple of the kernels' 16-float vectors, so that their scalar tails run too.
+  for (const auto [obs, heads, feedforward] : {Shape{6, 6, 256}, Shape{6, 3, 256}, Shape{6, 1, 256}, Shape{8, 8, 37}})
     for (const std::int64_t batch : {128, 37, 1}) {
+      CAPTURE(obs);
       CAPTURE(heads);
+      CAPTURE(feedforward);
       CAPTURE(batch);
-      auto fused = make_network("tqn", {{"heads", heads}});
-      auto plain = make_network("tqn", {{"heads", heads}, {"fused", false}});
+      const std::map<std::string, Value> shape{{"heads", heads}, {"dim_feedforward", feedforward}};
+      auto fused = make_network("tqn", shape, obs);
+      auto with_plain = shape;
+      with_plain["fused"] = false;
+      auto plain = make_network("tqn", with_plain, obs);
       {
         torch::NoGradGuard no_grad;
         auto from = fused->named_parameters(), to = plain->named_parameters();
         for (const auto& p : from) to[p.key()].copy_(p.value());
       }
       torch::manual_seed(batch);
-      const auto x = 3 * torch::randn({batch, 6});
+      const auto x = 3 * torch::randn({batch, obs});
       const auto weights = torch::randn({batch, 3});
       for (const bool training : {true, false}) {
         CAPTURE(training);
@@ -276,7 +286,7 @@ TEST_CASE("tqn's fused kernels compute what LibTorch's ops do: outputs, dropout 
           const double scale = std::max(1e-3, expected.abs().max().item<double>());
           worst = std::max(worst, (got - expected).abs().max().item<double>() / scale);
         }
-        MESSAGE("heads " << heads << ", batch " << batch << (training ? std::string(", training") : std::string(", eval")) << ": |Q diff| "
+        MESSAGE("obs " << obs << ", heads " << heads << ", feed-forward " << feedforward << ", batch " << batch << (training ? std::string(", training") : std::string(", eval")) << ": |Q diff| "
                          << error << ", worst relative gradient diff " << worst);
         CHECK(worst <= 1e-5);
       }

@@ -510,41 +510,104 @@ struct AddNorm {
   }
 };
 
-// linear2(dropout(relu(linear1(x)))), the feed-forward block: its two matrix products are
-// LibTorch's, as linear_rows calls them, its backward pass the four products and two sums
-// autograd would run. The mask is fast_dropout's over relu's output [B, feedforward], drawn at
-// the same point of the stream.
+// linear2(dropout(relu(linear1(x)))), the feed-forward block, row by row: a row's hidden units
+// [feedforward] stay in L1 between the two products, and so do the weight gradients of the
+// backward pass (OpenBLAS, at these shapes, K = d_model or N = d_model of 4 to 8, packs more than
+// it multiplies, plus LibTorch's dispatch per op: half the time here). Sums in a fixed order, on
+// 16-float vectors as the attention's. The mask is fast_dropout's over relu's output
+// [B, feedforward], drawn at the same point of the stream.
 struct FeedForward {
   // With a tape, pushes relu's output after dropout.
-  RLE_VECTOR_CLONES static torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& w1, const torch::Tensor& b1,
-                                                 const torch::Tensor& w2, const torch::Tensor& b2, double p, Tape* tape) {
+  RLE_WIDE_CLONES static torch::Tensor forward(const torch::Tensor& x_in, const torch::Tensor& w1, const torch::Tensor& b1,
+                                               const torch::Tensor& w2, const torch::Tensor& b2, double p, Tape* tape) {
     const bool drop = p > 0;
     const DropoutMask mask(drop ? dropout_seed() : 0, p);
-    auto hidden = rle::inference::linear_rows(x, w1, b1);  // relu(hidden) in place, then its dropout
-    float* h = hidden.data_ptr<float>();
-    const std::int64_t n = hidden.numel();
-    for (std::int64_t e = 0; e < n; ++e) h[e] = h[e] > 0 ? h[e] : 0.0f;
-    auto dropped = hidden;
-    if (drop) {
-      dropped = torch::empty_like(hidden);
-      mask.apply(h, dropped.data_ptr<float>(), 0, n);
+    const auto x = x_in.contiguous();
+    const std::int64_t S = x.size(0), E = x.size(1), F = w1.size(0);
+    const auto options = x.options().requires_grad(false);
+    const auto w1t = transposed(w1);
+    auto out = torch::empty({S, E}, options);
+    auto dropped = tape ? torch::empty({S, F}, options) : torch::empty({F}, options);  // all rows, or one
+    const float *px = x.data_ptr<float>(), *pb1 = b1.data_ptr<float>(), *pw2 = w2.data_ptr<float>(), *pb2 = b2.data_ptr<float>();
+    float* po = out.data_ptr<float>();
+    for (std::int64_t i = 0; i < S; ++i) {
+      const float* xi = px + i * E;
+      float* a = dropped.data_ptr<float>() + (tape ? i * F : 0);
+      for_wide(F, [&](auto v, std::int64_t f) RLE_LAMBDA {
+        using V = decltype(v);
+        V h = load<V>(pb1 + f) + column_sum<V>(xi, w1t.data() + f, E, F);
+        h = h > 0.0f ? h : V{};
+        store(a + f, drop ? mask.value(h, i * F + f) : h);
+      });
+      for (std::int64_t c = 0; c < E; ++c) po[i * E + c] = pb2[c] + row_dot(pw2 + c * F, a, F);
     }
     if (tape) tape->push({dropped});
-    return rle::inference::linear_rows(dropped, w2, b2);
+    return out;
   }
 
-  // a = M relu(h): where a > 0 the unit was active and kept (gradient scale), elsewhere 0.
-  // Returns dx, dw1, db1, dw2, db2.
-  RLE_VECTOR_CLONES static std::array<torch::Tensor, 5> backward(const torch::Tensor& d_out, const torch::Tensor& x,
-                                                                 const torch::Tensor& w1, const torch::Tensor& w2,
-                                                                 double p, Tape& tape) {
+  // With g = dy W2 where the unit was active and kept (a = M relu(h) > 0: times the scale), else
+  // 0:  dx = g W1,  dW1 = g^T x,  db1 = sum_i g,  dW2 = dy^T a,  db2 = sum_i dy, summed over the
+  // rows in order. Returns dx, dw1, db1, dw2, db2.
+  RLE_WIDE_CLONES static std::array<torch::Tensor, 5> backward(const torch::Tensor& dy_in, const torch::Tensor& x_in,
+                                                               const torch::Tensor& w1, const torch::Tensor& w2,
+                                                               double p, Tape& tape) {
     const auto dropped = tape.pop();
     const float scale = p > 0 ? DropoutMask(0, p).scale : 1.0f;
-    auto d_hidden = d_out.mm(w2);
-    float* g = d_hidden.data_ptr<float>();
-    const float* a = dropped.data_ptr<float>();
-    for (std::int64_t e = 0, n = d_hidden.numel(); e < n; ++e) g[e] = a[e] > 0 ? g[e] * scale : 0.0f;
-    return {d_hidden.mm(w1), d_hidden.t().mm(x), d_hidden.sum(0), d_out.t().mm(dropped), d_out.sum(0)};
+    const auto dy = dy_in.contiguous(), x = x_in.contiguous();
+    const std::int64_t S = x.size(0), E = x.size(1), F = w1.size(0);
+    const auto options = x.options().requires_grad(false);
+    const auto w1t = transposed(w1);
+    std::vector<float> dw1t(static_cast<std::size_t>(E * F)), g(static_cast<std::size_t>(F));
+    auto dx = torch::empty({S, E}, options), dw1 = torch::empty({F, E}, options), db1 = torch::zeros({F}, options);
+    auto dw2 = torch::zeros({E, F}, options), db2 = torch::zeros({E}, options);
+    const float *pdy = dy.data_ptr<float>(), *px = x.data_ptr<float>(), *pw2 = w2.data_ptr<float>();
+    float *pdx = dx.data_ptr<float>(), *pdb1 = db1.data_ptr<float>(), *pdw2 = dw2.data_ptr<float>(), *pdb2 = db2.data_ptr<float>();
+    for (std::int64_t i = 0; i < S; ++i) {
+      const float *dyi = pdy + i * E, *xi = px + i * E, *a = dropped.data_ptr<float>() + i * F;
+      for_wide(F, [&](auto v, std::int64_t f) RLE_LAMBDA {
+        using V = decltype(v);
+        const V gf = column_sum<V>(dyi, pw2 + f, E, F);
+        const V kept = load<V>(a + f) > 0.0f ? gf * scale : V{};
+        store(g.data() + f, kept);
+        store(pdb1 + f, load<V>(pdb1 + f) + kept);
+        for (std::int64_t e = 0; e < E; ++e) {
+          float* w = dw1t.data() + e * F + f;
+          store(w, fma(V{} + xi[e], kept, load<V>(w)));
+          float* u = pdw2 + e * F + f;
+          store(u, fma(V{} + dyi[e], load<V>(a + f), load<V>(u)));
+        }
+      });
+      for (std::int64_t e = 0; e < E; ++e) pdx[i * E + e] = row_dot(w1t.data() + e * F, g.data(), F), pdb2[e] += dyi[e];
+    }
+    float* pdw1 = dw1.data_ptr<float>();
+    for (std::int64_t f = 0; f < F; ++f)
+      for (std::int64_t e = 0; e < E; ++e) pdw1[f * E + e] = dw1t[static_cast<std::size_t>(e * F + f)];
+    return {dx, dw1, db1, dw2, db2};
+  }
+
+ private:
+  // w [F, E] as [E, F], so that the loops over hidden units read contiguous memory.
+  static std::vector<float> transposed(const torch::Tensor& w) {
+    const std::int64_t F = w.size(0), E = w.size(1);
+    std::vector<float> out(static_cast<std::size_t>(E * F));
+    const float* pw = w.data_ptr<float>();
+    for (std::int64_t f = 0; f < F; ++f)
+      for (std::int64_t e = 0; e < E; ++e) out[static_cast<std::size_t>(e * F + f)] = pw[f * E + e];
+    return out;
+  }
+  // sum_e x[e] m[e * stride] over e in [0, E), for one unit or 16 consecutive ones: fused
+  // multiply-adds in order.
+  template <class V>
+  RLE_INLINE static V column_sum(const float* x, const float* m, std::int64_t E, std::int64_t stride) {
+    V s = x[0] * load<V>(m);
+    for (std::int64_t e = 1; e < E; ++e) s = fma(V{} + x[e], load<V>(m + e * stride), s);
+    return s;
+  }
+  RLE_INLINE static float row_dot(const float* a, const float* b, std::int64_t n) {
+    return sum8_wide(n, [&](auto v, std::int64_t j) RLE_LAMBDA {
+      using V = decltype(v);
+      return load<V>(a + j) * load<V>(b + j);
+    });
   }
 };
 
