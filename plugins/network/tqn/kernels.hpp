@@ -27,11 +27,12 @@
 
 namespace tqn {
 
-// The dropout and attention kernels are compiled for AVX-512, AVX2 and the x86-64 baseline, and
-// the loader picks one by CPU. All give the same numbers: there is no implicit FMA contraction
-// (-ffp-contract=off; fused multiply-adds are explicit, fma() below), the hot loops are written on 16-float vectors (GCC's vector extensions: one
-// AVX-512 register, two AVX2 or four SSE ones) whose lanes each do the scalar code's operations,
-// and every reduction has the same 8-way order whatever the vector width.
+// The dropout, attention and feed-forward kernels are compiled for AVX-512, AVX2 and the x86-64
+// baseline, and the loader picks one by CPU. All give the same numbers: there is no implicit FMA
+// contraction (-ffp-contract=off; fused multiply-adds are explicit, fma() below), the hot loops
+// are written on 16-float vectors (GCC's vector extensions: one AVX-512 register, two AVX2 or four
+// SSE ones) whose lanes each do the scalar code's operations, and every reduction has the same
+// 8-way order whatever the vector width.
 // RLE_WIDE_CLONES adds AVX-512 for the kernels written on f16 (it makes the autovectorized ones
 // slower here), and FMA (x86-64-v3 and v4) for the fused multiply-adds of fma() below.
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
@@ -512,9 +513,9 @@ struct AddNorm {
 
 // linear2(dropout(relu(linear1(x)))), the feed-forward block, row by row: a row's hidden units
 // [feedforward] stay in L1 between the two products, and so do the weight gradients of the
-// backward pass (OpenBLAS, at these shapes, K = d_model or N = d_model of 4 to 8, packs more than
-// it multiplies, plus LibTorch's dispatch per op: half the time here). Sums in a fixed order, on
-// 16-float vectors as the attention's. The mask is fast_dropout's over relu's output
+// backward pass (OpenBLAS, at these shapes, K or N = d_model of 4 to 8, packs more than it
+// multiplies, and LibTorch dispatches per op: 27 -> 17 us per forward on Acrobot's). Sums in a
+// fixed order, on 16-float vectors as the attention's. The mask is fast_dropout's over relu's output
 // [B, feedforward], drawn at the same point of the stream.
 struct FeedForward {
   // With a tape, pushes relu's output after dropout.
