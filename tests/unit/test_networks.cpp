@@ -292,3 +292,49 @@ TEST_CASE("tqn's fused kernels compute what LibTorch's ops do: outputs, dropout 
       }
     }
 }
+
+TEST_CASE("relu_stack's node, narrow layers included, computes what LibTorch's ops and autograd do") {
+  struct Shape {
+    std::int64_t obs;
+    IntList hidden;
+    std::int64_t actions;
+  };
+  // Narrow last layers (NarrowLinear: Acrobot's MLP; CartPole's with an odd width, for the loops'
+  // tails; 16 outputs, the bound, after a narrow hidden one), and a wide one (LibTorch's products).
+  for (const auto& [obs, hidden, actions] :
+       {Shape{6, {256, 256}, 3}, Shape{4, {37}, 2}, Shape{20, {24, 9}, 16}, Shape{20, {24}, 17}})
+    for (const std::int64_t batch : {128, 37, 1}) {
+      CAPTURE(obs);
+      CAPTURE(hidden.size());
+      CAPTURE(batch);
+      auto net = make_network("mlp", {{"hidden_sizes", hidden}}, obs, actions);
+      torch::manual_seed(batch);
+      const auto input = 3 * torch::randn({batch, obs});
+      const auto weights = torch::randn({batch, actions});
+      const auto x = input.clone().requires_grad_(true), x_plain = input.clone().requires_grad_(true);
+      const auto out = net->forward(x);
+      auto params = net->named_parameters();
+      std::vector<torch::Tensor> plain_params;
+      torch::Tensor out_plain = x_plain;
+      for (std::size_t layer = 1; layer <= hidden.size() + 1; ++layer) {
+        const auto w = params["fc" + std::to_string(layer) + ".weight"].detach().clone().requires_grad_(true);
+        const auto b = params["fc" + std::to_string(layer) + ".bias"].detach().clone().requires_grad_(true);
+        plain_params.insert(plain_params.end(), {w, b});
+        out_plain = torch::addmm(b, out_plain, w.t());
+        if (layer <= hidden.size()) out_plain = torch::relu(out_plain);
+      }
+      CHECK((out - out_plain).abs().max().item<double>() <= 1e-6 * std::max(1.0, out_plain.abs().max().item<double>()));
+      (out * weights).sum().backward();
+      (out_plain * weights).sum().backward();
+      auto relative = [](const torch::Tensor& got, const torch::Tensor& expected) {
+        return (got - expected).abs().max().item<double>() / std::max(1e-3, expected.abs().max().item<double>());
+      };
+      double worst = relative(x.grad(), x_plain.grad());
+      for (std::size_t layer = 1, j = 0; layer <= hidden.size() + 1; ++layer, j += 2) {
+        worst = std::max(worst, relative(params["fc" + std::to_string(layer) + ".weight"].grad(), plain_params[j].grad()));
+        worst = std::max(worst, relative(params["fc" + std::to_string(layer) + ".bias"].grad(), plain_params[j + 1].grad()));
+      }
+      MESSAGE("obs " << obs << ", batch " << batch << ": worst relative gradient diff " << worst);
+      CHECK(worst <= 1e-5);
+    }
+}

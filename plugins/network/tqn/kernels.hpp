@@ -24,48 +24,16 @@
 #include <vector>
 
 #include "rle/inference.hpp"
+#include "rle/simd.hpp"
 
 namespace tqn {
 
-// The dropout, attention and feed-forward kernels are compiled for AVX-512, AVX2 and the x86-64
-// baseline, and the loader picks one by CPU. All give the same numbers: there is no implicit FMA
-// contraction (-ffp-contract=off; fused multiply-adds are explicit, fma() below), the hot loops
-// are written on 16-float vectors (GCC's vector extensions: one AVX-512 register, two AVX2 or four
-// SSE ones) whose lanes each do the scalar code's operations, and every reduction has the same
-// 8-way order whatever the vector width.
-// RLE_WIDE_CLONES adds AVX-512 for the kernels written on f16 (it makes the autovectorized ones
-// slower here), and FMA (x86-64-v3 and v4) for the fused multiply-adds of fma() below.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-#define RLE_VECTOR_CLONES __attribute__((target_clones("avx2", "default")))
-#define RLE_WIDE_CLONES __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
-#define RLE_WIDE_NO_FMA_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
-#else
-#define RLE_VECTOR_CLONES
-#define RLE_WIDE_CLONES
-#define RLE_WIDE_NO_FMA_CLONES
-#endif
-// For the loops that the clones call, and the lambdas they take: inlined, so that they are compiled
-// for the clone's target (a lambda left out of line is baseline code, its fma() a libm call per
-// element: 5x slower).
-#define RLE_INLINE inline __attribute__((always_inline))
-#define RLE_LAMBDA __attribute__((always_inline))
+using namespace rle::simd;
 
-using f16 = float __attribute__((vector_size(64)));
-using i16 = std::int32_t __attribute__((vector_size(64)));
-using u16 = std::uint32_t __attribute__((vector_size(64)));
-using f8 = float __attribute__((vector_size(32)));
+// The kernels are written on rle/simd.hpp's 16-float vectors and compiled per CPU (the note there:
+// all clones give the same numbers). Their terms are generic over F = float (one element) or f16
+// (16 consecutive ones).
 
-// The kernels' terms are generic over F = float (one element) or f16 (16 consecutive ones).
-template <class F>
-RLE_INLINE F load(const float* p) {
-  F x;
-  std::memcpy(&x, p, sizeof x);
-  return x;
-}
-template <class F>
-RLE_INLINE void store(float* p, F x) {
-  std::memcpy(p, &x, sizeof x);
-}
 // The element indices first, first + 1, ... as 32-bit integers.
 template <class F>
 RLE_INLINE auto indices(std::int64_t first) {
@@ -140,19 +108,6 @@ RLE_VECTOR_CLONES inline torch::Tensor fast_dropout(const torch::Tensor& x, doub
   return x * mask;
 }
 
-// a b + c rounded once. In the AVX2 and AVX-512 clones one instruction (per vector); the baseline
-// clone calls fmaf per element, slowly, for the same numbers.
-template <class F>
-RLE_INLINE F fma(F a, F b, F c) {
-  if constexpr (std::is_same_v<F, float>) {
-    return __builtin_fmaf(a, b, c);
-  } else {
-    F r;
-    for (int l = 0; l < 16; ++l) r[l] = __builtin_fmaf(a[l], b[l], c[l]);
-    return r;
-  }
-}
-
 // exp(x) for x <= 0 (Cephes' expf: range reduction by ln 2 and a degree-6 polynomial, about 1 ulp,
 // evaluated with fused multiply-adds), branch-free so that the loops that call it vectorize; 0
 // below -87.
@@ -168,68 +123,6 @@ RLE_INLINE F exp_nonpositive(F x) {
   y = fma(y, r, F{} + 5.0000001201e-1f);
   y = fma(y * r, r, r + 1.0f);
   return x > -87.0f ? y * pow2(n) : F{};
-}
-
-// sum_j term(j) for j in [0, n) with 8 interleaved partial sums: a loop the compiler vectorizes
-// without -ffast-math, in a fixed order (so deterministic).
-template <class Term>
-RLE_INLINE float sum8(std::int64_t n, Term term) {
-  float acc[8] = {};
-  std::int64_t j = 0;
-  for (; j + 8 <= n; j += 8)
-    for (int l = 0; l < 8; ++l) acc[l] += term(j + l);
-  for (; j < n; ++j) acc[0] += term(j);
-  return ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]));
-}
-
-// body(F, j) for j in [0, n), 16 at a time (F = f16) and then one at a time (F = float).
-template <class Body>
-RLE_INLINE void for_wide(std::int64_t n, Body body) {
-  std::int64_t j = 0;
-  for (; j + 16 <= n; j += 16) body(f16{}, j);
-  for (; j < n; ++j) body(0.0f, j);
-}
-
-// sum8 of term(F, j), the terms generic over F (a float j, or f16 with the terms j .. j + 15), in
-// sum8's order: 16 at a time, adding the two halves to the 8 partial sums in turn. sums8_wide
-// takes K such sums in one pass (term returns std::array<F, K>).
-template <std::size_t K, class Term>
-RLE_INLINE std::array<float, K> sums8_wide(std::int64_t n, Term term) {
-  std::array<f8, K> chains{};
-  std::int64_t j = 0;
-  for (; j + 16 <= n; j += 16) {
-    const std::array<f16, K> t = term(f16{}, j);
-    for (std::size_t k = 0; k < K; ++k) {
-      chains[k] += __builtin_shufflevector(t[k], t[k], 0, 1, 2, 3, 4, 5, 6, 7);
-      chains[k] += __builtin_shufflevector(t[k], t[k], 8, 9, 10, 11, 12, 13, 14, 15);
-    }
-  }
-  float acc[K][8];
-  std::memcpy(acc, chains.data(), sizeof acc);
-  for (; j + 8 <= n; j += 8)
-    for (int l = 0; l < 8; ++l) {
-      const std::array<float, K> t = term(0.0f, j + l);
-      for (std::size_t k = 0; k < K; ++k) acc[k][l] += t[k];
-    }
-  for (; j < n; ++j) {
-    const std::array<float, K> t = term(0.0f, j);
-    for (std::size_t k = 0; k < K; ++k) acc[k][0] += t[k];
-  }
-  std::array<float, K> out;
-  for (std::size_t k = 0; k < K; ++k) {
-    const float* a = acc[k];
-    out[k] = ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7]));
-  }
-  return out;
-}
-
-template <class Term>
-RLE_INLINE float sum8_wide(std::int64_t n, Term term) {
-  return sums8_wide<1>(n, [&](auto f, std::int64_t j) RLE_LAMBDA { return std::array{term(f, j)}; })[0];
-}
-
-RLE_INLINE float dot8(const float* a, const float* b, std::int64_t n) {
-  return sum8(n, [&](std::int64_t j) RLE_LAMBDA { return a[j] * b[j]; });
 }
 
 inline float head_max(float q, float k_low, float k_high) { return q >= 0 ? q * k_high : q * k_low; }
@@ -526,7 +419,7 @@ struct FeedForward {
     const auto x = x_in.contiguous();
     const std::int64_t S = x.size(0), E = x.size(1), F = w1.size(0);
     const auto options = x.options().requires_grad(false);
-    const auto w1t = transposed(w1);
+    const auto w1t = rle::inference::transposed(w1);
     auto out = torch::empty({S, E}, options);
     auto dropped = tape ? torch::empty({S, F}, options) : torch::empty({F}, options);  // all rows, or one
     const float *px = x.data_ptr<float>(), *pb1 = b1.data_ptr<float>(), *pw2 = w2.data_ptr<float>(), *pb2 = b2.data_ptr<float>();
@@ -540,7 +433,7 @@ struct FeedForward {
         h = h > 0.0f ? h : V{};
         store(a + f, drop ? mask.value(h, i * F + f) : h);
       });
-      for (std::int64_t c = 0; c < E; ++c) po[i * E + c] = pb2[c] + row_dot(pw2 + c * F, a, F);
+      for (std::int64_t c = 0; c < E; ++c) po[i * E + c] = pb2[c] + dot(pw2 + c * F, a, F);
     }
     if (tape) tape->push({dropped});
     return out;
@@ -557,7 +450,7 @@ struct FeedForward {
     const auto dy = dy_in.contiguous(), x = x_in.contiguous();
     const std::int64_t S = x.size(0), E = x.size(1), F = w1.size(0);
     const auto options = x.options().requires_grad(false);
-    const auto w1t = transposed(w1);
+    const auto w1t = rle::inference::transposed(w1);
     std::vector<float> dw1t(static_cast<std::size_t>(E * F)), g(static_cast<std::size_t>(F));
     auto dx = torch::empty({S, E}, options), dw1 = torch::empty({F, E}, options), db1 = torch::zeros({F}, options);
     auto dw2 = torch::zeros({E, F}, options), db2 = torch::zeros({E}, options);
@@ -578,7 +471,7 @@ struct FeedForward {
           store(u, fma(V{} + dyi[e], load<V>(a + f), load<V>(u)));
         }
       });
-      for (std::int64_t e = 0; e < E; ++e) pdx[i * E + e] = row_dot(w1t.data() + e * F, g.data(), F), pdb2[e] += dyi[e];
+      for (std::int64_t e = 0; e < E; ++e) pdx[i * E + e] = dot(w1t.data() + e * F, g.data(), F), pdb2[e] += dyi[e];
     }
     float* pdw1 = dw1.data_ptr<float>();
     for (std::int64_t f = 0; f < F; ++f)
@@ -586,30 +479,6 @@ struct FeedForward {
     return {dx, dw1, db1, dw2, db2};
   }
 
- private:
-  // w [F, E] as [E, F], so that the loops over hidden units read contiguous memory.
-  static std::vector<float> transposed(const torch::Tensor& w) {
-    const std::int64_t F = w.size(0), E = w.size(1);
-    std::vector<float> out(static_cast<std::size_t>(E * F));
-    const float* pw = w.data_ptr<float>();
-    for (std::int64_t f = 0; f < F; ++f)
-      for (std::int64_t e = 0; e < E; ++e) out[static_cast<std::size_t>(e * F + f)] = pw[f * E + e];
-    return out;
-  }
-  // sum_e x[e] m[e * stride] over e in [0, E), for one unit or 16 consecutive ones: fused
-  // multiply-adds in order.
-  template <class V>
-  RLE_INLINE static V column_sum(const float* x, const float* m, std::int64_t E, std::int64_t stride) {
-    V s = x[0] * load<V>(m);
-    for (std::int64_t e = 1; e < E; ++e) s = fma(V{} + x[e], load<V>(m + e * stride), s);
-    return s;
-  }
-  RLE_INLINE static float row_dot(const float* a, const float* b, std::int64_t n) {
-    return sum8_wide(n, [&](auto v, std::int64_t j) RLE_LAMBDA {
-      using V = decltype(v);
-      return load<V>(a + j) * load<V>(b + j);
-    });
-  }
 };
 
 // One post-norm transformer layer, PyTorch's nn.TransformerEncoderLayer (no memory) or

@@ -11,20 +11,17 @@
 #include <algorithm>
 #include <cmath>
 #include <span>
+#include <tuple>
+#include <utility>
 #include <vector>
+
+#include "rle/simd.hpp"
 
 namespace rle::inference {
 
-// Compiled for AVX2 and for the x86-64 baseline, picked by CPU at load time; the same numbers on
-// both (no FMA contraction: the SDK builds with -ffp-contract=off; the same summation order).
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-#define RLE_INFERENCE_CLONES __attribute__((target_clones("avx2", "default")))
-#else
-#define RLE_INFERENCE_CLONES
-#endif
-
 // y = W[rows] x + b[rows] for the rows [first, first + count) of a [out, in] weight.
-RLE_INFERENCE_CLONES inline void linear(const torch::Tensor& weight, const torch::Tensor& bias, const std::vector<double>& x,
+// Compiled for AVX2 and the x86-64 baseline (the same numbers on both: the same summation order).
+RLE_VECTOR_CLONES inline void linear(const torch::Tensor& weight, const torch::Tensor& bias, const std::vector<double>& x,
                    std::vector<double>& y, std::int64_t first = 0, std::int64_t count = -1) {
   const std::int64_t in = weight.size(1);
   if (count < 0) count = weight.size(0) - first;
@@ -67,9 +64,67 @@ inline torch::Tensor linear_rows(const torch::Tensor& x, const torch::Tensor& we
   return torch::addmm(bias, x, weight.t());
 }
 
+// w [rows, cols] as [cols, rows], so that loops over the rows read contiguous memory.
+inline std::vector<float> transposed(const torch::Tensor& w) {
+  const std::int64_t rows = w.size(0), cols = w.size(1);
+  std::vector<float> out(static_cast<std::size_t>(rows * cols));
+  const float* p = w.data_ptr<float>();
+  for (std::int64_t r = 0; r < rows; ++r)
+    for (std::int64_t c = 0; c < cols; ++c) out[static_cast<std::size_t>(c * rows + r)] = p[r * cols + c];
+  return out;
+}
+
+// A layer with a narrow output (at most 16 wide: a Q-network's last layer, one output per
+// action), where GEMM packs more than it multiplies (OpenBLAS: 12 us for [128, 256] x [256, 3],
+// 16 GFLOP/s, against 110 at 128 x 256; this: 4.6 us): row by row on rle::simd's vectors along the
+// input, each sum in a fixed order. x [S, in], weight [out, in]; each returns new tensors.
+struct NarrowLinear {
+  static bool applies(const torch::Tensor& weight) { return weight.size(0) <= 16; }
+
+  // y_in = b_n + <x_i, W_n>.
+  RLE_WIDE_CLONES static torch::Tensor forward(const torch::Tensor& x_in, const torch::Tensor& weight, const torch::Tensor& bias) {
+    const auto x = x_in.contiguous();
+    const std::int64_t S = x.size(0), K = weight.size(1), N = weight.size(0);
+    auto y = torch::empty({S, N}, x.options().requires_grad(false));
+    const float *px = x.data_ptr<float>(), *w = weight.data_ptr<float>(), *b = bias.data_ptr<float>();
+    float* py = y.data_ptr<float>();
+    for (std::int64_t i = 0; i < S; ++i)
+      for (std::int64_t n = 0; n < N; ++n) py[i * N + n] = b[n] + simd::dot(px + i * K, w + n * K, K);
+    return y;
+  }
+
+  // For dy [S, N] and the layer's input x: dW_n = sum_i dy_in x_i (in order of the rows) and, when
+  // wanted, dx_i = sum_n dy_in W_n (fused multiply-adds in order of n).
+  RLE_WIDE_CLONES static std::pair<torch::Tensor, torch::Tensor> backward(const torch::Tensor& dy_in, const torch::Tensor& x_in,
+                                                                          const torch::Tensor& weight, bool input_grad) {
+    using namespace rle::simd;
+    const auto dy = dy_in.contiguous(), x = x_in.contiguous();
+    const std::int64_t S = x.size(0), K = weight.size(1), N = weight.size(0);
+    const auto options = x.options().requires_grad(false);
+    auto dw = torch::zeros({N, K}, options);
+    auto dx = input_grad ? torch::empty({S, K}, options) : torch::Tensor();
+    const float *pdy = dy.data_ptr<float>(), *px = x.data_ptr<float>(), *w = weight.data_ptr<float>();
+    float *pdw = dw.data_ptr<float>(), *pdx = input_grad ? dx.data_ptr<float>() : nullptr;
+    for (std::int64_t i = 0; i < S; ++i) {
+      const float *xi = px + i * K, *dyi = pdy + i * N;
+      for_wide(K, [&](auto f, std::int64_t k) RLE_LAMBDA {
+        using F = decltype(f);
+        const F xk = load<F>(xi + k);
+        for (std::int64_t n = 0; n < N; ++n) {
+          float* acc = pdw + n * K + k;
+          store(acc, fma(F{} + dyi[n], xk, load<F>(acc)));
+        }
+        if (pdx) store(pdx + i * K + k, column_sum<F>(dyi, w + k, N, K));
+      });
+    }
+    return {dw, dx};
+  }
+};
+
 // Linear layers with ReLU between them (not after the last) as one autograd node: a training
-// step's graph gets one node for the stack instead of two per layer, and its backward pass runs
-// the products autograd would, in its layouts (the same numbers). params: weight, bias, ... .
+// step's graph gets one node for the stack instead of two per layer. A narrow last layer (above)
+// runs NarrowLinear's loops, the others LibTorch's products, as autograd would run them. params:
+// weight, bias, ... .
 class ReluStack : public torch::autograd::Function<ReluStack> {
  public:
   static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& x, torch::TensorList params) {
@@ -85,7 +140,8 @@ class ReluStack : public torch::autograd::Function<ReluStack> {
   static torch::Tensor run(torch::Tensor x, torch::TensorList params, std::vector<torch::Tensor>* inputs) {
     for (std::size_t i = 0; i < params.size(); i += 2) {
       if (inputs && i > 0) inputs->push_back(x);
-      x = linear_rows(x, params[i], params[i + 1]);
+      x = x.size(0) > 1 && NarrowLinear::applies(params[i]) ? NarrowLinear::forward(x, params[i], params[i + 1])
+                                                            : linear_rows(x, params[i], params[i + 1]);
       if (i + 2 < params.size()) x = torch::relu(x);
     }
     return x;
@@ -100,9 +156,16 @@ class ReluStack : public torch::autograd::Function<ReluStack> {
     torch::Tensor d = grads[0];
     for (std::size_t layer = params.size() / 2; layer-- > 0;) {
       const auto& in = layer == 0 ? x : inputs[layer - 1];
-      out[1 + 2 * layer] = d.t().mm(in), out[2 + 2 * layer] = d.sum(0);
-      if (layer == 0 && !ctx->needs_input_grad(0)) break;
-      d = d.mm(params[2 * layer]);
+      const auto& weight = params[2 * layer];
+      const bool input_grad = layer > 0 || ctx->needs_input_grad(0);
+      out[2 + 2 * layer] = d.sum(0);
+      if (in.size(0) > 1 && NarrowLinear::applies(weight)) {
+        std::tie(out[1 + 2 * layer], d) = NarrowLinear::backward(d, in, weight, input_grad);
+      } else {
+        out[1 + 2 * layer] = d.t().mm(in);
+        if (input_grad) d = d.mm(weight);
+      }
+      if (!input_grad) break;
       if (layer > 0) d = at::threshold_backward(d, in, 0);  // ReLU's: where its output is 0, none
     }
     out[0] = ctx->needs_input_grad(0) ? d : torch::Tensor();
