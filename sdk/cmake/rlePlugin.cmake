@@ -16,9 +16,10 @@ function(rle_add_plugin)
     target_link_libraries(${target} PRIVATE ${TORCH_LIBRARIES})
   endif()
   target_compile_features(${target} PRIVATE cxx_std_20)
-  # -Wno-psabi: rle/simd.hpp passes 16-float vectors between always-inlined functions only, never
-  # across an ABI, so GCC's note that their ABI differs between CPU clones does not apply.
-  target_compile_options(${target} PRIVATE -ffp-contract=off $<$<CXX_COMPILER_ID:GNU>:-Wno-psabi>)
+  # -Wno-psabi (GCC, Clang): rle/simd.hpp passes 16-float vectors between always-inlined functions
+  # only, never across an ABI, so the compilers' note that their ABI differs between CPU clones
+  # does not apply.
+  target_compile_options(${target} PRIVATE -ffp-contract=off $<$<CXX_COMPILER_ID:GNU,Clang>:-Wno-psabi>)
   target_link_options(${target} PRIVATE -Wl,--no-undefined)
   set_target_properties(${target} PROPERTIES PREFIX "" CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
   if(RLE_PLUGIN_OUTPUT_DIR)  # inside rle's own tree
