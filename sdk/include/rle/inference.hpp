@@ -79,7 +79,8 @@ inline std::vector<float> transposed(const torch::Tensor& w) {
 // 16 GFLOP/s, against 110 at 128 x 256; this: 4.6 us): row by row on rle::simd's vectors along the
 // input, each sum in a fixed order. x [S, in], weight [out, in]; each returns new tensors.
 struct NarrowLinear {
-  static bool applies(const torch::Tensor& weight) { return weight.size(0) <= 16; }
+  // Batch 1 goes through linear_rows' matrix-vector product instead.
+  static bool applies(const torch::Tensor& x, const torch::Tensor& weight) { return x.size(0) > 1 && weight.size(0) <= 16; }
 
   // y_in = b_n + <x_i, W_n>.
   RLE_WIDE_CLONES static torch::Tensor forward(const torch::Tensor& x_in, const torch::Tensor& weight, const torch::Tensor& bias) {
@@ -122,8 +123,9 @@ struct NarrowLinear {
 };
 
 // Linear layers with ReLU between them (not after the last) as one autograd node: a training
-// step's graph gets one node for the stack instead of two per layer. A narrow last layer (above)
-// runs NarrowLinear's loops, the others LibTorch's products, as autograd would run them. params:
+// step's graph gets one node for the stack instead of two per layer. Layers of at most 16 outputs
+// (above: a Q-network's last) run NarrowLinear's loops, the others LibTorch's products, as
+// autograd would run them. params:
 // weight, bias, ... .
 class ReluStack : public torch::autograd::Function<ReluStack> {
  public:
@@ -140,8 +142,8 @@ class ReluStack : public torch::autograd::Function<ReluStack> {
   static torch::Tensor run(torch::Tensor x, torch::TensorList params, std::vector<torch::Tensor>* inputs) {
     for (std::size_t i = 0; i < params.size(); i += 2) {
       if (inputs && i > 0) inputs->push_back(x);
-      x = x.size(0) > 1 && NarrowLinear::applies(params[i]) ? NarrowLinear::forward(x, params[i], params[i + 1])
-                                                            : linear_rows(x, params[i], params[i + 1]);
+      x = NarrowLinear::applies(x, params[i]) ? NarrowLinear::forward(x, params[i], params[i + 1])
+                                              : linear_rows(x, params[i], params[i + 1]);
       if (i + 2 < params.size()) x = torch::relu(x);
     }
     return x;
@@ -159,7 +161,7 @@ class ReluStack : public torch::autograd::Function<ReluStack> {
       const auto& weight = params[2 * layer];
       const bool input_grad = layer > 0 || ctx->needs_input_grad(0);
       out[2 + 2 * layer] = d.sum(0);
-      if (in.size(0) > 1 && NarrowLinear::applies(weight)) {
+      if (NarrowLinear::applies(in, weight)) {
         std::tie(out[1 + 2 * layer], d) = NarrowLinear::backward(d, in, weight, input_grad);
       } else {
         out[1 + 2 * layer] = d.t().mm(in);
