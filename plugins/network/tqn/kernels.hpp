@@ -157,85 +157,91 @@ struct Tape {
 // Scaled dot-product attention of S queries over L keys in each of H heads, with inverted dropout
 // on the attention weights: LibTorch's reshape/bmm/softmax/dropout/bmm as one kernel with its
 // backward pass, the unfused path's op count being what a TQN training step spends most on.
-// q [S, E], k and v [L, E] (any row stride, unit column stride), E = H D. The masks are
-// fast_dropout's over the weights [H, S, L], drawn at the same point of the generator's stream, so
-// the fused and the op-by-op attention differ by float rounding alone (unit-tested to 1e-6).
+// Column layout, as the projections (W x^T + b, in Layer) give it: qt [E, S], kt and vt [E, L],
+// E = H D, each row contiguous (any row stride), so that the loops over keys read contiguous
+// memory. The masks are fast_dropout's over the weights [H, S, L], drawn at the same point of the
+// generator's stream, so the fused and the op-by-op attention differ by float rounding alone
+// (unit-tested to 1e-6).
 struct Attend {
-  // With a tape (there is a backward pass: not for the target network), pushes the weights before
-  // and after dropout (the same tensor without dropout).
-  RLE_WIDE_CLONES static torch::Tensor forward(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v,
+  // Returns the attended values [S, E]. With a tape (there is a backward pass: not for the target
+  // network), pushes the weights before and after dropout (the same tensor without dropout).
+  RLE_WIDE_CLONES static torch::Tensor forward(const torch::Tensor& qt, const torch::Tensor& kt, const torch::Tensor& vt,
                                                std::int64_t heads, double p, Tape* tape) {
-    const Shape n(q, k, heads);
-    const bool drop = p > 0;
+    const Shape n(qt, kt, vt, heads);
     const bool keep = tape != nullptr;
-    const DropoutMask mask(drop ? dropout_seed() : 0, p);
-    const auto kt = n.columns(k), vt = n.columns(v);
-    const auto options = q.options().requires_grad(false);
+    const DropoutMask mask(p > 0 ? dropout_seed() : 0, p);
+    const auto options = qt.options().requires_grad(false);
     const auto rows = keep ? std::vector<std::int64_t>{heads, n.S, n.L} : std::vector<std::int64_t>{n.L};
-    auto weights = torch::empty(rows, options), dropped = drop ? torch::empty(rows, options) : weights;
+    auto weights = torch::empty(rows, options), dropped = p > 0 ? torch::empty(rows, options) : weights;
     auto out = torch::empty({n.S, n.E}, options);
-    float* o = out.data_ptr<float>();
-    const float* qp = q.data_ptr<float>();
+    float *o = out.data_ptr<float>(), *w0 = weights.data_ptr<float>(), *a0 = dropped.data_ptr<float>();
     // With one dimension per head the scores of row i are q_i k_j, whose largest is q_i times the
     // largest or the smallest k_j (rounding is monotonic): exactly the scanned maximum.
     std::vector<float> k_range(2 * static_cast<std::size_t>(heads));
     if (n.D == 1)
       for (std::int64_t h = 0; h < heads; ++h) {
-        const auto [low, high] = std::minmax_element(kt.data() + h * n.L, kt.data() + (h + 1) * n.L);
+        const auto [low, high] = std::minmax_element(n.k(h), n.k(h) + n.L);
         k_range[2 * h] = *low, k_range[2 * h + 1] = *high;
       }
-    for (std::int64_t h = 0; h < heads; ++h)
-      for (std::int64_t i = 0; i < n.S; ++i) {
-        const std::int64_t row = (h * n.S + i) * n.L;
-        float* pw = weights.data_ptr<float>() + (keep ? row : 0);
-        float* pa = dropped.data_ptr<float>() + (keep ? row : 0);
-        // Scores and their exp in one pass (with one dimension per head, q_i k_j as 0 + q_i k_j).
-        float qc = 1.0f;
-        const float* scores = pw;
-        float top;
-        if (n.D == 1) {
-          qc = qp[i * q.stride(0) + h] / n.root, scores = kt.data() + h * n.L;
-          top = head_max(qc, k_range[2 * h], k_range[2 * h + 1]);
-        } else {
-          std::fill(pw, pw + n.L, 0.0f);
-          for (std::int64_t c = h * n.D; c < (h + 1) * n.D; ++c) {
-            const float qd = qp[i * q.stride(0) + c] / n.root;  // as LibTorch's q / sqrt(D)
-            const float* kc = kt.data() + c * n.L;
-            for (std::int64_t j = 0; j < n.L; ++j) pw[j] += qd * kc[j];
+    // The rows, compiled once with dropout and once without (a test in the loops costs 5% there).
+    auto attend = [&](auto dropout) RLE_LAMBDA {
+      constexpr bool drop = decltype(dropout)::value;
+      for (std::int64_t h = 0; h < heads; ++h)
+        for (std::int64_t i = 0; i < n.S; ++i) {
+          const std::int64_t row = (h * n.S + i) * n.L;
+          float* pw = w0 + (keep ? row : 0);
+          float* pa = a0 + (keep ? row : 0);
+          // Scores and their exp in one pass (with one dimension per head, q_i k_j as 0 + q_i k_j).
+          float qc = 1.0f;
+          const float* scores = pw;
+          float top;
+          if (n.D == 1) {
+            qc = n.q(h)[i] / n.root, scores = n.k(h);
+            top = head_max(qc, k_range[2 * h], k_range[2 * h + 1]);
+          } else {
+            std::fill(pw, pw + n.L, 0.0f);
+            for (std::int64_t c = h * n.D; c < (h + 1) * n.D; ++c) {
+              const float qd = n.q(c)[i] / n.root;  // as LibTorch's q / sqrt(D)
+              const float* kc = n.k(c);
+              for (std::int64_t j = 0; j < n.L; ++j) pw[j] += qd * kc[j];
+            }
+            top = max8(pw, n.L);
           }
-          top = max8(pw, n.L);
-        }
-        if (!keep && n.D == 1) {  // nothing to keep for a backward pass: normalize after the sum, one pass
-          const float* vc = vt.data() + h * n.L;
-          const auto [sum, weighed] = sums8_wide<2>(n.L, [&](auto f, std::int64_t j) RLE_LAMBDA {
+          if (!keep && n.D == 1) {  // nothing to keep for a backward pass: normalize after the sum, one pass
+            const float* vc = n.v(h);
+            const auto [sum, weighed] = sums8_wide<2>(n.L, [&](auto f, std::int64_t j) RLE_LAMBDA {
+              using F = decltype(f);
+              const F e = exp_nonpositive(qc * load<F>(scores + j) - top);
+              const F ev = e * load<F>(vc + j);
+              if constexpr (drop) return std::array{e, mask.masked(ev, row + j)};
+              else return std::array{e, ev};
+            });
+            o[i * n.E + h] = weighed / sum * (drop ? mask.scale : 1.0f);
+            continue;
+          }
+          const float inverse = 1.0f / sum8_wide(n.L, [&](auto f, std::int64_t j) RLE_LAMBDA {
             using F = decltype(f);
             const F e = exp_nonpositive(qc * load<F>(scores + j) - top);
-            const F ev = e * load<F>(vc + j);
-            return std::array{e, drop ? mask.masked(ev, row + j) : ev};
+            store(pw + j, e);
+            return e;
           });
-          o[i * n.E + h] = weighed / sum * (drop ? mask.scale : 1.0f);
-          continue;
+          // Normalize and drop out; with one dimension per head, weigh the values in the same pass.
+          const float* vc = n.v(h * n.D);
+          const float one_head = sum8_wide(n.L, [&](auto f, std::int64_t j) RLE_LAMBDA {
+            using F = decltype(f);
+            const F w = load<F>(pw + j) * inverse;
+            store(pw + j, w);
+            F a = w;
+            if constexpr (drop) store(pa + j, a = mask.value(w, row + j));
+            return n.D == 1 ? a * load<F>(vc + j) : F{};
+          });
+          if (n.D == 1) o[i * n.E + h] = one_head;
+          else
+            for (std::int64_t c = 0; c < n.D; ++c) o[i * n.E + h * n.D + c] = dot8(pa, n.v(h * n.D + c), n.L);
         }
-        const float inverse = 1.0f / sum8_wide(n.L, [&](auto f, std::int64_t j) RLE_LAMBDA {
-          using F = decltype(f);
-          const F e = exp_nonpositive(qc * load<F>(scores + j) - top);
-          store(pw + j, e);
-          return e;
-        });
-        // Normalize and drop out; with one dimension per head, weigh the values in the same pass.
-        const float* vc = vt.data() + h * n.D * n.L;
-        const float one_head = sum8_wide(n.L, [&](auto f, std::int64_t j) RLE_LAMBDA {
-          using F = decltype(f);
-          const F w = load<F>(pw + j) * inverse;
-          store(pw + j, w);
-          const F a = drop ? mask.value(w, row + j) : w;
-          if (drop) store(pa + j, a);
-          return n.D == 1 ? a * load<F>(vc + j) : F{};
-        });
-        if (n.D == 1) o[i * n.E + h] = one_head;
-        else
-          for (std::int64_t c = 0; c < n.D; ++c) o[i * n.E + h * n.D + c] = dot8(pa, vc + c * n.L, n.L);
-      }
+    };
+    if (p > 0) attend(std::true_type{});
+    else attend(std::false_type{});
     if (keep) tape->push({weights, dropped});
     return out;
   }
@@ -243,29 +249,27 @@ struct Attend {
   // With A = M * P (M: the mask values), O_i = sum_j A_ij v_j and P = softmax(S):
   //   dv_j = sum_i A_ij dO_i,  dP_ij = M_ij (dO_i . v_j),  dS_ij = P_ij (dP_ij - sum_l P_il dP_il),
   //   dq_i = sum_j dS_ij k_j / sqrt(D),  dk_j = sum_i dS_ij q_i / sqrt(D).
-  // Returns dq, dk, dv.
-  RLE_WIDE_NO_FMA_CLONES static std::array<torch::Tensor, 3> backward(const torch::Tensor& d_out_in, const torch::Tensor& q,
-                                                               const torch::Tensor& k, const torch::Tensor& v,
-                                                               std::int64_t heads, double p, Tape& tape) {
+  // Writes dq, dk and dv in the column layout of q, k and v: into dqt [E, S] and, adding to what
+  // they hold (zeros), dkt and dvt [E, L], each row contiguous.
+  RLE_WIDE_NO_FMA_CLONES static void backward(const torch::Tensor& d_out_in, const torch::Tensor& qt,
+                                              const torch::Tensor& kt, const torch::Tensor& vt, std::int64_t heads,
+                                              double p, Tape& tape, const torch::Tensor& dqt, const torch::Tensor& dkt,
+                                              const torch::Tensor& dvt) {
     const auto dropped = tape.pop(), weights = tape.pop();
-    const Shape n(q, k, heads);
+    const Shape n(qt, kt, vt, heads), d(dqt, dkt, dvt, heads);
     const bool drop = !weights.is_same(dropped);
     const float scale = DropoutMask(0, p).scale;
     const auto d_out = d_out_in.contiguous();
-    const auto kt = n.columns(k), vt = n.columns(v);
-    std::vector<float> dkt(kt.size()), dvt(vt.size()), d_score(static_cast<std::size_t>(n.L));
-    auto dq = torch::empty({n.S, n.E}, q.options().requires_grad(false));
+    std::vector<float> d_score(static_cast<std::size_t>(n.L));
     const float *go = d_out.data_ptr<float>(), *w = weights.data_ptr<float>(), *a = dropped.data_ptr<float>();
-    const float* qp = q.data_ptr<float>();
-    float* gq = dq.data_ptr<float>();
     for (std::int64_t h = 0; h < n.H; ++h)
       for (std::int64_t i = 0; i < n.S; ++i) {
         const float *pw = w + (h * n.S + i) * n.L, *pa = a + (h * n.S + i) * n.L;
         float* ds = d_score.data();
         for (std::int64_t c = h * n.D; c < (h + 1) * n.D; ++c) {
           const float g = go[i * n.E + c];
-          const float* vc = vt.data() + c * n.L;
-          float* gv = dvt.data() + c * n.L;
+          const float* vc = n.v(c);
+          float* gv = d.v(c);
           const bool first = c == h * n.D;
           for_wide(n.L, [&](auto f, std::int64_t j) RLE_LAMBDA {
             using F = decltype(f);
@@ -276,60 +280,55 @@ struct Attend {
         // M_ij is scale where A_ij != 0; where P_ij = 0 the mask does not matter (dS_ij = 0).
         const float dot = sum8_wide(n.L, [&](auto f, std::int64_t j) RLE_LAMBDA {
           using F = decltype(f);
-          F d = load<F>(ds + j);
+          F g = load<F>(ds + j);
           if (drop) {
-            d = load<F>(pa + j) != 0.0f ? d * scale : F{};
-            store(ds + j, d);
+            g = load<F>(pa + j) != 0.0f ? g * scale : F{};
+            store(ds + j, g);
           }
-          return load<F>(pw + j) * d;
+          return load<F>(pw + j) * g;
         });
         if (n.D == 1) {  // dS, and its products with q and k, in one pass
-          const float qc = qp[i * q.stride(0) + h] / n.root, *kc = kt.data() + h * n.L;
-          float* gk = dkt.data() + h * n.L;
-          gq[i * n.E + h] = sum8_wide(n.L, [&](auto f, std::int64_t j) RLE_LAMBDA {
-                              using F = decltype(f);
-                              const F score = load<F>(pw + j) * (load<F>(ds + j) - dot);
-                              store(gk + j, load<F>(gk + j) + score * qc);
-                              return score * load<F>(kc + j);
-                            }) /
-                            n.root;
+          const float qc = n.q(h)[i] / n.root, *kc = n.k(h);
+          float* gk = d.k(h);
+          d.q(h)[i] = sum8_wide(n.L, [&](auto f, std::int64_t j) RLE_LAMBDA {
+                        using F = decltype(f);
+                        const F score = load<F>(pw + j) * (load<F>(ds + j) - dot);
+                        store(gk + j, load<F>(gk + j) + score * qc);
+                        return score * load<F>(kc + j);
+                      }) /
+                      n.root;
           continue;
         }
         for (std::int64_t j = 0; j < n.L; ++j) ds[j] = pw[j] * (ds[j] - dot);
         for (std::int64_t c = h * n.D; c < (h + 1) * n.D; ++c) {
-          const float qc = qp[i * q.stride(0) + c] / n.root;
-          float* gk = dkt.data() + c * n.L;
+          const float qc = n.q(c)[i] / n.root;
+          float* gk = d.k(c);
           for (std::int64_t j = 0; j < n.L; ++j) gk[j] += ds[j] * qc;
-          gq[i * n.E + c] = dot8(ds, kt.data() + c * n.L, n.L) / n.root;
+          d.q(c)[i] = dot8(ds, n.k(c), n.L) / n.root;
         }
       }
-    return {dq, n.rows(dkt), n.rows(dvt)};
   }
 
  private:
+  // The sizes, and the rows of q, k and v: row c holds dimension c of every query or key.
   struct Shape {
-    Shape(const torch::Tensor& q, const torch::Tensor& k, std::int64_t heads)
-        : S(q.size(0)), L(k.size(0)), E(q.size(1)), H(heads), D(E / H),
-          root(static_cast<float>(std::sqrt(static_cast<double>(D)))) {}
-    // x [L, E] (row stride as given) column by column: element (j, c) at c * L + j, so that the
-    // loops over keys read contiguous memory.
-    std::vector<float> columns(const torch::Tensor& x) const {
-      std::vector<float> out(static_cast<std::size_t>(E * L));
-      const float* p = x.data_ptr<float>();
-      for (std::int64_t j = 0; j < L; ++j)
-        for (std::int64_t c = 0; c < E; ++c) out[c * L + j] = p[j * x.stride(0) + c];
-      return out;
-    }
-    // The inverse of columns(), as a new [L, E] tensor.
-    torch::Tensor rows(const std::vector<float>& cols) const {
-      auto out = torch::empty({L, E});
-      float* p = out.data_ptr<float>();
-      for (std::int64_t j = 0; j < L; ++j)
-        for (std::int64_t c = 0; c < E; ++c) p[j * E + c] = cols[c * L + j];
-      return out;
-    }
+    Shape(const torch::Tensor& qt, const torch::Tensor& kt, const torch::Tensor& vt, std::int64_t heads)
+        : S(qt.size(1)), L(kt.size(1)), E(qt.size(0)), H(heads), D(E / H),
+          root(static_cast<float>(std::sqrt(static_cast<double>(D)))), q_(qt), k_(kt), v_(vt) {}
+    float* q(std::int64_t c) const { return q_.row(c); }
+    float* k(std::int64_t c) const { return k_.row(c); }
+    float* v(std::int64_t c) const { return v_.row(c); }
     std::int64_t S, L, E, H, D;
     float root;
+
+   private:
+    struct Rows {
+      explicit Rows(const torch::Tensor& t) : first(t.data_ptr<float>()), stride(t.stride(0)) {}
+      float* row(std::int64_t c) const { return first + c * stride; }
+      float* first;
+      std::int64_t stride;
+    };
+    Rows q_, k_, v_;
   };
 };
 
@@ -514,12 +513,12 @@ class Layer : public torch::autograd::Function<Layer> {
       const auto* in = &w[6 * a];  // in_proj weight, bias; out_proj weight, bias; norm weight, bias
       torch::Tensor q, k, v, projected, kv;
       if (a == 0) {
-        projected = rle::inference::linear_rows(x, in[0], in[1]);
-        q = projected.narrow(1, 0, E), k = projected.narrow(1, E, E), v = projected.narrow(1, 2 * E, E);
+        projected = projection(x, in[0], in[1]);
+        q = projected.narrow(0, 0, E), k = projected.narrow(0, E, E), v = projected.narrow(0, 2 * E, E);
       } else {
-        projected = q = rle::inference::linear_rows(x, in[0].narrow(0, 0, E), in[1].narrow(0, 0, E));
-        kv = rle::inference::linear_rows(memory, in[0].narrow(0, E, 2 * E), in[1].narrow(0, E, 2 * E));
-        k = kv.narrow(1, 0, E), v = kv.narrow(1, E, E);
+        projected = q = projection(x, in[0].narrow(0, 0, E), in[1].narrow(0, 0, E));
+        kv = projection(memory, in[0].narrow(0, E, 2 * E), in[1].narrow(0, E, 2 * E));
+        k = kv.narrow(0, 0, E), v = kv.narrow(0, E, E);
       }
       const auto attended = Attend::forward(q, k, v, heads, p, tape);
       const auto r = rle::inference::linear_rows(attended, in[2], in[3]);
@@ -531,6 +530,11 @@ class Layer : public torch::autograd::Function<Layer> {
     const auto r = FeedForward::forward(x, ff[0], ff[1], ff[2], ff[3], p, tape);
     if (tape) tape->push({x});
     return AddNorm::forward(x, r, ff[4], ff[5], p, 1e-5, tape);
+  }
+
+  // (x W^T + b)^T [rows of W, S]: the column layout Attend takes.
+  static torch::Tensor projection(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias) {
+    return torch::addmm(bias.unsqueeze(1), weight, x.t());
   }
 
   // Each block's backward in reverse: the norm's (dx to the residual, dr to the block), then the
@@ -550,7 +554,7 @@ class Layer : public torch::autograd::Function<Layer> {
     dw[f + 4] = dnw, dw[f + 5] = dnb;
     const auto ff_in = tape.pop();
     const auto d_ff = FeedForward::backward(dr, ff_in, w[f], w[f + 2], p, tape);
-    dx = dx + d_ff[0];
+    dx.add_(d_ff[0]);
     for (int i = 0; i < 4; ++i) dw[f + static_cast<std::size_t>(i)] = d_ff[static_cast<std::size_t>(i) + 1];
 
     for (std::size_t a = attentions; a-- > 0;) {
@@ -565,20 +569,22 @@ class Layer : public torch::autograd::Function<Layer> {
       const auto E = x.size(1);
       dw[b + 2] = d_r.t().mm(attended), dw[b + 3] = d_r.sum(0);
       const auto d_attended = d_r.mm(w[b + 2]);
+      // The projections' gradients in their column layout: rows of d(W x^T + b) for q, k and v.
+      const auto options = x.options().requires_grad(false);
+      auto d_projected = torch::zeros({(a == 0 ? 3 : 1) * E, x.size(0)}, options);
+      auto d_kv = a == 0 ? d_projected.narrow(0, E, 2 * E) : torch::zeros({2 * E, memory.size(0)}, options);
+      auto dq = d_projected.narrow(0, 0, E), dk = d_kv.narrow(0, 0, E), dv = d_kv.narrow(0, E, E);
       if (a == 0) {
-        const auto q = projected.narrow(1, 0, E), k = projected.narrow(1, E, E), v = projected.narrow(1, 2 * E, E);
-        const auto [dq, dk, dv] = Attend::backward(d_attended, q, k, v, heads, p, tape);
-        const auto d_projected = torch::cat({dq, dk, dv}, 1);
-        dw[b] = d_projected.t().mm(x), dw[b + 1] = d_projected.sum(0);
-        dx = d_in + d_projected.mm(w[b]);
+        Attend::backward(d_attended, projected.narrow(0, 0, E), projected.narrow(0, E, E), projected.narrow(0, 2 * E, E),
+                         heads, p, tape, dq, dk, dv);
+        dw[b] = d_projected.mm(x), dw[b + 1] = d_projected.sum(1);
+        dx = torch::addmm(d_in, d_projected.t(), w[b]);
       } else {
-        const auto k = kv.narrow(1, 0, E), v = kv.narrow(1, E, E);
-        const auto [dq, dk, dv] = Attend::backward(d_attended, projected, k, v, heads, p, tape);
-        const auto d_kv = torch::cat({dk, dv}, 1);
-        dw[b] = torch::cat({dq.t().mm(x), d_kv.t().mm(memory)}, 0);
-        dw[b + 1] = torch::cat({dq.sum(0), d_kv.sum(0)});
-        dx = d_in + dq.mm(w[b].narrow(0, 0, E));
-        d_memory = d_kv.mm(w[b].narrow(0, E, 2 * E));
+        Attend::backward(d_attended, projected, kv.narrow(0, 0, E), kv.narrow(0, E, E), heads, p, tape, dq, dk, dv);
+        dw[b] = torch::cat({dq.mm(x), d_kv.mm(memory)}, 0);
+        dw[b + 1] = torch::cat({dq.sum(1), d_kv.sum(1)});
+        dx = torch::addmm(d_in, dq.t(), w[b].narrow(0, 0, E));
+        d_memory = d_kv.t().mm(w[b].narrow(0, E, 2 * E));
       }
     }
     torch::autograd::tensor_list out{dx, d_memory};
