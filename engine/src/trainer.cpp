@@ -28,6 +28,7 @@
 #include "output.hpp"
 #include "progress.hpp"
 #include "rle/bytes.hpp"
+#include "td_loss.hpp"
 #include "tensorboard.hpp"
 #include "rle/environment.hpp"
 #include "rle/explorer.hpp"
@@ -323,11 +324,10 @@ struct Trainer::Impl {
     td_target = td_target.clone();
     profile.lap(Profile::target_forward);
     q->train();
-    auto predicted = q->forward(observations).gather(1, actions).squeeze(1);
-    auto elementwise = hp.huber ? torch::smooth_l1_loss(predicted, td_target, torch::Reduction::None)
-                                : (predicted - td_target).pow(2);
-    auto loss = (weights * elementwise).mean();
-    const UpdateStats stats{loss.item<float>(), predicted.detach().mean().item<float>()};
+    const auto q_all = q->forward(observations);
+    const auto predicted = q_all.detach().gather(1, actions).squeeze(1);
+    const auto loss = td_loss(q_all, predicted, actions, td_target, weights, hp.huber);
+    const UpdateStats stats{loss.item<float>(), predicted.mean().item<float>()};
     profile.lap(Profile::forward);
     if (!std::isfinite(stats.loss) || !std::isfinite(stats.q_mean)) {
       if (hp.skip_nonfinite_updates) {
@@ -345,7 +345,7 @@ struct Trainer::Impl {
     optimizer->step();
     profile.lap(Profile::optimizer);
     if (replay->uses_priorities()) {
-      auto td_error = (predicted.detach() - td_target).abs().contiguous();
+      auto td_error = (predicted - td_target).abs().contiguous();
       replay->update_priorities(batch.indices, {td_error.data_ptr<float>(), static_cast<std::size_t>(B)});
     }
     return stats;
