@@ -480,6 +480,40 @@ struct FeedForward {
 
 };
 
+// The gradients of a linear map of d_model-sized rows, y^T = W x^T + b, from dL/dy in column
+// layout (as the projections give it and Attend::backward writes it): for dyt [N, S] (row c
+// holds dL/dy_c of every row of x; rows contiguous, row stride S), x [S, K] and W [N, K] (rows
+// contiguous), dW = dyt x into dw [N, K] and db = dyt 1 into db [N], and dyt^T W added to dx
+// [S, K] (contiguous). LibTorch's mm, sum and addmm cost a few microseconds each in dispatch for
+// a microsecond of arithmetic at these sizes (N, K of 4 to 24). Sums along S in sum8's order,
+// dx's over n in order.
+RLE_WIDE_CLONES inline void linear_backward_columns(const float* dyt, std::int64_t N, std::int64_t S, const torch::Tensor& x_in,
+                                                    const torch::Tensor& w, float* dw, float* db, float* dx) {
+  const auto x = x_in.contiguous();
+  const std::int64_t K = x.size(1);
+  const auto xt = rle::inference::transposed(x);  // [K, S]
+  const float* pw = w.data_ptr<float>();
+  std::vector<float> dxt(static_cast<std::size_t>(K * S));
+  for (std::int64_t n = 0; n < N; ++n) {
+    const float* g = dyt + n * S;
+    for (std::int64_t k = 0; k < K; ++k) dw[n * K + k] = dot(g, xt.data() + k * S, S);
+    db[n] = sum8_wide(S, [&](auto f, std::int64_t i) RLE_LAMBDA { return load<decltype(f)>(g + i); });
+  }
+  for (std::int64_t k = 0; k < K; ++k) {
+    float* d = dxt.data() + k * S;
+    for (std::int64_t n = 0; n < N; ++n) {
+      const float* g = dyt + n * S;
+      const float weight = pw[n * K + k];
+      for_wide(S, [&](auto f, std::int64_t i) RLE_LAMBDA {
+        using F = decltype(f);
+        store(d + i, fma(F{} + weight, load<F>(g + i), load<F>(d + i)));
+      });
+    }
+  }
+  for (std::int64_t i = 0; i < S; ++i)
+    for (std::int64_t k = 0; k < K; ++k) dx[i * K + k] += dxt[static_cast<std::size_t>(k * S + i)];
+}
+
 // One post-norm transformer layer, PyTorch's nn.TransformerEncoderLayer (no memory) or
 // nn.TransformerDecoderLayer, as one autograd Function over the kernels above, so that a training
 // step has one graph node per layer instead of one per op:
@@ -566,25 +600,30 @@ class Layer : public torch::autograd::Function<Layer> {
       const auto projected = tape.pop();
       const auto memory = a == 0 ? torch::Tensor() : tape.pop();
       const auto x = tape.pop();
-      const auto E = x.size(1);
-      dw[b + 2] = d_r.t().mm(attended), dw[b + 3] = d_r.sum(0);
-      const auto d_attended = d_r.mm(w[b + 2]);
-      // The projections' gradients in their column layout: rows of d(W x^T + b) for q, k and v.
+      const auto S = x.size(0), E = x.size(1);
       const auto options = x.options().requires_grad(false);
-      auto d_projected = torch::zeros({(a == 0 ? 3 : 1) * E, x.size(0)}, options);
+      // The out-projection's, then the attention's, then the projections' gradients.
+      auto d_attended = torch::zeros({S, E}, options);
+      dw[b + 2] = torch::empty({E, E}, options), dw[b + 3] = torch::empty({E}, options);
+      linear_backward_columns(rle::inference::transposed(d_r).data(), E, S, attended, w[b + 2], dw[b + 2].data_ptr<float>(),
+                              dw[b + 3].data_ptr<float>(), d_attended.data_ptr<float>());
+      // dL/d(W x^T + b) in its column layout, for q, k and v.
+      auto d_projected = torch::zeros({(a == 0 ? 3 : 1) * E, S}, options);
       auto d_kv = a == 0 ? d_projected.narrow(0, E, 2 * E) : torch::zeros({2 * E, memory.size(0)}, options);
       auto dq = d_projected.narrow(0, 0, E), dk = d_kv.narrow(0, 0, E), dv = d_kv.narrow(0, E, E);
+      dw[b] = torch::empty({3 * E, E}, options), dw[b + 1] = torch::empty({3 * E}, options);
+      float *pw = dw[b].data_ptr<float>(), *pb = dw[b + 1].data_ptr<float>();
+      dx = d_in;  // the residual's gradient, to which the projections' is added
       if (a == 0) {
         Attend::backward(d_attended, projected.narrow(0, 0, E), projected.narrow(0, E, E), projected.narrow(0, 2 * E, E),
                          heads, p, tape, dq, dk, dv);
-        dw[b] = d_projected.mm(x), dw[b + 1] = d_projected.sum(1);
-        dx = torch::addmm(d_in, d_projected.t(), w[b]);
+        linear_backward_columns(d_projected.data_ptr<float>(), 3 * E, S, x, w[b], pw, pb, dx.data_ptr<float>());
       } else {
         Attend::backward(d_attended, projected, kv.narrow(0, 0, E), kv.narrow(0, E, E), heads, p, tape, dq, dk, dv);
-        dw[b] = torch::cat({dq.mm(x), d_kv.mm(memory)}, 0);
-        dw[b + 1] = torch::cat({dq.sum(1), d_kv.sum(1)});
-        dx = torch::addmm(d_in, dq.t(), w[b].narrow(0, 0, E));
-        d_memory = d_kv.t().mm(w[b].narrow(0, E, 2 * E));
+        linear_backward_columns(dq.data_ptr<float>(), E, S, x, w[b].narrow(0, 0, E), pw, pb, dx.data_ptr<float>());
+        d_memory = torch::zeros({memory.size(0), E}, options);
+        linear_backward_columns(d_kv.data_ptr<float>(), 2 * E, memory.size(0), memory, w[b].narrow(0, E, 2 * E),
+                                pw + E * E, pb + E, d_memory.data_ptr<float>());
       }
     }
     torch::autograd::tensor_list out{dx, d_memory};
