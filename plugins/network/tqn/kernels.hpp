@@ -183,7 +183,8 @@ struct Attend {
         const auto [low, high] = std::minmax_element(n.k(h), n.k(h) + n.L);
         k_range[2 * h] = *low, k_range[2 * h + 1] = *high;
       }
-    // The rows, compiled once with dropout and once without (a test in the loops costs 5% there).
+    // The rows, compiled once with dropout and once without: GCC kept `p > 0` in the hot loops,
+    // reloaded and tested per vector (perf annotate).
     auto attend = [&](auto dropout) RLE_LAMBDA {
       constexpr bool drop = decltype(dropout)::value;
       for (std::int64_t h = 0; h < heads; ++h)
