@@ -16,7 +16,7 @@ class TdLoss : public torch::autograd::Function<TdLoss> {
         huber ? torch::smooth_l1_loss(predicted, td_target, torch::Reduction::None) : diff.pow(2);
     ctx->save_for_backward({diff, actions, weights});
     ctx->saved_data["huber"] = huber;
-    ctx->saved_data["actions"] = q_all.size(1);
+    ctx->saved_data["n_actions"] = q_all.size(1);
     return (weights * elementwise).mean();
   }
 
@@ -30,7 +30,7 @@ class TdLoss : public torch::autograd::Function<TdLoss> {
     const bool huber = ctx->saved_data["huber"].toBool();
     const auto g = (grads[0].expand({B}) / B).contiguous(), w = saved[2].contiguous(), x = diff.contiguous();
     const auto a = saved[1].contiguous();
-    auto d_q = torch::zeros({B, ctx->saved_data["actions"].toInt()}, diff.options());
+    auto d_q = torch::zeros({B, ctx->saved_data["n_actions"].toInt()}, diff.options());
     const float *pg = g.data_ptr<float>(), *pw = w.data_ptr<float>(), *px = x.data_ptr<float>();
     const std::int64_t* pa = a.data_ptr<std::int64_t>();
     float* pd = d_q.data_ptr<float>();

@@ -321,7 +321,6 @@ struct Trainer::Impl {
       }
       td_target = rewards + discounts * next_q;
     }
-    td_target = td_target.clone();
     profile.lap(Profile::target_forward);
     q->train();
     const auto q_all = q->forward(observations);
