@@ -88,7 +88,12 @@ struct DropoutMask {
   // x where element e (or e, e + 1, ...) is kept, else 0.
   template <class F>
   RLE_INLINE F masked(F x, std::int64_t e) const {
-    return mix((indices<F>(e) ^ lo) * hi) < keep ? x : F{};
+    return keeps<F>(e) ? x : F{};
+  }
+  // Whether element e (or e, e + 1, ...) is kept: a bool, or a vector of lane masks.
+  template <class F>
+  RLE_INLINE auto keeps(std::int64_t e) const {
+    return mix((indices<F>(e) ^ lo) * hi) < keep;
   }
   // out[j] = value(x[j], first + j) for j in [0, n).
   RLE_INLINE void apply(const float* x, float* out, std::int64_t first, std::int64_t n) const {
@@ -162,19 +167,25 @@ struct Tape {
 // memory. The masks are fast_dropout's over the weights [H, S, L], drawn at the same point of the
 // generator's stream, so the fused and the op-by-op attention differ by float rounding alone
 // (unit-tested to 1e-6).
+//
+// Each row is one pass over the keys: with P_ij = e_ij / sum_l e_il, e_ij = exp(s_ij - max_l s_il),
+// and M the mask (scale or 0), O_i = sum_j M_ij P_ij v_j = scale sum_{j kept} e_ij v_j / sum_l e_il.
+// The backward pass needs P and M: the tape keeps e with its sign bit set where dropped (e >= 0,
+// so |e| and the sign are both exact) and each row's 1 / sum, one [H, S, L] buffer written once.
 struct Attend {
   // Returns the attended values [S, E]. With a tape (there is a backward pass: not for the target
-  // network), pushes the weights before and after dropout (the same tensor without dropout).
+  // network), pushes the signed e [H, S, L] and the rows' 1 / sum [H, S].
   RLE_WIDE_CLONES static torch::Tensor forward(const torch::Tensor& qt, const torch::Tensor& kt, const torch::Tensor& vt,
                                                std::int64_t heads, double p, Tape* tape) {
     const Shape n(qt, kt, vt, heads);
     const bool keep = tape != nullptr;
     const DropoutMask mask(p > 0 ? dropout_seed() : 0, p);
     const auto options = qt.options().requires_grad(false);
-    const auto rows = keep ? std::vector<std::int64_t>{heads, n.S, n.L} : std::vector<std::int64_t>{n.L};
-    auto weights = torch::empty(rows, options), dropped = p > 0 ? torch::empty(rows, options) : weights;
+    // Without a tape, a row's e only where there is more than one dimension per head.
+    auto numerators = keep ? torch::empty({heads, n.S, n.L}, options) : torch::empty({n.D == 1 ? 0 : n.L}, options);
+    auto inverses = torch::empty({keep ? heads * n.S : 0}, options);
     auto out = torch::empty({n.S, n.E}, options);
-    float *o = out.data_ptr<float>(), *w0 = weights.data_ptr<float>(), *a0 = dropped.data_ptr<float>();
+    float *o = out.data_ptr<float>(), *e0 = numerators.data_ptr<float>(), *inv0 = inverses.data_ptr<float>();
     // With one dimension per head the scores of row i are q_i k_j, whose largest is q_i times the
     // largest or the smallest k_j (rounding is monotonic): exactly the scanned maximum.
     std::vector<float> k_range(2 * static_cast<std::size_t>(heads));
@@ -183,131 +194,151 @@ struct Attend {
         const auto [low, high] = std::minmax_element(n.k(h), n.k(h) + n.L);
         k_range[2 * h] = *low, k_range[2 * h + 1] = *high;
       }
-    // The rows, compiled once with dropout and once without: GCC kept `p > 0` in the hot loops,
-    // reloaded and tested per vector (perf annotate).
-    auto attend = [&](auto dropout) RLE_LAMBDA {
-      constexpr bool drop = decltype(dropout)::value;
+    // The rows, compiled with dropout and without, storing e and not: GCC kept `p > 0` in the hot
+    // loops, reloaded and tested per vector (perf annotate).
+    auto attend = [&](auto dropout, auto storing) RLE_LAMBDA {
+      constexpr bool drop = decltype(dropout)::value, store_e = decltype(storing)::value;
       for (std::int64_t h = 0; h < heads; ++h)
         for (std::int64_t i = 0; i < n.S; ++i) {
           const std::int64_t row = (h * n.S + i) * n.L;
-          float* pw = w0 + (keep ? row : 0);
-          float* pa = a0 + (keep ? row : 0);
-          // Scores and their exp in one pass (with one dimension per head, q_i k_j as 0 + q_i k_j).
+          float* pe = e0 + (keep ? row : 0);
+          // Scores s_ij = qc x_j, x_j = k_j with one dimension per head, else x_j = q_i . k_j, qc = 1.
           float qc = 1.0f;
-          const float* scores = pw;
+          const float* scores = pe;
           float top;
           if (n.D == 1) {
             qc = n.q(h)[i] / n.root, scores = n.k(h);
             top = head_max(qc, k_range[2 * h], k_range[2 * h + 1]);
           } else {
-            std::fill(pw, pw + n.L, 0.0f);
+            std::fill(pe, pe + n.L, 0.0f);
             for (std::int64_t c = h * n.D; c < (h + 1) * n.D; ++c) {
               const float qd = n.q(c)[i] / n.root;  // as LibTorch's q / sqrt(D)
               const float* kc = n.k(c);
-              for (std::int64_t j = 0; j < n.L; ++j) pw[j] += qd * kc[j];
+              for (std::int64_t j = 0; j < n.L; ++j) pe[j] += qd * kc[j];
             }
-            top = max8(pw, n.L);
+            top = max8(pe, n.L);
           }
-          if (!keep && n.D == 1) {  // nothing to keep for a backward pass: normalize after the sum, one pass
-            const float* vc = n.v(h);
-            const auto [sum, weighed] = sums8_wide<2>(n.L, [&](auto f, std::int64_t j) RLE_LAMBDA {
-              using F = decltype(f);
-              const F e = exp_nonpositive(qc * load<F>(scores + j) - top);
-              const F ev = e * load<F>(vc + j);
-              if constexpr (drop) return std::array{e, mask.masked(ev, row + j)};
-              else return std::array{e, ev};
-            });
-            o[i * n.E + h] = weighed / sum * (drop ? mask.scale : 1.0f);
-            continue;
-          }
-          const float inverse = 1.0f / sum8_wide(n.L, [&](auto f, std::int64_t j) RLE_LAMBDA {
+          // e_ij, and e_ij where kept, else 0; e stored (signed) for the tape or for the rows of v.
+          auto numerator = [&](auto f, std::int64_t j) RLE_LAMBDA {
             using F = decltype(f);
             const F e = exp_nonpositive(qc * load<F>(scores + j) - top);
-            store(pw + j, e);
-            return e;
-          });
-          // Normalize and drop out; with one dimension per head, weigh the values in the same pass.
-          const float* vc = n.v(h * n.D);
-          const float one_head = sum8_wide(n.L, [&](auto f, std::int64_t j) RLE_LAMBDA {
-            using F = decltype(f);
-            const F w = load<F>(pw + j) * inverse;
-            store(pw + j, w);
-            F a = w;
-            if constexpr (drop) store(pa + j, a = mask.value(w, row + j));
-            return n.D == 1 ? a * load<F>(vc + j) : F{};
-          });
-          if (n.D == 1) o[i * n.E + h] = one_head;
-          else
-            for (std::int64_t c = 0; c < n.D; ++c) o[i * n.E + h * n.D + c] = dot8(pa, n.v(h * n.D + c), n.L);
+            if constexpr (drop) {
+              const auto k = mask.keeps<F>(row + j);
+              if constexpr (store_e) store(pe + j, k ? e : -e);
+              return std::array{e, k ? e : F{}};
+            } else {
+              if constexpr (store_e) store(pe + j, e);
+              return std::array{e, e};
+            }
+          };
+          const float scale = drop ? mask.scale : 1.0f;
+          if (n.D == 1) {  // the sum and the kept e times v in the same pass
+            const float* vc = n.v(h);
+            const auto [sum, weighed] = sums8_wide<2>(n.L, [&](auto f, std::int64_t j) RLE_LAMBDA {
+              const auto [e, kept] = numerator(f, j);
+              return std::array{e, kept * load<decltype(f)>(vc + j)};
+            });
+            if (keep) inv0[h * n.S + i] = 1.0f / sum;
+            o[i * n.E + h] = weighed / sum * scale;
+            continue;
+          }
+          const float sum = sum8_wide(n.L, [&](auto f, std::int64_t j) RLE_LAMBDA { return numerator(f, j)[0]; });
+          if (keep) inv0[h * n.S + i] = 1.0f / sum;
+          for (std::int64_t c = h * n.D; c < (h + 1) * n.D; ++c) {
+            const float* vd = n.v(c);
+            o[i * n.E + c] = sum8_wide(n.L, [&](auto f, std::int64_t j) RLE_LAMBDA {
+                               using F = decltype(f);
+                               const F e = load<F>(pe + j);
+                               return (e > 0.0f ? e : F{}) * load<F>(vd + j);
+                             }) /
+                             sum * scale;
+          }
         }
     };
-    if (p > 0) attend(std::true_type{});
-    else attend(std::false_type{});
-    if (keep) tape->push({weights, dropped});
+    const bool store_e = keep || n.D > 1;
+    if (p > 0 && store_e) attend(std::true_type{}, std::true_type{});
+    else if (p > 0) attend(std::true_type{}, std::false_type{});
+    else if (store_e) attend(std::false_type{}, std::true_type{});
+    else attend(std::false_type{}, std::false_type{});
+    if (keep) tape->push({numerators, inverses});
     return out;
   }
 
-  // With A = M * P (M: the mask values), O_i = sum_j A_ij v_j and P = softmax(S):
+  // With u = |e| (the tape's), c_i = 1 / sum_l u_il, P = c u, A = M P and O_i = sum_j A_ij v_j:
   //   dv_j = sum_i A_ij dO_i,  dP_ij = M_ij (dO_i . v_j),  dS_ij = P_ij (dP_ij - sum_l P_il dP_il),
-  //   dq_i = sum_j dS_ij k_j / sqrt(D),  dk_j = sum_i dS_ij q_i / sqrt(D).
-  // Writes dq, dk and dv in the column layout of q, k and v: into dqt [E, S] and, adding to what
-  // they hold (zeros), dkt and dvt [E, L], each row contiguous.
-  RLE_WIDE_NO_FMA_CLONES static void backward(const torch::Tensor& d_out_in, const torch::Tensor& qt,
-                                              const torch::Tensor& kt, const torch::Tensor& vt, std::int64_t heads,
-                                              double p, Tape& tape, const torch::Tensor& dqt, const torch::Tensor& dkt,
-                                              const torch::Tensor& dvt) {
-    const auto dropped = tape.pop(), weights = tape.pop();
+  //   dq_i = sum_j dS_ij k_j / sqrt(D),  dk_j = sum_i dS_ij q_i / sqrt(D),
+  // with c_i taken out of the sums over j. Writes dq, dk and dv in the column layout of q, k and v:
+  // into dqt [E, S] and, adding to what they hold (zeros), dkt and dvt [E, L], each row contiguous.
+  RLE_WIDE_CLONES static void backward(const torch::Tensor& d_out_in, const torch::Tensor& qt, const torch::Tensor& kt,
+                                       const torch::Tensor& vt, std::int64_t heads, double p, Tape& tape,
+                                       const torch::Tensor& dqt, const torch::Tensor& dkt, const torch::Tensor& dvt) {
+    const auto inverses = tape.pop(), numerators = tape.pop();
     const Shape n(qt, kt, vt, heads), d(dqt, dkt, dvt, heads);
-    const bool drop = !weights.is_same(dropped);
-    const float scale = DropoutMask(0, p).scale;
     const auto d_out = d_out_in.contiguous();
-    std::vector<float> d_score(static_cast<std::size_t>(n.L));
-    const float *go = d_out.data_ptr<float>(), *w = weights.data_ptr<float>(), *a = dropped.data_ptr<float>();
-    for (std::int64_t h = 0; h < n.H; ++h)
-      for (std::int64_t i = 0; i < n.S; ++i) {
-        const float *pw = w + (h * n.S + i) * n.L, *pa = a + (h * n.S + i) * n.L;
-        float* ds = d_score.data();
-        for (std::int64_t c = h * n.D; c < (h + 1) * n.D; ++c) {
-          const float g = go[i * n.E + c];
-          const float* vc = n.v(c);
-          float* gv = d.v(c);
-          const bool first = c == h * n.D;
-          for_wide(n.L, [&](auto f, std::int64_t j) RLE_LAMBDA {
-            using F = decltype(f);
-            store(ds + j, (first ? F{} : load<F>(ds + j)) + g * load<F>(vc + j));
-            store(gv + j, load<F>(gv + j) + load<F>(pa + j) * g);
-          });
-        }
-        // M_ij is scale where A_ij != 0; where P_ij = 0 the mask does not matter (dS_ij = 0).
-        const float dot = sum8_wide(n.L, [&](auto f, std::int64_t j) RLE_LAMBDA {
-          using F = decltype(f);
-          F g = load<F>(ds + j);
-          if (drop) {
-            g = load<F>(pa + j) != 0.0f ? g * scale : F{};
-            store(ds + j, g);
+    const float *go = d_out.data_ptr<float>(), *e0 = numerators.data_ptr<float>(), *inv0 = inverses.data_ptr<float>();
+    std::vector<float> d_weight(static_cast<std::size_t>(n.D == 1 ? 0 : n.L));
+    auto rows = [&](auto dropout) RLE_LAMBDA {
+      constexpr bool drop = decltype(dropout)::value;
+      const float scale = DropoutMask(0, p).scale;
+      // e where kept, else 0 (u where kept: e > 0; where e = 0, P = 0 and the mask does not matter).
+      auto kept = [](auto e) RLE_LAMBDA { return drop ? (e > 0.0f ? e : decltype(e){}) : e; };
+      for (std::int64_t h = 0; h < n.H; ++h)
+        for (std::int64_t i = 0; i < n.S; ++i) {
+          const float* pe = e0 + (h * n.S + i) * n.L;
+          const float c = inv0[h * n.S + i];
+          if (n.D == 1) {  // dP_ij = M_ij g v_j with g = dO_i
+            const float g = go[i * n.E + h], qc = n.q(h)[i] / n.root;
+            const float *vc = n.v(h), *kc = n.k(h);
+            float *gv = d.v(h), *gk = d.k(h);
+            const float dot = c * scale * g * sum8_wide(n.L, [&](auto f, std::int64_t j) RLE_LAMBDA {
+                                using F = decltype(f);
+                                return kept(load<F>(pe + j)) * load<F>(vc + j);
+                              });
+            const float dv_scale = c * scale * g, dk_scale = c * qc;
+            // dS_ij / c = u_j (dP_ij - dot).
+            d.q(h)[i] = c *
+                        sum8_wide(n.L, [&](auto f, std::int64_t j) RLE_LAMBDA {
+                          using F = decltype(f);
+                          const F e = load<F>(pe + j), u = drop ? magnitude(e) : e, v = load<F>(vc + j);
+                          const F dp = drop ? (e > 0.0f ? (scale * g) * v : F{}) : g * v;
+                          const F ds = u * (dp - dot);
+                          store(gk + j, fma(ds, F{} + dk_scale, load<F>(gk + j)));
+                          store(gv + j, fma(kept(e), F{} + dv_scale, load<F>(gv + j)));
+                          return ds * load<F>(kc + j);
+                        }) /
+                        n.root;
+            continue;
           }
-          return load<F>(pw + j) * g;
-        });
-        if (n.D == 1) {  // dS, and its products with q and k, in one pass
-          const float qc = n.q(h)[i] / n.root, *kc = n.k(h);
-          float* gk = d.k(h);
-          d.q(h)[i] = sum8_wide(n.L, [&](auto f, std::int64_t j) RLE_LAMBDA {
-                        using F = decltype(f);
-                        const F score = load<F>(pw + j) * (load<F>(ds + j) - dot);
-                        store(gk + j, load<F>(gk + j) + score * qc);
-                        return score * load<F>(kc + j);
-                      }) /
-                      n.root;
-          continue;
+          float* dp = d_weight.data();
+          for (std::int64_t cd = h * n.D; cd < (h + 1) * n.D; ++cd) {
+            const float g = go[i * n.E + cd], dv_scale = c * scale * g;
+            const float* vd = n.v(cd);
+            float* gv = d.v(cd);
+            const bool first = cd == h * n.D;
+            for_wide(n.L, [&](auto f, std::int64_t j) RLE_LAMBDA {
+              using F = decltype(f);
+              store(dp + j, (first ? F{} : load<F>(dp + j)) + g * load<F>(vd + j));
+              store(gv + j, fma(kept(load<F>(pe + j)), F{} + dv_scale, load<F>(gv + j)));
+            });
+          }
+          const float dot = c * sum8_wide(n.L, [&](auto f, std::int64_t j) RLE_LAMBDA {
+            using F = decltype(f);
+            const F e = load<F>(pe + j);
+            F g = load<F>(dp + j);
+            if constexpr (drop) store(dp + j, g = e > 0.0f ? g * scale : F{});
+            return (drop ? magnitude(e) : e) * g;
+          });
+          for (std::int64_t j = 0; j < n.L; ++j) dp[j] = std::fabs(pe[j]) * (dp[j] - dot);
+          for (std::int64_t cd = h * n.D; cd < (h + 1) * n.D; ++cd) {
+            const float qc = n.q(cd)[i] / n.root;
+            float* gk = d.k(cd);
+            for (std::int64_t j = 0; j < n.L; ++j) gk[j] += dp[j] * (c * qc);
+            d.q(cd)[i] = c * dot8(dp, n.k(cd), n.L) / n.root;
+          }
         }
-        for (std::int64_t j = 0; j < n.L; ++j) ds[j] = pw[j] * (ds[j] - dot);
-        for (std::int64_t c = h * n.D; c < (h + 1) * n.D; ++c) {
-          const float qc = n.q(c)[i] / n.root;
-          float* gk = d.k(c);
-          for (std::int64_t j = 0; j < n.L; ++j) gk[j] += ds[j] * qc;
-          d.q(c)[i] = dot8(ds, n.k(c), n.L) / n.root;
-        }
-      }
+    };
+    if (p > 0) rows(std::true_type{});
+    else rows(std::false_type{});
   }
 
  private:
@@ -486,7 +517,7 @@ struct FeedForward {
 // holds dL/dy_c of every row of x; rows contiguous, row stride S), x [S, K] and W [N, K] (rows
 // contiguous), dW = dyt x into dw [N, K] and db = dyt 1 into db [N], and dyt^T W added to dx
 // [S, K] (contiguous). LibTorch's mm, sum and addmm cost a few microseconds each in dispatch for
-// a microsecond of arithmetic at these sizes (N, K of 4 to 24). Sums along S in sum8's order,
+// a microsecond of arithmetic at these sizes (N, K of 4 to 24). Sums along S in sums8_wide's order,
 // dx's over n in order.
 RLE_WIDE_CLONES inline void linear_backward_columns(const float* dyt, std::int64_t N, std::int64_t S, const torch::Tensor& x_in,
                                                     const torch::Tensor& w, float* dw, float* db, float* dx) {

@@ -14,15 +14,13 @@
 // autovectorized loops slower). All clones give the same numbers: no implicit FMA contraction
 // (-ffp-contract=off; fused multiply-adds are explicit, fma() below), f16's lanes each do the
 // scalar code's operations (one AVX-512 register, two AVX2 or four SSE ones), and every
-// reduction has the same 8-way order whatever the vector width.
+// reduction has one order whatever the vector width.
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
 #define RLE_VECTOR_CLONES __attribute__((target_clones("avx2", "default")))
 #define RLE_WIDE_CLONES __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
-#define RLE_WIDE_NO_FMA_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
 #else
 #define RLE_VECTOR_CLONES
 #define RLE_WIDE_CLONES
-#define RLE_WIDE_NO_FMA_CLONES
 #endif
 // For the loops that the clones call, and the lambdas they take: inlined, so that they are compiled
 // for the clone's target (a lambda left out of line is baseline code, its fma() a libm call per
@@ -61,6 +59,13 @@ RLE_INLINE F fma(F a, F b, F c) {
   }
 }
 
+// |x|, per lane.
+template <class F>
+RLE_INLINE F magnitude(F x) {
+  if constexpr (std::is_same_v<F, float>) return __builtin_fabsf(x);
+  else return reinterpret_cast<F>(reinterpret_cast<i16>(x) & 0x7fffffff);
+}
+
 // sum_j term(j) for j in [0, n) with 8 interleaved partial sums: a loop the compiler vectorizes
 // without -ffast-math, in a fixed order (so deterministic).
 template <class Term>
@@ -81,22 +86,32 @@ RLE_INLINE void for_wide(std::int64_t n, Body body) {
   for (; j < n; ++j) body(0.0f, j);
 }
 
-// sum8 of term(F, j), the terms generic over F (a float j, or f16 with the terms j .. j + 15), in
-// sum8's order: 16 at a time, adding the two halves to the 8 partial sums in turn. sums8_wide
+// sum_j term(F, j) for j in [0, n), the terms generic over F (a float j, or f16 with the terms
+// j .. j + 15), in a fixed order: vectors of 16 terms into two 16-lane partial sums, alternately
+// (two chains of one add each: one chain of two adds per vector, sum8's order, was latency-bound,
+// 15% of the attention's time), those added and folded to 8 lanes, the rest one at a time into
+// those 8 as sum8, and the 8 added pairwise. Every CPU clone sums in this order. sums8_wide
 // takes K such sums in one pass (term returns std::array<F, K>).
 template <std::size_t K, class Term>
 RLE_INLINE std::array<float, K> sums8_wide(std::int64_t n, Term term) {
-  std::array<f8, K> chains{};
+  std::array<f16, K> even{}, odd{};
   std::int64_t j = 0;
-  for (; j + 16 <= n; j += 16) {
+  for (; j + 32 <= n; j += 32) {
+    const std::array<f16, K> t = term(f16{}, j), u = term(f16{}, j + 16);
+    for (std::size_t k = 0; k < K; ++k) even[k] += t[k], odd[k] += u[k];
+  }
+  if (j + 16 <= n) {
     const std::array<f16, K> t = term(f16{}, j);
-    for (std::size_t k = 0; k < K; ++k) {
-      chains[k] += __builtin_shufflevector(t[k], t[k], 0, 1, 2, 3, 4, 5, 6, 7);
-      chains[k] += __builtin_shufflevector(t[k], t[k], 8, 9, 10, 11, 12, 13, 14, 15);
-    }
+    for (std::size_t k = 0; k < K; ++k) even[k] += t[k];
+    j += 16;
   }
   float acc[K][8];
-  std::memcpy(acc, chains.data(), sizeof acc);
+  for (std::size_t k = 0; k < K; ++k) {
+    const f16 both = even[k] + odd[k];
+    const f8 folded = __builtin_shufflevector(both, both, 0, 1, 2, 3, 4, 5, 6, 7) +
+                      __builtin_shufflevector(both, both, 8, 9, 10, 11, 12, 13, 14, 15);
+    std::memcpy(acc[k], &folded, sizeof folded);
+  }
   for (; j + 8 <= n; j += 8)
     for (int l = 0; l < 8; ++l) {
       const std::array<float, K> t = term(0.0f, j + l);
@@ -132,7 +147,7 @@ RLE_INLINE F column_sum(const float* x, const float* m, std::int64_t K, std::int
   return s;
 }
 
-// <a, b> over n elements, in sum8's order.
+// <a, b> over n elements, in sums8_wide's order.
 RLE_INLINE float dot(const float* a, const float* b, std::int64_t n) {
   return sum8_wide(n, [&](auto f, std::int64_t j) RLE_LAMBDA {
     using F = decltype(f);
