@@ -472,7 +472,9 @@ struct FeedForward {
 
   // With g = dy W2 where the unit was active and kept (a = M relu(h) > 0: times the scale), else
   // 0:  dx = g W1,  dW1 = g^T x,  db1 = sum_i g,  dW2 = dy^T a,  db2 = sum_i dy, summed over the
-  // rows in order. Returns dx, dw1, db1, dw2, db2.
+  // rows in order, four rows at a time: the weight gradients' vectors stay in registers over the
+  // four rows' fused multiply-adds (loaded and stored once, not per row; the same numbers). Returns
+  // dx, dw1, db1, dw2, db2.
   RLE_WIDE_CLONES static std::array<torch::Tensor, 5> backward(const torch::Tensor& dy_in, const torch::Tensor& x_in,
                                                                const torch::Tensor& w1, const torch::Tensor& w2,
                                                                double p, Tape& tape) {
@@ -482,28 +484,45 @@ struct FeedForward {
     const std::int64_t S = x.size(0), E = x.size(1), F = w1.size(0);
     const auto options = x.options().requires_grad(false);
     const auto w1t = rle::inference::transposed(w1);
-    std::vector<float> dw1t(static_cast<std::size_t>(E * F)), g(static_cast<std::size_t>(F));
+    constexpr std::int64_t R = 4;
+    std::vector<float> dw1t(static_cast<std::size_t>(E * F)), g(static_cast<std::size_t>(R * F));
     auto dx = torch::empty({S, E}, options), dw1 = torch::empty({F, E}, options), db1 = torch::zeros({F}, options);
     auto dw2 = torch::zeros({E, F}, options), db2 = torch::zeros({E}, options);
     const float *pdy = dy.data_ptr<float>(), *px = x.data_ptr<float>(), *pw2 = w2.data_ptr<float>();
+    const float* pa = dropped.data_ptr<float>();
     float *pdx = dx.data_ptr<float>(), *pdb1 = db1.data_ptr<float>(), *pdw2 = dw2.data_ptr<float>(), *pdb2 = db2.data_ptr<float>();
-    for (std::int64_t i = 0; i < S; ++i) {
-      const float *dyi = pdy + i * E, *xi = px + i * E, *a = dropped.data_ptr<float>() + i * F;
+    // Rows i .. i + rows - 1.
+    auto block = [&](auto count, std::int64_t i) RLE_LAMBDA {
+      constexpr std::int64_t rows = decltype(count)::value;
+      const float *dyi = pdy + i * E, *xi = px + i * E, *a = pa + i * F;
       for_wide(F, [&](auto v, std::int64_t f) RLE_LAMBDA {
         using V = decltype(v);
-        const V gf = column_sum<V>(dyi, pw2 + f, E, F);
-        const V kept = load<V>(a + f) > 0.0f ? gf * scale : V{};
-        store(g.data() + f, kept);
-        store(pdb1 + f, load<V>(pdb1 + f) + kept);
+        std::array<V, rows> kept;
+        V b = load<V>(pdb1 + f);
+        for (std::int64_t r = 0; r < rows; ++r) {
+          const V gf = column_sum<V>(dyi + r * E, pw2 + f, E, F);
+          kept[r] = load<V>(a + r * F + f) > 0.0f ? gf * scale : V{};
+          store(g.data() + r * F + f, kept[r]);
+          b += kept[r];
+        }
+        store(pdb1 + f, b);
         for (std::int64_t e = 0; e < E; ++e) {
-          float* w = dw1t.data() + e * F + f;
-          store(w, fma(V{} + xi[e], kept, load<V>(w)));
-          float* u = pdw2 + e * F + f;
-          store(u, fma(V{} + dyi[e], load<V>(a + f), load<V>(u)));
+          float *w = dw1t.data() + e * F + f, *u = pdw2 + e * F + f;
+          V sw = load<V>(w), su = load<V>(u);
+          for (std::int64_t r = 0; r < rows; ++r) {
+            sw = fma(V{} + xi[r * E + e], kept[r], sw);
+            su = fma(V{} + dyi[r * E + e], load<V>(a + r * F + f), su);
+          }
+          store(w, sw), store(u, su);
         }
       });
-      for (std::int64_t e = 0; e < E; ++e) pdx[i * E + e] = dot(w1t.data() + e * F, g.data(), F), pdb2[e] += dyi[e];
-    }
+      for (std::int64_t r = 0; r < rows; ++r)
+        for (std::int64_t e = 0; e < E; ++e)
+          pdx[(i + r) * E + e] = dot(w1t.data() + e * F, g.data() + r * F, F), pdb2[e] += dyi[r * E + e];
+    };
+    std::int64_t i = 0;
+    for (; i + R <= S; i += R) block(std::integral_constant<std::int64_t, R>{}, i);
+    for (; i < S; ++i) block(std::integral_constant<std::int64_t, 1>{}, i);
     float* pdw1 = dw1.data_ptr<float>();
     for (std::int64_t f = 0; f < F; ++f)
       for (std::int64_t e = 0; e < E; ++e) pdw1[f * E + e] = dw1t[static_cast<std::size_t>(e * F + f)];
