@@ -1,5 +1,5 @@
 # The engine's parts live in a static library so the tests can link them; main.cpp is the CLI.
-add_library(rle_engine STATIC src/adam.cpp src/blas.cpp src/config.cpp src/evaluate.cpp src/json.cpp src/model_io.cpp src/output.cpp src/progress.cpp
+add_library(rle_engine STATIC src/adam.cpp src/blas.cpp src/block_cache.cpp src/config.cpp src/evaluate.cpp src/json.cpp src/model_io.cpp src/output.cpp src/progress.cpp
   src/registry.cpp src/report.cpp src/run_eval.cpp src/stats.cpp src/sweep.cpp src/td_loss.cpp src/tensorboard.cpp src/trainer.cpp)
 target_include_directories(rle_engine PUBLIC src)
 # sqrt of the (never negative) second moments vectorizes only without errno.

@@ -52,7 +52,8 @@ rle_test(learning_cartpole LABEL learning TIMEOUT 1200 SOURCES integration/test_
 add_test(NAME integration_sdk_template
   COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/integration/sdk_template.sh" "${PROJECT_BINARY_DIR}" "${PROJECT_SOURCE_DIR}")
 set_tests_properties(integration_sdk_template PROPERTIES LABELS integration TIMEOUT 900)
-rle_test(unit_networks LABEL unit TIMEOUT 120 SOURCES unit/test_networks.cpp unit/test_optimizer.cpp unit/test_td_loss.cpp)
+rle_test(unit_networks LABEL unit TIMEOUT 120 SOURCES unit/test_networks.cpp unit/test_optimizer.cpp unit/test_td_loss.cpp
+  unit/test_block_cache.cpp)
 target_link_libraries(unit_networks PRIVATE ${TORCH_LIBRARIES})
 target_compile_options(unit_networks PRIVATE -Wno-psabi)  # tqn/kernels.hpp, for its dropout seeds
 rle_test(parity_lunar_lander LABEL parity TIMEOUT 300 SOURCES parity/test_lunar_lander.cpp)

@@ -22,6 +22,7 @@
 
 #include "adam.hpp"
 #include "blas.hpp"
+#include "block_cache.hpp"
 #include "evaluate.hpp"
 #include "faults.hpp"
 #include "model_io.hpp"
@@ -170,6 +171,7 @@ void configure_torch(int threads) {
   // round of page faults; keeping freed memory in the heap makes them reuse it.
   mallopt(M_MMAP_THRESHOLD, 256 << 20);
   mallopt(M_TRIM_THRESHOLD, 512 << 20);
+  install_block_cache();
   torch::set_num_threads(threads);
   // Debian's LibTorch calls the system BLAS; OpenBLAS keeps its own thread pool.
   using SetThreads = void (*)(int);
