@@ -97,7 +97,7 @@ struct DropoutMask {
   }
   // out[j] = value(x[j], first + j) for j in [0, n).
   RLE_INLINE void apply(const float* x, float* out, std::int64_t first, std::int64_t n) const {
-    for (std::int64_t j = 0; j < n; ++j) out[j] = value(x[j], first + j);
+    for_wide(n, [&](auto f, std::int64_t j) RLE_LAMBDA { store(out + j, value(load<decltype(f)>(x + j), first + j)); });
   }
 };
 
@@ -367,10 +367,11 @@ struct Attend {
 // LayerNorm(x + dropout(r)) over the last dimension (post-norm's "add & norm"), as one kernel with
 // its backward pass: a transformer layer has two or three, each 5 LibTorch ops forward and as many
 // backward on [B, d_model] tensors of a few hundred elements. The mask is fast_dropout's over r,
-// drawn at the same point of the generator's stream; statistics in double (LibTorch: float).
+// drawn at the same point of the generator's stream, and applied to all rows in one vectorized
+// pass; statistics in double (LibTorch: float).
 struct AddNorm {
   // With a tape, pushes the normalized rows and their 1 / std, and the mask's seed.
-  static torch::Tensor forward(const torch::Tensor& x_in, const torch::Tensor& r_in, const torch::Tensor& weight,
+  RLE_WIDE_CLONES static torch::Tensor forward(const torch::Tensor& x_in, const torch::Tensor& r_in, const torch::Tensor& weight,
                                const torch::Tensor& bias, double p, double eps, Tape* tape) {
     const bool drop = p > 0;
     const DropoutMask mask(drop ? dropout_seed() : 0, p);
@@ -380,12 +381,16 @@ struct AddNorm {
     auto out = torch::empty({S, E}, options), normalized = torch::empty({S, E}, options), rstd = torch::empty({S}, options);
     const float *px = x.data_ptr<float>(), *pr = r.data_ptr<float>(), *w = weight.data_ptr<float>(), *b = bias.data_ptr<float>();
     float *po = out.data_ptr<float>(), *pn = normalized.data_ptr<float>(), *ps = rstd.data_ptr<float>();
-    std::vector<float> z(static_cast<std::size_t>(E));
+    std::vector<float> sums(static_cast<std::size_t>(S * E));  // x + dropout(r)
+    for_wide(S * E, [&](auto f, std::int64_t e) RLE_LAMBDA {
+      using F = decltype(f);
+      const F v = load<F>(pr + e);
+      store(sums.data() + e, load<F>(px + e) + (drop ? mask.value(v, e) : v));
+    });
     for (std::int64_t i = 0; i < S; ++i) {
-      if (drop) mask.apply(pr + i * E, z.data(), i * E, E);
-      else std::copy(pr + i * E, pr + (i + 1) * E, z.begin());
+      const float* z = sums.data() + i * E;
       double mean = 0, var = 0;
-      for (std::int64_t j = 0; j < E; ++j) mean += z[j] = px[i * E + j] + z[j];
+      for (std::int64_t j = 0; j < E; ++j) mean += z[j];
       mean /= static_cast<double>(E);
       for (std::int64_t j = 0; j < E; ++j) var += (z[j] - mean) * (z[j] - mean);
       const double inv = 1.0 / std::sqrt(var / static_cast<double>(E) + eps);
@@ -405,8 +410,8 @@ struct AddNorm {
   // With n = (z - mean) rstd and y = n w + b:  dw = sum_i dy n,  db = sum_i dy,
   // dz = rstd (g - mean_j g - n mean_j(g n)) with g = dy w;  dx = dz,  dr = M dz.
   // Returns dx, dr, dw, db.
-  static std::array<torch::Tensor, 4> backward(const torch::Tensor& dy_in, const torch::Tensor& weight, double p,
-                                               Tape& tape) {
+  RLE_WIDE_CLONES static std::array<torch::Tensor, 4> backward(const torch::Tensor& dy_in, const torch::Tensor& weight,
+                                                               double p, Tape& tape) {
     const DropoutMask mask(tape.pop_seed(), p);
     const auto rstd = tape.pop(), normalized = tape.pop();
     const auto dy = dy_in.contiguous();
@@ -427,9 +432,9 @@ struct AddNorm {
       mean_g /= static_cast<double>(E), mean_gn /= static_cast<double>(E);
       for (std::int64_t j = 0; j < E; ++j)
         px[i * E + j] = static_cast<float>(ps[i] * (static_cast<double>(g[i * E + j]) * w[j] - mean_g - pn[i * E + j] * mean_gn));
-      if (p > 0) mask.apply(px + i * E, pr + i * E, i * E, E);
-      else std::copy(px + i * E, px + (i + 1) * E, pr + i * E);
     }
+    if (p > 0) mask.apply(px, pr, 0, S * E);
+    else std::copy(px, px + S * E, pr);
     for (std::int64_t j = 0; j < E; ++j) pw[j] = static_cast<float>(sum_w[j]), pb[j] = static_cast<float>(sum_b[j]);
     return {dx, dr, dw, db};
   }
