@@ -570,6 +570,36 @@ RLE_WIDE_CLONES inline void linear_backward_columns(const float* dyt, std::int64
     for (std::int64_t k = 0; k < K; ++k) dx[i * K + k] += dxt[static_cast<std::size_t>(k * S + i)];
 }
 
+// A linear map of d_model-sized rows, y = x W^T + b, for x [S, K] (rows contiguous) and the N rows
+// of W [N, K] and b [N] at w and b, as y^T [N, S] (Layout::columns, what Attend reads) or y [S, N]
+// (Layout::rows). Each output is b_n plus the sum over k in order of fused multiply-adds, 16 rows of
+// x at a time. LibTorch's addmm costs more in dispatch and OpenBLAS's packing than in arithmetic at
+// these sizes (N, K of 4 to 24), and its rounding depends on the CPU's OpenBLAS kernel.
+enum class Layout { columns, rows };
+RLE_WIDE_CLONES inline torch::Tensor linear_small(const torch::Tensor& x_in, const float* w, const float* b, std::int64_t N,
+                                                  Layout layout) {
+  const auto x = x_in.contiguous();
+  const std::int64_t S = x.size(0), K = x.size(1);
+  const auto xt = rle::inference::transposed(x);  // [K, S]
+  const bool columns = layout == Layout::columns;
+  auto out = torch::empty(columns ? std::initializer_list<std::int64_t>{N, S} : std::initializer_list<std::int64_t>{S, N},
+                          x.options().requires_grad(false));
+  float* y = out.data_ptr<float>();
+  for (std::int64_t n = 0; n < N; ++n)
+    for_wide(S, [&](auto f, std::int64_t i) RLE_LAMBDA {
+      using F = decltype(f);
+      const F v = column_sum<F>(w + n * K, xt.data() + i, K, S) + b[n];
+      if (columns) {
+        store(y + n * S + i, v);
+      } else if constexpr (std::is_same_v<F, float>) {
+        y[i * N + n] = v;
+      } else {
+        for (int l = 0; l < 16; ++l) y[(i + l) * N + n] = v[l];
+      }
+    });
+  return out;
+}
+
 // One post-norm transformer layer, PyTorch's nn.TransformerEncoderLayer (no memory) or
 // nn.TransformerDecoderLayer, as one autograd Function over the kernels above, so that a training
 // step has one graph node per layer instead of one per op:
@@ -602,16 +632,17 @@ class Layer : public torch::autograd::Function<Layer> {
     for (std::size_t a = 0; a < (w.size() - 6) / 6; ++a) {
       const auto* in = &w[6 * a];  // in_proj weight, bias; out_proj weight, bias; norm weight, bias
       torch::Tensor q, k, v, projected, kv;
+      const float *pw = in[0].data_ptr<float>(), *pb = in[1].data_ptr<float>();
       if (a == 0) {
-        projected = projection(x, in[0], in[1]);
+        projected = linear_small(x, pw, pb, 3 * E, Layout::columns);
         q = projected.narrow(0, 0, E), k = projected.narrow(0, E, E), v = projected.narrow(0, 2 * E, E);
       } else {
-        projected = q = projection(x, in[0].narrow(0, 0, E), in[1].narrow(0, 0, E));
-        kv = projection(memory, in[0].narrow(0, E, 2 * E), in[1].narrow(0, E, 2 * E));
+        projected = q = linear_small(x, pw, pb, E, Layout::columns);
+        kv = linear_small(memory, pw + E * E, pb + E, 2 * E, Layout::columns);
         k = kv.narrow(0, 0, E), v = kv.narrow(0, E, E);
       }
       const auto attended = Attend::forward(q, k, v, heads, p, tape);
-      const auto r = rle::inference::linear_rows(attended, in[2], in[3]);
+      const auto r = linear_small(attended, in[2].data_ptr<float>(), in[3].data_ptr<float>(), E, Layout::rows);
       if (tape) tape->push(a == 0 ? std::initializer_list<torch::Tensor>{x, projected, attended}
                                   : std::initializer_list<torch::Tensor>{x, memory, projected, kv, attended});
       x = AddNorm::forward(x, r, in[4], in[5], p, 1e-5, tape);
@@ -620,11 +651,6 @@ class Layer : public torch::autograd::Function<Layer> {
     const auto r = FeedForward::forward(x, ff[0], ff[1], ff[2], ff[3], p, tape);
     if (tape) tape->push({x});
     return AddNorm::forward(x, r, ff[4], ff[5], p, 1e-5, tape);
-  }
-
-  // (x W^T + b)^T [rows of W, S]: the column layout Attend takes.
-  static torch::Tensor projection(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias) {
-    return torch::addmm(bias.unsqueeze(1), weight, x.t());
   }
 
   // Each block's backward in reverse: the norm's (dx to the residual, dr to the block), then the

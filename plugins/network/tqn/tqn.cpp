@@ -274,6 +274,6 @@ class Tqn final : public rle::QNetwork {
 
 }  // namespace
 
-RLE_PLUGIN("tqn", "1.10.0",
-           rle::network<Tqn>("tqn", "1.10.0",
+RLE_PLUGIN("tqn", "1.11.0",
+           rle::network<Tqn>("tqn", "1.11.0",
                              "the paper's Transformer Q-Network: encoder-decoder over the minibatch, then a ReLU head"))
