@@ -248,8 +248,7 @@ struct Attend {
             const float* vd = n.v(c);
             o[i * n.E + c] = sum8_wide(n.L, [&](auto f, std::int64_t j) RLE_LAMBDA {
                                using F = decltype(f);
-                               const F e = load<F>(pe + j);
-                               return (e > 0.0f ? e : F{}) * load<F>(vd + j);
+                               return kept_part(load<F>(pe + j)) * load<F>(vd + j);
                              }) /
                              sum * scale;
           }
@@ -280,8 +279,8 @@ struct Attend {
     auto rows = [&](auto dropout) RLE_LAMBDA {
       constexpr bool drop = decltype(dropout)::value;
       const float scale = DropoutMask(0, p).scale;
-      // e where kept, else 0 (u where kept: e > 0; where e = 0, P = 0 and the mask does not matter).
-      auto kept = [](auto e) RLE_LAMBDA { return drop ? (e > 0.0f ? e : decltype(e){}) : e; };
+      // e where kept, else 0 (where e = 0, P = 0 and the mask does not matter).
+      auto kept = [](auto e) RLE_LAMBDA { return drop ? kept_part(e) : e; };
       for (std::int64_t h = 0; h < n.H; ++h)
         for (std::int64_t i = 0; i < n.S; ++i) {
           const float* pe = e0 + (h * n.S + i) * n.L;
@@ -342,6 +341,12 @@ struct Attend {
   }
 
  private:
+  // A signed numerator of the tape (or the forward pass's row buffer) where kept, else 0.
+  template <class F>
+  RLE_INLINE static F kept_part(F e) {
+    return e > 0.0f ? e : F{};
+  }
+
   // The sizes, and the rows of q, k and v: row c holds dimension c of every query or key.
   struct Shape {
     Shape(const torch::Tensor& qt, const torch::Tensor& kt, const torch::Tensor& vt, std::int64_t heads)
@@ -372,7 +377,7 @@ struct Attend {
 struct AddNorm {
   // With a tape, pushes the normalized rows and their 1 / std, and the mask's seed.
   RLE_WIDE_CLONES static torch::Tensor forward(const torch::Tensor& x_in, const torch::Tensor& r_in, const torch::Tensor& weight,
-                               const torch::Tensor& bias, double p, double eps, Tape* tape) {
+                                               const torch::Tensor& bias, double p, double eps, Tape* tape) {
     const bool drop = p > 0;
     const DropoutMask mask(drop ? dropout_seed() : 0, p);
     const auto x = x_in.contiguous(), r = r_in.contiguous();
