@@ -14,7 +14,7 @@ namespace rle::engine {
 // AddressSanitizer, whose checks of use after free a cache would hide.
 void install_block_cache();
 
-// Bytes in freed blocks waiting to be reused.
+// Bytes in freed blocks waiting to be reused, their headers included.
 std::size_t block_cache_bytes();
 
 }  // namespace rle::engine

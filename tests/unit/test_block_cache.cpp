@@ -2,6 +2,8 @@
 #include "../support/torch_doctest.hpp"
 
 #include <cstdint>
+#include <thread>
+#include <vector>
 
 #include "block_cache.hpp"
 
@@ -17,7 +19,7 @@ TEST_CASE("the block cache reuses a freed tensor's block for the same size, and 
   CHECK(reinterpret_cast<std::uintptr_t>(block) % 64 == 0);
   const auto before = block_cache_bytes();
   a = torch::Tensor();
-  CHECK(block_cache_bytes() == before + 4032);  // 4,000 bytes rounded up to 64-byte units
+  CHECK(block_cache_bytes() == before + 4096);  // 4,000 bytes rounded up to 64-byte units, and the header
   auto other = torch::empty({3000});  // another size: a new block
   CHECK(other.data_ptr() != block);
   auto b = torch::full({1000}, 2.5f);  // the same size: the freed block
@@ -35,4 +37,26 @@ TEST_CASE("the block cache reuses a freed tensor's block for the same size, and 
   auto c = torch::empty({1000});
   CHECK((c.data_ptr() == block || c.data_ptr() == raw));
 #endif
+}
+
+TEST_CASE("the block cache passes blocks over 64 MiB back at once, and serves threads apart") {
+  rle::engine::install_block_cache();
+#if !defined(__SANITIZE_ADDRESS__)
+  const auto before = block_cache_bytes();
+  { auto big = torch::empty({(std::int64_t{64} << 20) / 4 + 1}); }  // 64 MiB and 4 bytes, freed
+  CHECK(block_cache_bytes() == before);
+#endif
+  // Threads allocating and freeing the same sizes at once: no block is handed to two live tensors.
+  std::vector<std::thread> threads;
+  std::vector<int> failures(4);
+  for (int t = 0; t < 4; ++t)
+    threads.emplace_back([t, &failures] {
+      for (int i = 0; i < 2000; ++i) {
+        auto x = torch::full({100 + 37 * (i % 5)}, static_cast<float>(t));
+        std::this_thread::yield();
+        failures[t] += (x != static_cast<float>(t)).any().item<bool>();
+      }
+    });
+  for (auto& t : threads) t.join();
+  CHECK(failures == std::vector<int>(4, 0));
 }
