@@ -233,16 +233,20 @@ TEST_CASE("tqn's dropout seeds are torch::randint(INT64_MAX)'s draws") {
 TEST_CASE("tqn's fused kernels compute what LibTorch's ops do: outputs, dropout masks and gradients") {
   struct Shape {
     std::int64_t obs, heads, feedforward;
+    double dropout = 0.1;
   };
   // Acrobot's size with 6, 3 and 1 heads; LunarLander's with a feed-forward width that is not a
-  // multiple of the kernels' 16-float vectors, so that their scalar tails run too.
-  for (const auto [obs, heads, feedforward] : {Shape{6, 6, 256}, Shape{6, 3, 256}, Shape{6, 1, 256}, Shape{8, 8, 37}})
-    for (const std::int64_t batch : {128, 37, 1}) {
+  // multiple of the kernels' 16-float vectors, so that their scalar tails run too; every unit
+  // dropped. Batches of 57 (32 + 16 + 8 + 1) and 37 run the sums' every tail.
+  for (const auto [obs, heads, feedforward, dropout] :
+       {Shape{6, 6, 256}, Shape{6, 3, 256}, Shape{6, 1, 256}, Shape{8, 8, 37}, Shape{6, 6, 256, 1.0}})
+    for (const std::int64_t batch : {128, 57, 37, 1}) {
       CAPTURE(obs);
       CAPTURE(heads);
       CAPTURE(feedforward);
+      CAPTURE(dropout);
       CAPTURE(batch);
-      const std::map<std::string, Value> shape{{"heads", heads}, {"dim_feedforward", feedforward}};
+      const std::map<std::string, Value> shape{{"heads", heads}, {"dim_feedforward", feedforward}, {"dropout", dropout}};
       auto fused = make_network("tqn", shape, obs);
       auto with_plain = shape;
       with_plain["fused"] = false;
@@ -264,7 +268,8 @@ TEST_CASE("tqn's fused kernels compute what LibTorch's ops do: outputs, dropout 
         torch::manual_seed(11);
         const auto out_plain = plain->forward(x);
         const auto after_plain = torch::randint(1 << 30, {1}).item<std::int64_t>();
-        CHECK(after_fused == after_plain);  // the same draws from the generator: the same masks
+        // The same draws from the generator: the same masks (at dropout 1 the op-by-op form draws none).
+        if (dropout < 1) CHECK(after_fused == after_plain);
         const double error = (out_fused - out_plain).abs().max().item<double>();
         CHECK(error <= 1e-6 * std::max(1.0, out_plain.abs().max().item<double>()));
         if (!training) CHECK(torch::equal(out_fused.argmax(1), out_plain.argmax(1)));
@@ -272,7 +277,7 @@ TEST_CASE("tqn's fused kernels compute what LibTorch's ops do: outputs, dropout 
           torch::NoGradGuard no_grad;  // the target network's path: no tape, one pass per row
           torch::manual_seed(11);
           const auto out_target = fused->forward(x);
-          CHECK(torch::randint(1 << 30, {1}).item<std::int64_t>() == after_plain);
+          if (dropout < 1) CHECK(torch::randint(1 << 30, {1}).item<std::int64_t>() == after_plain);
           CHECK((out_target - out_plain).abs().max().item<double>() <= 1e-6 * std::max(1.0, out_plain.abs().max().item<double>()));
         }
 
@@ -281,12 +286,14 @@ TEST_CASE("tqn's fused kernels compute what LibTorch's ops do: outputs, dropout 
         (out_plain * weights).sum().backward();
         auto gf = fused->named_parameters(), gp = plain->named_parameters();
         double worst = 0;
+        // An undefined gradient is a zero one: at dropout 1 the op-by-op graph cuts the layers off.
+        auto grad = [](const torch::Tensor& t) { return t.grad().defined() ? t.grad() : torch::zeros_like(t); };
         for (const auto& p : gp) {
-          const auto expected = p.value().grad(), got = gf[p.key()].grad();
+          const auto expected = grad(p.value()), got = grad(gf[p.key()]);
           const double scale = std::max(1e-3, expected.abs().max().item<double>());
           worst = std::max(worst, (got - expected).abs().max().item<double>() / scale);
         }
-        MESSAGE("obs " << obs << ", heads " << heads << ", feed-forward " << feedforward << ", batch " << batch << (training ? std::string(", training") : std::string(", eval")) << ": |Q diff| "
+        MESSAGE("obs " << obs << ", heads " << heads << ", feed-forward " << feedforward << ", dropout " << dropout << ", batch " << batch << (training ? std::string(", training") : std::string(", eval")) << ": |Q diff| "
                          << error << ", worst relative gradient diff " << worst);
         CHECK(worst <= 1e-5);
       }
