@@ -25,8 +25,9 @@ const Json& reference() {
 }
 
 std::shared_ptr<QNetwork> make_network(const std::string& name, const std::map<std::string, Value>& config = {},
-                                       std::int64_t obs = 6, std::int64_t actions = 3) {
-  const auto& component = test::registry().find(engine::Kind::network, name);
+                                       std::int64_t obs = 6, std::int64_t actions = 3,
+                                       const engine::Registry& registry = test::registry()) {
+  const auto& component = registry.find(engine::Kind::network, name);
   return engine::factory<NetworkFactory>(component).make(ConfigView("network", component.factory->keys(), config),
                                                           NetworkContext{obs, actions});
 }
@@ -296,6 +297,60 @@ TEST_CASE("tqn's fused kernels compute what LibTorch's ops do: outputs, dropout 
         MESSAGE("obs " << obs << ", heads " << heads << ", feed-forward " << feedforward << ", dropout " << dropout << ", batch " << batch << (training ? std::string(", training") : std::string(", eval")) << ": |Q diff| "
                          << error << ", worst relative gradient diff " << worst);
         CHECK(worst <= 1e-5);
+      }
+    }
+}
+
+TEST_CASE("the TQN's kernels give the x86-64 baseline's numbers bit for bit in the clone this CPU runs") {
+  // tests/CMakeLists.txt builds the plugin a second time for the baseline alone (no CPU clones).
+  const engine::Registry baseline({RLE_TEST_BASELINE_PLUGIN_DIR});
+  REQUIRE(baseline.find(engine::Kind::network, "tqn").file != test::registry().find(engine::Kind::network, "tqn").file);
+  struct Shape {
+    std::int64_t obs, heads;
+  };
+  for (const auto [obs, heads] : {Shape{6, 6}, Shape{6, 3}, Shape{8, 8}})
+    for (const std::int64_t batch : {128, 57, 1}) {
+      CAPTURE(obs);
+      CAPTURE(heads);
+      CAPTURE(batch);
+      const std::map<std::string, Value> shape{{"heads", heads}};
+      auto native = make_network("tqn", shape, obs), base = make_network("tqn", shape, obs, 3, baseline);
+      {
+        torch::NoGradGuard no_grad;
+        auto from = native->named_parameters(), to = base->named_parameters();
+        for (const auto& p : from) to[p.key()].copy_(p.value());
+      }
+      torch::manual_seed(batch);
+      const auto x = 3 * torch::randn({batch, obs});
+      const auto weights = torch::randn({batch, 3});
+      for (const bool training : {true, false}) {
+        CAPTURE(training);
+        native->train(training), base->train(training);
+        auto forward = [&](QNetwork& net) {
+          torch::manual_seed(11);
+          return net.forward(x);
+        };
+        const auto out_native = forward(*native), out_base = forward(*base);
+        CHECK(torch::equal(out_native, out_base));
+        {
+          torch::NoGradGuard no_grad;  // the target network's path
+          CHECK(torch::equal(forward(*native), forward(*base)));
+        }
+        native->zero_grad(), base->zero_grad();
+        (out_native * weights).sum().backward();
+        (out_base * weights).sum().backward();
+        auto gb = base->named_parameters();
+        int differing = 0;
+        for (const auto& p : native->named_parameters()) differing += !torch::equal(p.value().grad(), gb[p.key()].grad());
+        CHECK(differing == 0);
+        std::vector<float> q_native(3), q_base(3);
+        const auto row = x.slice(0, 0, 1).contiguous();
+        const std::span<const float> observation(row.data_ptr<float>(), static_cast<std::size_t>(obs));
+        torch::manual_seed(12);
+        REQUIRE(native->act(observation, q_native));
+        torch::manual_seed(12);
+        REQUIRE(base->act(observation, q_base));
+        CHECK(q_native == q_base);
       }
     }
 }

@@ -14,8 +14,10 @@
 // autovectorized loops slower). All clones give the same numbers: no implicit FMA contraction
 // (-ffp-contract=off; fused multiply-adds are explicit, fma() below), f16's lanes each do the
 // scalar code's operations (one AVX-512 register, two AVX2 or four SSE ones), and every
-// reduction has one order whatever the vector width.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+// reduction has one order whatever the vector width. RLE_NO_CPU_CLONES compiles for the build's
+// target alone (the tests build a baseline-only TQN to check that claim against the clone a CPU
+// runs).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(RLE_NO_CPU_CLONES)
 #define RLE_VECTOR_CLONES __attribute__((target_clones("avx2", "default")))
 #define RLE_WIDE_CLONES __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
 #else
