@@ -32,6 +32,13 @@ std::shared_ptr<QNetwork> make_network(const std::string& name, const std::map<s
                                                           NetworkContext{obs, actions});
 }
 
+// to's parameters set to from's, by name.
+void copy_parameters(const QNetwork& from, QNetwork& to) {
+  torch::NoGradGuard no_grad;
+  auto target = to.named_parameters();
+  for (const auto& p : from.named_parameters()) target[p.key()].copy_(p.value());
+}
+
 torch::Tensor matrix(const Json& rows) {
   std::vector<float> data;
   for (const auto& row : rows.array())
@@ -252,11 +259,7 @@ TEST_CASE("tqn's fused kernels compute what LibTorch's ops do: outputs, dropout 
       auto with_plain = shape;
       with_plain["fused"] = false;
       auto plain = make_network("tqn", with_plain, obs);
-      {
-        torch::NoGradGuard no_grad;
-        auto from = fused->named_parameters(), to = plain->named_parameters();
-        for (const auto& p : from) to[p.key()].copy_(p.value());
-      }
+      copy_parameters(*fused, *plain);
       torch::manual_seed(batch);
       const auto x = 3 * torch::randn({batch, obs});
       const auto weights = torch::randn({batch, 3});
@@ -315,11 +318,7 @@ TEST_CASE("the TQN's kernels give the x86-64 baseline's numbers bit for bit in t
       CAPTURE(batch);
       const std::map<std::string, Value> shape{{"heads", heads}};
       auto native = make_network("tqn", shape, obs), base = make_network("tqn", shape, obs, 3, baseline);
-      {
-        torch::NoGradGuard no_grad;
-        auto from = native->named_parameters(), to = base->named_parameters();
-        for (const auto& p : from) to[p.key()].copy_(p.value());
-      }
+      copy_parameters(*native, *base);
       torch::manual_seed(batch);
       const auto x = 3 * torch::randn({batch, obs});
       const auto weights = torch::randn({batch, 3});
