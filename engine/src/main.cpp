@@ -328,8 +328,9 @@ int cmd_validate(const Args& args) {
                   plan.explorer.component->name, plan.experiment.get_int("total_timesteps"), plan.seed());
   const Plan copy = plan;
   auto trainer = build_trainer(std::move(plan), 1);
+  // The status goes to stderr, so that `validate --print > FILE` writes a config that runs as is.
   if (args.print) std::cout << copy.to_toml(trainer->max_episode_steps());
-  std::cout << summary << "\n";
+  std::cerr << summary << "\n";
   return 0;
 }
 

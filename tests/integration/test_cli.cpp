@@ -85,8 +85,24 @@ TEST_CASE("engine validate accepts every shipped config") {
     CAPTURE(entry.path());
     const auto r = run_engine({"validate", entry.path().string()});
     CHECK(r.code == 0);
-    CHECK(r.out.find(": ok: ") != std::string::npos);
+    CHECK(r.err.find(": ok: ") != std::string::npos);
+    CHECK(r.out.empty());
   }
+}
+
+TEST_CASE("engine validate --print writes the resolved config alone: saved, it validates and runs as it is") {
+  TempDir dir;
+  const auto printed = run_engine({"validate", kConfigs + "/dqn_acrobot.toml", "--print", "--set", "agent.gamma=0.5"});
+  REQUIRE(printed.code == 0);
+  CHECK(printed.err.find("dqn_acrobot.toml: ok: env acrobot") != std::string::npos);  // the status, on stderr
+  CHECK(printed.out.find(": ok: ") == std::string::npos);
+  CHECK(printed.out.find("gamma = 0.5\n") != std::string::npos);
+  const auto saved = dir.write("resolved.toml", printed.out).string();
+  const auto again = run_engine({"validate", saved, "--print"});
+  CAPTURE(again.err);
+  REQUIRE(again.code == 0);
+  // The same config, but for the first line, which names the file it was resolved from.
+  CHECK(again.out.substr(again.out.find('\n')) == printed.out.substr(printed.out.find('\n')));
 }
 
 TEST_CASE("bad input: one line naming the file, key or plugin, exit code 2, nothing written") {
