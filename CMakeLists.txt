@@ -38,6 +38,11 @@ find_package(Boost 1.74 REQUIRED COMPONENTS filesystem)
 add_subdirectory(sdk)
 add_subdirectory(engine)
 add_subdirectory(plugins)
+# Every plugin of this tree as one target: `cmake --build build --target engine plugins` (tools/run)
+# builds what a run needs and no test.
+get_directory_property(rle_plugin_targets DIRECTORY plugins BUILDSYSTEM_TARGETS)
+add_custom_target(plugins)
+add_dependencies(plugins ${rle_plugin_targets})
 
 option(RLE_BUILD_TESTS "build the tests" ON)
 if(RLE_BUILD_TESTS)

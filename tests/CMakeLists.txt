@@ -66,6 +66,9 @@ rle_test(learning_cartpole LABEL learning TIMEOUT 1200 SOURCES integration/test_
 add_test(NAME integration_sdk_template
   COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/integration/sdk_template.sh" "${PROJECT_BINARY_DIR}" "${PROJECT_SOURCE_DIR}")
 set_tests_properties(integration_sdk_template PROPERTIES LABELS integration TIMEOUT 900)
+add_test(NAME integration_tools_run
+  COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/integration/tools_run.sh" "${PROJECT_BINARY_DIR}" "${PROJECT_SOURCE_DIR}")
+set_tests_properties(integration_tools_run PROPERTIES LABELS integration TIMEOUT 300)
 rle_test(unit_networks LABEL unit TIMEOUT 120 SOURCES unit/test_networks.cpp unit/test_optimizer.cpp unit/test_td_loss.cpp
   unit/test_block_cache.cpp)
 target_link_libraries(unit_networks PRIVATE ${TORCH_LIBRARIES})
