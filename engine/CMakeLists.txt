@@ -1,9 +1,15 @@
-# The engine's parts live in a static library so the tests can link them; main.cpp is the CLI.
-add_library(rle_engine STATIC src/adam.cpp src/blas.cpp src/block_cache.cpp src/config.cpp src/evaluate.cpp src/json.cpp src/model_io.cpp src/output.cpp src/progress.cpp
-  src/registry.cpp src/report.cpp src/run_eval.cpp src/stats.cpp src/sweep.cpp src/td_loss.cpp src/tensorboard.cpp src/trainer.cpp)
+# The engine's parts live in a static library so the tests can link them; cli/ is the command line.
+# The folders are its rooms: setup (config, plugins), train (the DQN), runtime (threads, BLAS,
+# memory), io (files the engine writes and reads) and experiments (sweeps, evaluation, statistics).
+add_library(rle_engine STATIC
+  src/setup/config.cpp src/setup/registry.cpp
+  src/train/adam.cpp src/train/evaluate.cpp src/train/model_io.cpp src/train/td_loss.cpp src/train/trainer.cpp
+  src/runtime/blas.cpp src/runtime/block_cache.cpp
+  src/io/json.cpp src/io/output.cpp src/io/progress.cpp src/io/tensorboard.cpp
+  src/experiments/report.cpp src/experiments/run_eval.cpp src/experiments/stats.cpp src/experiments/sweep.cpp)
 target_include_directories(rle_engine PUBLIC src)
 # sqrt of the (never negative) second moments vectorizes only without errno.
-set_source_files_properties(src/adam.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)
+set_source_files_properties(src/train/adam.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)
 target_link_libraries(rle_engine PUBLIC rle::sdk PRIVATE ${TORCH_LIBRARIES} fmt::fmt Boost::filesystem ${CMAKE_DL_LIBS})
 
 # toml++ 3.3.0 (Debian 12) reaches __builtin_unreachable() in is_non_ascii_horizontal_whitespace()
@@ -35,9 +41,9 @@ if(NOT old STREQUAL text)  # unchanged: keep the timestamp, no rebuild
   file(WRITE "${toml_copy}/${toml_unicode}" "${text}")
 endif()
 target_include_directories(rle_engine BEFORE PRIVATE "${toml_copy}")
-set_source_files_properties(src/config.cpp PROPERTIES COMPILE_DEFINITIONS TOML_HEADER_ONLY=1)
+set_source_files_properties(src/setup/config.cpp PROPERTIES COMPILE_DEFINITIONS TOML_HEADER_ONLY=1)
 
-add_executable(engine src/main.cpp)
+add_executable(engine src/cli/main.cpp)
 target_link_libraries(engine PRIVATE rle_engine fmt::fmt)
 set_target_properties(engine PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 install(TARGETS engine RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -28,8 +28,8 @@
 #include <string_view>
 #include <vector>
 
-#include "config.hpp"
-#include "registry.hpp"
+#include "setup/config.hpp"
+#include "setup/registry.hpp"
 #include "rle/environment.hpp"
 #include "rle/error.hpp"
 

@@ -28,7 +28,7 @@
 #include <string>
 #include <vector>
 
-#include "registry.hpp"
+#include "setup/registry.hpp"
 #include "rle/environment.hpp"
 #include "rle/error.hpp"
 

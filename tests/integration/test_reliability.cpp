@@ -7,7 +7,7 @@
 #include <fstream>
 
 #include "../support/process.hpp"
-#include "tensorboard.hpp"
+#include "io/tensorboard.hpp"
 
 namespace fs = std::filesystem;
 using rle::test::read_file;

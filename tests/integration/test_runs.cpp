@@ -5,7 +5,7 @@
 
 #include "../support/csv.hpp"
 #include "../support/process.hpp"
-#include "tensorboard.hpp"
+#include "io/tensorboard.hpp"
 
 namespace fs = std::filesystem;
 using rle::test::Csv;

@@ -3,7 +3,7 @@
 
 #include <memory>
 
-#include "registry.hpp"
+#include "setup/registry.hpp"
 #include "rle/environment.hpp"
 
 namespace rle::test {

@@ -5,7 +5,7 @@
 #include <thread>
 #include <vector>
 
-#include "block_cache.hpp"
+#include "runtime/block_cache.hpp"
 
 using rle::engine::block_cache_bytes;
 

@@ -5,7 +5,7 @@
 
 #include "../support/plugins.hpp"
 #include "../support/temp_dir.hpp"
-#include "config.hpp"
+#include "setup/config.hpp"
 #include "rle/error.hpp"
 
 using namespace rle;

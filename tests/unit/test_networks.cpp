@@ -7,8 +7,8 @@
 #include "../support/plugins.hpp"
 #include "../support/temp_dir.hpp"
 #include "../../plugins/network/tqn/kernels.hpp"
-#include "json.hpp"
-#include "model_io.hpp"
+#include "io/json.hpp"
+#include "train/model_io.hpp"
 #include "rle/network.hpp"
 
 using namespace rle;

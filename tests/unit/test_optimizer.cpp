@@ -4,7 +4,7 @@
 
 #include <sstream>
 
-#include "adam.hpp"
+#include "train/adam.hpp"
 
 namespace {
 

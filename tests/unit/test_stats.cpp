@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "rle/random.hpp"
-#include "stats.hpp"
+#include "experiments/stats.hpp"
 
 #ifndef RLE_TEST_PAPER_DIR
 #define RLE_TEST_PAPER_DIR "/work/shared/paper"

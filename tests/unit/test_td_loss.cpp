@@ -2,7 +2,7 @@
 // gradient, bit for bit.
 #include "../support/torch_doctest.hpp"
 
-#include "td_loss.hpp"
+#include "train/td_loss.hpp"
 
 TEST_CASE("td_loss gives LibTorch's loss and gradient bit for bit: squared error and Huber, weighted or not") {
   torch::manual_seed(11);

@@ -14,7 +14,7 @@
 #include <limits>
 
 #include "rle/error.hpp"
-#include "tensorboard.hpp"
+#include "io/tensorboard.hpp"
 
 using namespace rle::engine;
 namespace fs = std::filesystem;

@@ -1,4 +1,4 @@
-#include "registry.hpp"
+#include "setup/registry.hpp"
 
 #include <boost/dll/shared_library.hpp>
 #include <boost/system/system_error.hpp>

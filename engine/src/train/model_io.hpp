@@ -11,8 +11,8 @@
 #include <memory>
 #include <string>
 
-#include "config.hpp"
-#include "json.hpp"
+#include "setup/config.hpp"
+#include "io/json.hpp"
 
 namespace rle {
 class QNetwork;

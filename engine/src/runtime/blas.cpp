@@ -1,4 +1,4 @@
-#include "blas.hpp"
+#include "runtime/blas.hpp"
 
 #include <dlfcn.h>
 #include <unistd.h>

@@ -14,17 +14,17 @@
 
 #include <fmt/format.h>
 
-#include "blas.hpp"
-#include "config.hpp"
-#include "json.hpp"
-#include "model_io.hpp"
-#include "output.hpp"
-#include "registry.hpp"
-#include "report.hpp"
-#include "run_eval.hpp"
-#include "sweep.hpp"
+#include "runtime/blas.hpp"
+#include "setup/config.hpp"
+#include "io/json.hpp"
+#include "train/model_io.hpp"
+#include "io/output.hpp"
+#include "setup/registry.hpp"
+#include "experiments/report.hpp"
+#include "experiments/run_eval.hpp"
+#include "experiments/sweep.hpp"
 #include "rle/error.hpp"
-#include "trainer.hpp"
+#include "train/trainer.hpp"
 
 namespace fs = std::filesystem;
 using namespace rle;

@@ -1,4 +1,4 @@
-#include "sweep.hpp"
+#include "experiments/sweep.hpp"
 
 #include <fcntl.h>
 #include <spawn.h>
@@ -18,12 +18,12 @@
 #include <fmt/chrono.h>
 #include <fmt/format.h>
 
-#include "config.hpp"
-#include "json.hpp"
-#include "output.hpp"
-#include "registry.hpp"
+#include "setup/config.hpp"
+#include "io/json.hpp"
+#include "io/output.hpp"
+#include "setup/registry.hpp"
 #include "rle/error.hpp"
-#include "trainer.hpp"
+#include "train/trainer.hpp"
 
 extern char** environ;
 namespace fs = std::filesystem;

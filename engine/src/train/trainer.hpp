@@ -5,8 +5,8 @@
 #include <filesystem>
 #include <memory>
 
-#include "config.hpp"
-#include "faults.hpp"
+#include "setup/config.hpp"
+#include "runtime/faults.hpp"
 #include "rle/error.hpp"
 
 namespace rle::engine {

@@ -1,4 +1,4 @@
-#include "td_loss.hpp"
+#include "train/td_loss.hpp"
 
 #include <torch/csrc/autograd/custom_function.h>
 #include <torch/torch.h>

@@ -1,4 +1,4 @@
-#include "model_io.hpp"
+#include "train/model_io.hpp"
 
 #include <torch/serialize.h>
 #include <torch/torch.h>
@@ -7,7 +7,7 @@
 
 #include <fmt/format.h>
 
-#include "output.hpp"
+#include "io/output.hpp"
 #include "rle/environment.hpp"
 #include "rle/network.hpp"
 

@@ -1,4 +1,4 @@
-#include "run_eval.hpp"
+#include "experiments/run_eval.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -7,10 +7,10 @@
 
 #include <fmt/format.h>
 
-#include "config.hpp"
-#include "json.hpp"
-#include "model_io.hpp"
-#include "registry.hpp"
+#include "setup/config.hpp"
+#include "io/json.hpp"
+#include "train/model_io.hpp"
+#include "setup/registry.hpp"
 #include "rle/environment.hpp"
 #include "rle/error.hpp"
 #include "rle/network.hpp"

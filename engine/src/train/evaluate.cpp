@@ -1,4 +1,4 @@
-#include "evaluate.hpp"
+#include "train/evaluate.hpp"
 
 #include <torch/torch.h>
 
@@ -7,8 +7,8 @@
 
 #include <fmt/format.h>
 
-#include "faults.hpp"
-#include "output.hpp"
+#include "runtime/faults.hpp"
+#include "io/output.hpp"
 #include "rle/environment.hpp"
 #include "rle/network.hpp"
 #include "rle/random.hpp"

@@ -1,4 +1,4 @@
-#include "output.hpp"
+#include "io/output.hpp"
 
 #include <fcntl.h>
 #include <unistd.h>
@@ -11,7 +11,7 @@
 
 #include <fmt/format.h>
 
-#include "faults.hpp"
+#include "runtime/faults.hpp"
 #include "rle/error.hpp"
 
 namespace fs = std::filesystem;

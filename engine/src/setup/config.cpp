@@ -1,4 +1,4 @@
-#include "config.hpp"
+#include "setup/config.hpp"
 
 #include <toml++/toml.h>
 

@@ -1,4 +1,4 @@
-#include "adam.hpp"
+#include "train/adam.hpp"
 
 #include <torch/serialize/archive.h>
 

@@ -1,4 +1,4 @@
-#include "trainer.hpp"
+#include "train/trainer.hpp"
 
 #include <dlfcn.h>
 #include <malloc.h>
@@ -20,17 +20,17 @@
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
-#include "adam.hpp"
-#include "blas.hpp"
-#include "block_cache.hpp"
-#include "evaluate.hpp"
-#include "faults.hpp"
-#include "model_io.hpp"
-#include "output.hpp"
-#include "progress.hpp"
+#include "train/adam.hpp"
+#include "runtime/blas.hpp"
+#include "runtime/block_cache.hpp"
+#include "train/evaluate.hpp"
+#include "runtime/faults.hpp"
+#include "train/model_io.hpp"
+#include "io/output.hpp"
+#include "io/progress.hpp"
 #include "rle/bytes.hpp"
-#include "td_loss.hpp"
-#include "tensorboard.hpp"
+#include "train/td_loss.hpp"
+#include "io/tensorboard.hpp"
 #include "rle/environment.hpp"
 #include "rle/explorer.hpp"
 #include "rle/network.hpp"

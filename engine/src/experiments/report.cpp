@@ -1,4 +1,4 @@
-#include "report.hpp"
+#include "experiments/report.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -8,11 +8,11 @@
 
 #include <fmt/format.h>
 
-#include "json.hpp"
-#include "output.hpp"
+#include "io/json.hpp"
+#include "io/output.hpp"
 #include "rle/error.hpp"
-#include "run_eval.hpp"
-#include "stats.hpp"
+#include "experiments/run_eval.hpp"
+#include "experiments/stats.hpp"
 
 namespace fs = std::filesystem;
 

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "evaluate.hpp"
+#include "train/evaluate.hpp"
 
 namespace rle::engine {
 

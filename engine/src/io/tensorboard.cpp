@@ -1,4 +1,4 @@
-#include "tensorboard.hpp"
+#include "io/tensorboard.hpp"
 
 #include <fcntl.h>
 #include <unistd.h>
@@ -14,7 +14,7 @@
 
 #include <fmt/format.h>
 
-#include "output.hpp"
+#include "io/output.hpp"
 
 namespace fs = std::filesystem;
 

@@ -10,7 +10,7 @@
 #include <string_view>
 #include <vector>
 
-#include "registry.hpp"
+#include "setup/registry.hpp"
 #include "rle/config.hpp"
 
 namespace rle::engine {

@@ -1,4 +1,4 @@
-#include "stats.hpp"
+#include "experiments/stats.hpp"
 
 #include <algorithm>
 #include <cmath>
