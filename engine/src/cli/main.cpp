@@ -1,4 +1,5 @@
-// engine: the rle command line. Bad input of any kind ends in one line on stderr and exit code 2.
+// engine: the rle command line. A failure ends in one line on stderr and the exit code of its kind
+// (errors.hpp): 2 for bad input, 1 for a run-time failure, 128 + signal when stopped.
 #include <signal.h>
 
 #include <algorithm>
@@ -15,6 +16,7 @@
 #include <fmt/format.h>
 
 #include "runtime/blas.hpp"
+#include "errors.hpp"
 #include "setup/config.hpp"
 #include "io/json.hpp"
 #include "train/model_io.hpp"
@@ -31,13 +33,6 @@ using namespace rle;
 using namespace rle::engine;
 
 namespace {
-
-constexpr int kBadInput = 2;
-
-class UsageError : public Error {
- public:
-  using Error::Error;
-};
 
 constexpr const char* kMainHelp = R"(usage: engine COMMAND [ARGS]
 
@@ -213,12 +208,12 @@ Args parse_args(const std::string& command, int argc, char** argv, const std::ve
     if (std::find(allowed.begin(), allowed.end(), name) == allowed.end() && name != "help") {
       std::vector<std::string> options;
       for (const auto& a : allowed) options.push_back("--" + a);
-      throw UsageError("engine " + command + ": unknown option '" + arg + "'" + did_you_mean(arg, options) +
+      throw BadInput("engine " + command + ": unknown option '" + arg + "'" + did_you_mean(arg, options) +
                        "; see engine " + command + " --help");
     }
     auto value = [&]() -> std::string {
       if (inline_value) return *inline_value;
-      if (i + 1 >= argc) throw UsageError("engine " + command + ": option '" + arg + "' needs a value");
+      if (i + 1 >= argc) throw BadInput("engine " + command + ": option '" + arg + "' needs a value");
       return argv[++i];
     };
     if (name == "help") args.help = true;
@@ -253,7 +248,7 @@ std::int64_t parse_count(const std::string& option, const std::string& text, std
     used = 0;
   }
   if (used != text.size() || text.empty() || v < min)
-    throw UsageError(option + " must be an integer >= " + std::to_string(min) + ", got '" + text + "'");
+    throw BadInput(option + " must be an integer >= " + std::to_string(min) + ", got '" + text + "'");
   return v;
 }
 
@@ -265,7 +260,7 @@ struct Loaded {
 // Config, overrides and plugins: everything `validate` and `run` share.
 Loaded load(const std::string& command, const Args& args) {
   if (args.positional.size() != 1)
-    throw UsageError("engine " + command + ": expected one CONFIG file; see engine " + command + " --help");
+    throw BadInput("engine " + command + ": expected one CONFIG file; see engine " + command + " --help");
   RawConfig raw = load_config(args.positional[0]);
   for (const auto& s : args.sets) apply_override(raw, s);
   if (args.seed) set_value(raw, "experiment", "seed", parse_count("--seed", *args.seed, 0), "--seed");
@@ -286,12 +281,12 @@ std::unique_ptr<Trainer> build_trainer(Plan plan, int threads) {
 
 int cmd_resume(const Args& args, int threads) {
   if (!args.positional.empty() || !args.sets.empty() || args.seed || args.out || args.overwrite)
-    throw UsageError("engine run --resume RUN_DIR takes no CONFIG, --set, --seed, --out or --overwrite: the run's "
+    throw BadInput("engine run --resume RUN_DIR takes no CONFIG, --set, --seed, --out or --overwrite: the run's "
                      "own config.toml is used");
   const fs::path run_dir = *args.resume;
-  if (fs::exists(run_dir / "summary.json")) throw UsageError("run directory " + run_dir.string() + " is already complete");
+  if (fs::exists(run_dir / "summary.json")) throw BadInput("run directory " + run_dir.string() + " is already complete");
   if (!fs::exists(run_dir / "checkpoint.rle"))
-    throw UsageError("run directory " + run_dir.string() + " has no checkpoint to resume from");
+    throw BadInput("run directory " + run_dir.string() + " has no checkpoint to resume from");
   Args from_run = args;
   from_run.positional = {(run_dir / "config.toml").string()};
   auto [plan, registry] = load("run", from_run);
@@ -310,11 +305,11 @@ int cmd_run(const Args& args) {
   std::error_code ec;
   if (fs::exists(run_dir, ec) && !fs::is_empty(run_dir, ec)) {
     if (!args.overwrite)
-      throw UsageError("run directory " + run_dir.string() + " already exists (use --overwrite or another --out)");
+      throw BadInput("run directory " + run_dir.string() + " already exists (use --overwrite or another --out)");
     fs::remove_all(run_dir);
   }
   fs::create_directories(run_dir, ec);
-  if (ec) throw Error(run_dir.string() + ": cannot create run directory: " + ec.message());
+  if (ec) throw BadInput(run_dir.string() + ": cannot create run directory: " + ec.message());
   trainer->run(run_dir, /*resume=*/false);
   return 0;
 }
@@ -337,7 +332,7 @@ int cmd_validate(const Args& args) {
 // The network of a run directory, built from its resolved config.
 std::shared_ptr<QNetwork> run_network(const fs::path& run_dir, const Args& args) {
   const fs::path config = run_dir / "config.toml";
-  if (!fs::is_regular_file(config)) throw Error(run_dir.string() + ": not a run directory (no config.toml)");
+  if (!fs::is_regular_file(config)) throw BadInput(run_dir.string() + ": not a run directory (no config.toml)");
   RawConfig raw = load_config(config);
   Registry registry(plugin_search_path(args.plugin_paths, raw.plugin_paths));
   registry.require_no_rejected();
@@ -345,7 +340,7 @@ std::shared_ptr<QNetwork> run_network(const fs::path& run_dir, const Args& args)
 }
 
 int cmd_export(const Args& args) {
-  if (args.positional.size() != 1) throw UsageError("engine export: expected one RUN_DIR; see engine export --help");
+  if (args.positional.size() != 1) throw BadInput("engine export: expected one RUN_DIR; see engine export --help");
   configure_torch(1);
   const fs::path run_dir = args.positional[0];
   auto network = run_network(run_dir, args);
@@ -358,18 +353,18 @@ int cmd_export(const Args& args) {
 
 int cmd_import(const Args& args) {
   if (args.positional.size() != 2)
-    throw UsageError("engine import: expected RUN_DIR and STATE_DICT.json; see engine import --help");
+    throw BadInput("engine import: expected RUN_DIR and STATE_DICT.json; see engine import --help");
   configure_torch(1);
   const fs::path run_dir = args.positional[0], source = args.positional[1];
   const fs::path target = run_dir / ("model_" + args.model.value_or("imported") + ".pt");
   if (fs::exists(target) && !args.overwrite)
-    throw UsageError(target.string() + " already exists (use --overwrite or another --model)");
+    throw BadInput(target.string() + " already exists (use --overwrite or another --model)");
   auto network = run_network(run_dir, args);
   std::ifstream in(source, std::ios::binary);
-  if (!in) throw Error(source.string() + ": cannot read");
+  if (!in) throw BadInput(source.string() + ": cannot read");
   const std::string text{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
   const Json document = parse_json(text, source.string());
-  if (!document.is_object()) throw Error(source.string() + ": expected a JSON object");
+  if (!document.is_object()) throw BadInput(source.string() + ": expected a JSON object");
   const auto& object = document.object();
   const auto it = object.find("state_dict");
   load_state_dict(*network, it != object.end() ? it->second : document, source.string());
@@ -390,7 +385,7 @@ int cmd_sweep(const Args& args) {
 }
 
 int cmd_eval(const Args& args) {
-  if (args.positional.size() != 1) throw UsageError("engine eval: expected one RUN_DIR; see engine eval --help");
+  if (args.positional.size() != 1) throw BadInput("engine eval: expected one RUN_DIR; see engine eval --help");
   configure_torch(1);
   const std::string model = args.model.value_or("best");
   const auto episodes = args.episodes ? parse_count("--episodes", *args.episodes, 1) : 20;
@@ -406,7 +401,7 @@ int cmd_eval(const Args& args) {
 }
 
 int cmd_table(const Args& args) {
-  if (args.positional.size() != 1) throw UsageError("engine table: expected one SWEEP_DIR; see engine table --help");
+  if (args.positional.size() != 1) throw BadInput("engine table: expected one SWEEP_DIR; see engine table --help");
   configure_torch(1);
   print_table(args.positional[0], args.episodes ? parse_count("--episodes", *args.episodes, 1) : 20, args.plugin_paths);
   return 0;
@@ -417,19 +412,19 @@ int cmd_report(const Args& args) {
   for (const auto& p : args.positional) options.inputs.emplace_back(p);
   for (const auto& t : args.taus) {
     const auto eq = t.find('=');
-    if (eq == std::string::npos || eq == 0) throw UsageError("--tau " + t + ": expected ENV=T, e.g. CartPole-v1=500");
+    if (eq == std::string::npos || eq == 0) throw BadInput("--tau " + t + ": expected ENV=T, e.g. CartPole-v1=500");
     try {
       std::size_t used = 0;
       options.tau[t.substr(0, eq)] = std::stod(t.substr(eq + 1), &used);
       if (used != t.size() - eq - 1) throw std::invalid_argument("trailing");
     } catch (const std::exception&) {
-      throw UsageError("--tau " + t + ": T must be a number");
+      throw BadInput("--tau " + t + ": T must be a number");
     }
   }
   if (args.reps) options.reps = static_cast<std::size_t>(parse_count("--reps", *args.reps, 1));
   if (args.seed) options.seed = static_cast<std::uint64_t>(parse_count("--seed", *args.seed, 0));
   options.score = args.score.value_or("final");
-  if (options.score != "final" && options.score != "best") throw UsageError("--score must be final or best");
+  if (options.score != "final" && options.score != "best") throw BadInput("--score must be final or best");
   options.out = args.out.value_or("report");
   options.plugin_paths = args.plugin_paths;
   if (options.score == "best") configure_torch(1);
@@ -438,7 +433,7 @@ int cmd_report(const Args& args) {
 }
 
 int cmd_plugins(const Args& args) {
-  if (!args.positional.empty()) throw UsageError("engine plugins: unexpected argument '" + args.positional[0] + "'");
+  if (!args.positional.empty()) throw BadInput("engine plugins: unexpected argument '" + args.positional[0] + "'");
   Registry registry(plugin_search_path(args.plugin_paths, {}));
   if (args.describe) {
     auto found = registry.find_any_kind(*args.describe);
@@ -486,7 +481,7 @@ int main(int argc, char** argv) {
   try {
     if (command.empty() || command == "--help" || command == "-h" || command == "help") {
       std::cout << kMainHelp;
-      return command.empty() ? kBadInput : 0;
+      return command.empty() ? 2 : 0;  // no command at all is a bad command line
     }
     if (command == "--version") {
       std::cout << "rle " RLE_SDK_VERSION " (plugin ABI " << RLE_ABI_VERSION << ", " RLE_BUILD_FINGERPRINT ")\n"
@@ -519,16 +514,12 @@ int main(int argc, char** argv) {
       }
       return c.run(args);
     }
-    throw UsageError("unknown command '" + command + "'" + did_you_mean(command, {"run", "validate", "plugins", "sweep", "eval", "table", "report", "export", "import"}) +
+    throw BadInput("unknown command '" + command + "'" + did_you_mean(command, {"run", "validate", "plugins", "sweep", "eval", "table", "report", "export", "import"}) +
                      "; see engine --help");
-  } catch (const Interrupted& e) {
-    std::cerr << "\n" << e.what() << "\n";
-    return 128 + e.signal();
-  } catch (const Error& e) {
-    std::cerr << "error: " << e.what() << "\n";
-    return kBadInput;
   } catch (const std::exception& e) {
-    std::cerr << "error: " << e.what() << "\n";
-    return 1;
+    // One line on stderr; the exit code says which kind of failure it was (errors.hpp).
+    if (dynamic_cast<const Interrupted*>(&e)) std::cerr << "\n" << e.what() << "\n";
+    else std::cerr << "error: " << e.what() << "\n";
+    return exit_code(e);
   }
 }

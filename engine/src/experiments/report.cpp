@@ -10,7 +10,7 @@
 
 #include "io/json.hpp"
 #include "io/output.hpp"
-#include "rle/error.hpp"
+#include "errors.hpp"
 #include "experiments/run_eval.hpp"
 #include "experiments/stats.hpp"
 
@@ -40,7 +40,7 @@ using Key = std::pair<std::string, std::string>;  // environment, algorithm
 
 std::string read_text(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(path.string() + ": cannot read");
+  if (!in) throw BadInput(path.string() + ": cannot read");
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
 
@@ -291,10 +291,10 @@ void standard_protocol(const std::map<Key, std::vector<RunData>>& data, const Re
 
 void report(const ReportOptions& given) {
   ReportOptions options = given;
-  if (options.inputs.empty()) throw Error("engine report: expected at least one run, sweep or paper-log directory");
+  if (options.inputs.empty()) throw BadInput("engine report: expected at least one run, sweep or paper-log directory");
   std::map<Key, std::vector<RunData>> data;
   for (const auto& input : options.inputs) {
-    if (!fs::exists(input)) throw Error(input.string() + ": no such file or directory");
+    if (!fs::exists(input)) throw BadInput(input.string() + ": no such file or directory");
     std::vector<fs::path> runs, logs;
     auto consider = [&](const fs::path& p) {
       if (p.filename() == "summary.json") runs.push_back(p.parent_path());
@@ -312,11 +312,11 @@ void report(const ReportOptions& given) {
     for (const auto& r : runs) load_run(r, options, data);
     for (const auto& l : logs) load_paper_logs(l, data);
   }
-  if (data.empty()) throw Error("engine report: no runs (summary.json) or paper logs (ENV_NET_episodes.csv) found");
+  if (data.empty()) throw BadInput("engine report: no runs (summary.json) or paper logs (ENV_NET_episodes.csv) found");
   for (const auto& [key, runs] : data)
     if (!options.tau.count(key.first)) {
       if (!kPaperTau.count(key.first))
-        throw Error("engine report: no target score for " + key.first + "; give one with --tau " + key.first + "=T");
+        throw BadInput("engine report: no target score for " + key.first + "; give one with --tau " + key.first + "=T");
       options.tau[key.first] = kPaperTau.at(key.first);
     }
 

@@ -12,7 +12,7 @@
 #include "train/model_io.hpp"
 #include "setup/registry.hpp"
 #include "rle/environment.hpp"
-#include "rle/error.hpp"
+#include "errors.hpp"
 #include "rle/network.hpp"
 
 namespace fs = std::filesystem;
@@ -22,7 +22,7 @@ namespace {
 
 std::string read_text(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(path.string() + ": cannot read");
+  if (!in) throw BadInput(path.string() + ": cannot read");
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
 
@@ -58,7 +58,7 @@ std::optional<std::vector<double>> cached_returns(const fs::path& file, std::int
 RunEvaluation evaluate_run(const fs::path& run_dir, const std::string& model, std::int64_t episodes,
                            std::optional<std::uint64_t> seed, const std::vector<fs::path>& plugin_paths) {
   const fs::path config = run_dir / "config.toml";
-  if (!fs::is_regular_file(config)) throw Error(run_dir.string() + ": not a run directory (no config.toml)");
+  if (!fs::is_regular_file(config)) throw BadInput(run_dir.string() + ": not a run directory (no config.toml)");
   const RawConfig raw = load_config(config);
   Registry registry(plugin_search_path(plugin_paths, raw.plugin_paths));
   registry.require_no_rejected();
@@ -77,12 +77,12 @@ RunEvaluation evaluate_run(const fs::path& run_dir, const std::string& model, st
 }
 
 void print_table(const fs::path& sweep_dir, std::int64_t episodes, const std::vector<fs::path>& plugin_paths) {
-  if (!fs::is_directory(sweep_dir)) throw Error(sweep_dir.string() + ": no such directory");
+  if (!fs::is_directory(sweep_dir)) throw BadInput(sweep_dir.string() + ": no such directory");
   std::vector<fs::path> run_dirs;
   for (const auto& e : fs::recursive_directory_iterator(sweep_dir))
     if (e.path().filename() == "summary.json") run_dirs.push_back(e.path().parent_path());
   std::sort(run_dirs.begin(), run_dirs.end());
-  if (run_dirs.empty()) throw Error(sweep_dir.string() + ": no finished runs (no summary.json) below it");
+  if (run_dirs.empty()) throw BadInput(sweep_dir.string() + ": no finished runs (no summary.json) below it");
 
   struct Group {
     std::vector<double> returns;

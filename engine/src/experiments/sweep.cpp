@@ -22,7 +22,7 @@
 #include "io/json.hpp"
 #include "io/output.hpp"
 #include "setup/registry.hpp"
-#include "rle/error.hpp"
+#include "errors.hpp"
 #include "train/trainer.hpp"
 
 extern char** environ;
@@ -57,7 +57,7 @@ std::vector<std::vector<std::string>> grid_points(const std::vector<std::string>
   for (const auto& axis : grids) {
     const auto eq = axis.find('=');
     if (eq == std::string::npos || eq == 0 || eq + 1 == axis.size())
-      throw Error("--grid " + axis + ": expected table.key=value1,value2,...");
+      throw BadInput("--grid " + axis + ": expected table.key=value1,value2,...");
     const std::string key = axis.substr(0, eq);
     std::vector<std::string> values;
     for (std::size_t start = eq + 1; start <= axis.size();) {
@@ -111,7 +111,7 @@ pid_t spawn(const std::vector<std::string>& argv, const fs::path& log) {
   pid_t pid = 0;
   const int rc = posix_spawn(&pid, args[0], &actions, nullptr, args.data(), environ);
   posix_spawn_file_actions_destroy(&actions);
-  if (rc != 0) throw Error("cannot start " + argv[0] + ": " + std::strerror(rc));
+  if (rc != 0) throw RunFailure("cannot start " + argv[0] + ": " + std::strerror(rc));
   return pid;
 }
 
@@ -184,7 +184,7 @@ int run_slurm(const std::vector<RunSpec>& runs, const SweepOptions& options, int
     std::string earlier;
     std::getline(in, earlier);
     if (!earlier.empty() && job_queued(earlier).value_or(true))
-      throw Error("job array " + earlier + " of an earlier start of this sweep is still in SLURM's queue (or squeue "
+      throw BadInput("job array " + earlier + " of an earlier start of this sweep is still in SLURM's queue (or squeue "
                   "fails); wait for it to finish, or scancel " + earlier + ", then start the sweep again");
   }
   std::string tasks;
@@ -215,7 +215,7 @@ int run_slurm(const std::vector<RunSpec>& runs, const SweepOptions& options, int
   }
   job_id.erase(std::remove_if(job_id.begin(), job_id.end(), [](char c) { return std::isspace(static_cast<unsigned char>(c)); }),
                job_id.end());
-  if (job_id.empty()) throw Error("sbatch failed (is SLURM reachable? `" + submit + "`)");
+  if (job_id.empty()) throw BadInput("sbatch failed (is SLURM reachable? `" + submit + "`)");
   write_file_atomic(dir / "job_id", job_id + "\n");
   std::fprintf(stderr, "sweep: submitted job array %s (%zu tasks)\n", job_id.c_str(), pending.size());
   int stop_signal = 0;
@@ -227,7 +227,7 @@ int run_slurm(const std::vector<RunSpec>& runs, const SweepOptions& options, int
   while (true) {
     const auto queued = job_queued(job_id);
     if (!queued) {
-      if (++failures > 300) throw Error("squeue keeps failing; the runs of job " + job_id + " may still be running");
+      if (++failures > 300) throw RunFailure("squeue keeps failing; the runs of job " + job_id + " may still be running");
       std::this_thread::sleep_for(std::chrono::seconds(1));
       continue;
     }
@@ -285,12 +285,12 @@ std::vector<std::uint64_t> parse_seeds(const std::string& text) {
       used = 0;
     }
     if (s.empty() || used != s.size() || s[0] == '-')
-      throw Error("--seeds " + text + ": expected paper, a count N, or a list a,b,c of non-negative integers");
+      throw BadInput("--seeds " + text + ": expected paper, a count N, or a list a,b,c of non-negative integers");
     return static_cast<std::uint64_t>(v);
   };
   if (text.find(',') == std::string::npos) {
     const auto n = number(text);
-    if (n < 1 || n > 20) throw Error("--seeds " + text + ": a count must be 1..20 (the paper's seeds); list seeds with a,b,c");
+    if (n < 1 || n > 20) throw BadInput("--seeds " + text + ": a count must be 1..20 (the paper's seeds); list seeds with a,b,c");
     return paper_seeds(n);
   }
   std::vector<std::uint64_t> seeds;
@@ -303,10 +303,10 @@ std::vector<std::uint64_t> parse_seeds(const std::string& text) {
 }
 
 int sweep(const SweepOptions& options) {
-  if (options.configs.empty()) throw Error("engine sweep: expected at least one CONFIG");
-  if (options.jobs < 1) throw Error("--jobs must be >= 1");
+  if (options.configs.empty()) throw BadInput("engine sweep: expected at least one CONFIG");
+  if (options.jobs < 1) throw BadInput("--jobs must be >= 1");
   if (options.backend != "local" && options.backend != "slurm")
-    throw Error("--backend " + options.backend + ": expected local or slurm");
+    throw BadInput("--backend " + options.backend + ": expected local or slurm");
   const std::vector<std::uint64_t> seeds = options.seeds.empty() ? std::vector<std::uint64_t>{} : parse_seeds(options.seeds);
   const auto points = grid_points(options.grids);
 

@@ -3,7 +3,7 @@
 #include <charconv>
 #include <cstdlib>
 
-#include "rle/error.hpp"
+#include "errors.hpp"
 
 namespace rle::engine {
 namespace {
@@ -21,7 +21,7 @@ class Parser {
 
  private:
   [[noreturn]] void fail(const std::string& what) const {
-    throw Error(source_ + ": malformed JSON: " + what + " at offset " + std::to_string(pos_));
+    throw BadInput(source_ + ": malformed JSON: " + what + " at offset " + std::to_string(pos_));
   }
   void skip_space() {
     while (pos_ < text_.size() && (text_[pos_] == ' ' || text_[pos_] == '\n' || text_[pos_] == '\r' || text_[pos_] == '\t'))
@@ -141,7 +141,7 @@ class Parser {
 template <class T>
 const T& get(const Json& j, const char* what) {
   if (const T* v = std::get_if<T>(&j.value)) return *v;
-  throw Error(std::string("JSON value is not ") + what);
+  throw BadInput(std::string("JSON value is not ") + what);
 }
 
 }  // namespace
@@ -154,7 +154,7 @@ const std::string& Json::string() const { return get<std::string>(*this, "a stri
 const Json& Json::at(const std::string& key) const {
   const auto& o = object();
   auto it = o.find(key);
-  if (it == o.end()) throw Error("JSON object has no member '" + key + "'");
+  if (it == o.end()) throw BadInput("JSON object has no member '" + key + "'");
   return it->second;
 }
 

@@ -11,8 +11,7 @@
 
 #include <fmt/format.h>
 
-#include "runtime/faults.hpp"
-#include "rle/error.hpp"
+#include "errors.hpp"
 
 namespace fs = std::filesystem;
 
@@ -21,10 +20,10 @@ namespace {
 
 // What cannot be opened is bad input (exit 2); what fails while being written, e.g. on a full
 // disk, is a run-time failure (exit 1).
-Error io_error(const fs::path& path, const std::string& what) {
-  return Error(path.string() + ": " + what + ": " + std::strerror(errno));
+BadInput io_error(const fs::path& path, const std::string& what) {
+  return BadInput(path.string() + ": " + what + ": " + std::strerror(errno));
 }
-RunError write_error(const fs::path& path) { return RunError(path.string() + ": cannot write: " + std::strerror(errno)); }
+RunFailure write_error(const fs::path& path) { return RunFailure(path.string() + ": cannot write: " + std::strerror(errno)); }
 
 // FIPS 180-4 SHA-256.
 class Sha256 {
@@ -158,9 +157,9 @@ void cut_back(const fs::path& path, std::int64_t size) {
   std::error_code ec;
   const auto actual = fs::file_size(path, ec);
   if (ec || static_cast<std::int64_t>(actual) < size)
-    throw Error(path.string() + ": shorter than the checkpoint says (" + std::to_string(size) + " bytes)");
+    throw BadInput(path.string() + ": shorter than the checkpoint says (" + std::to_string(size) + " bytes)");
   fs::resize_file(path, static_cast<std::uintmax_t>(size), ec);
-  if (ec) throw Error(path.string() + ": cannot cut back to the checkpoint: " + ec.message());
+  if (ec) throw BadInput(path.string() + ": cannot cut back to the checkpoint: " + ec.message());
 }
 
 CsvFile::CsvFile(const fs::path& path, std::int64_t size) : path_(path), file_(nullptr), size_(size) {

@@ -10,7 +10,8 @@
 namespace rle::engine {
 
 // Writes `content` to a temporary file beside `path`, syncs it and renames it over `path`, so a
-// reader sees the old file or the new one, never a torn one. Throws rle::Error naming the file.
+// reader sees the old file or the new one, never a torn one. Throws BadInput if it cannot be created,
+// RunFailure if it cannot be written (errors.hpp), naming the file.
 void write_file_atomic(const std::filesystem::path& path, std::string_view content);
 
 // SHA-256 as 64 hex digits, of a file's bytes or of a string.
@@ -18,7 +19,7 @@ std::string sha256_file(const std::filesystem::path& path);
 std::string sha256_hex(std::string_view bytes);
 
 // Cuts `path` back to its first `size` bytes (what a checkpoint recorded of it), for a resumed
-// run to append to; Error if the file is missing or shorter.
+// run to append to; BadInput if the file is missing or shorter.
 void cut_back(const std::filesystem::path& path, std::int64_t size);
 
 // An append-only CSV record file with a header row.

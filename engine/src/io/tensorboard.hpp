@@ -9,13 +9,16 @@
 #include <string_view>
 #include <vector>
 
+#include "errors.hpp"
+
 namespace rle::engine {
 
 // An event file could not be written or read; the message names the file (and, when reading a
-// damaged file, the byte offset).
-class TensorBoardError : public std::runtime_error {
+// damaged file, the byte offset). A run-time failure (exit 1) even when the file cannot be
+// created: the engine writes it into the run directory it has just made.
+class TensorBoardError : public RunFailure {
  public:
-  using std::runtime_error::runtime_error;
+  using RunFailure::RunFailure;
 };
 
 // CRC-32C (Castagnoli). Pass a previous result as `crc` to continue it over more data.

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <set>
 
+#include "errors.hpp"
 #include "rle/error.hpp"
 #include "rle/plugin.hpp"
 
@@ -30,7 +31,7 @@ std::string origin_of(const toml::source_region& source) {
   return path + ":" + std::to_string(source.begin.line) + ":" + std::to_string(source.begin.column);
 }
 
-Error error_at(const std::string& origin, const std::string& message) { return Error(origin + ": " + message); }
+BadInput error_at(const std::string& origin, const std::string& message) { return BadInput(origin + ": " + message); }
 
 Value to_value(const toml::node& node, const std::string& where) {
   if (auto v = node.as_boolean()) return v->get();
@@ -50,7 +51,7 @@ Value to_value(const toml::node& node, const std::string& where) {
 }
 
 toml::table parse_file(const fs::path& file) {
-  if (!fs::is_regular_file(file)) throw Error(file.string() + ": no such config file");
+  if (!fs::is_regular_file(file)) throw BadInput(file.string() + ": no such config file");
   try {
     return toml::parse_file(file.string());
   } catch (const toml::parse_error& e) {
@@ -72,7 +73,7 @@ void switch_plugin(std::map<std::string, Entry>& table, const Value& plugin, con
 void merge_file(const fs::path& file, RawConfig& out, std::vector<fs::path>& stack) {
   const fs::path canonical = fs::weakly_canonical(file);
   if (std::find(stack.begin(), stack.end(), canonical) != stack.end())
-    throw Error(file.string() + ": 'extends' forms a cycle");
+    throw BadInput(file.string() + ": 'extends' forms a cycle");
   stack.push_back(canonical);
   toml::table doc = parse_file(file);
 
@@ -216,17 +217,17 @@ bool is_utf8(std::string_view s) {
 }
 
 void apply_override(RawConfig& config, std::string_view assignment) {
-  if (!is_utf8(assignment)) throw Error("--set: the assignment is not valid UTF-8");
+  if (!is_utf8(assignment)) throw BadInput("--set: the assignment is not valid UTF-8");
   const std::string origin = "--set " + std::string(assignment);
   const auto eq = assignment.find('=');
   const auto dot = assignment.substr(0, eq).find('.');
   if (eq == std::string_view::npos || dot == std::string_view::npos || dot == 0 || dot + 1 == eq)
-    throw Error(origin + ": expected table.key=value");
+    throw BadInput(origin + ": expected table.key=value");
   const std::string table(assignment.substr(0, dot)), key(assignment.substr(dot + 1, eq - dot - 1));
   const std::string text(assignment.substr(eq + 1));
   if (std::find(kTables.begin(), kTables.end(), table) == kTables.end())
-    throw Error(origin + ": unknown table [" + table + "]" + did_you_mean(table, kTables));
-  if (table == "plugins") throw Error(origin + ": use --plugin-path to add plugin directories");
+    throw BadInput(origin + ": unknown table [" + table + "]" + did_you_mean(table, kTables));
+  if (table == "plugins") throw BadInput(origin + ": use --plugin-path to add plugin directories");
   Value value = text;
   try {
     toml::table parsed = toml::parse("v = " + text, origin);

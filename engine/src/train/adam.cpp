@@ -4,7 +4,7 @@
 
 #include <cmath>
 
-#include "rle/error.hpp"
+#include "errors.hpp"
 
 // The loops are compiled for AVX2 and the x86-64 baseline (the same numbers: no FMA contraction,
 // the same order), with -fno-math-errno (engine/CMakeLists.txt) so that sqrt vectorizes.
@@ -21,7 +21,7 @@ Adam::Adam(std::vector<at::Tensor> parameters, double learning_rate, double eps,
   std::size_t total = 0;
   for (const auto& p : parameters_) {
     if (p.scalar_type() != at::kFloat || !p.is_contiguous())
-      throw Error("the optimizer needs contiguous float32 parameters");
+      throw BadInput("the optimizer needs contiguous float32 parameters");
     total += static_cast<std::size_t>(p.numel());
   }
   exp_avg_.assign(total, 0.0f);
@@ -105,7 +105,7 @@ void Adam::load(torch::serialize::InputArchive& archive) {
   archive.read("exp_avg_sq", v);
   const auto n = static_cast<std::int64_t>(exp_avg_.size());
   if (m.numel() != n || v.numel() != n || m.scalar_type() != at::kFloat || v.scalar_type() != at::kFloat)
-    throw Error("the optimizer state is for other parameters");
+    throw BadInput("the optimizer state is for other parameters");
   steps_ = steps.item<std::int64_t>();
   std::copy_n(m.contiguous().data_ptr<float>(), n, exp_avg_.begin());
   std::copy_n(v.contiguous().data_ptr<float>(), n, exp_avg_sq_.begin());

@@ -7,7 +7,8 @@
 
 #include <fmt/format.h>
 
-#include "runtime/faults.hpp"
+#include "errors.hpp"
+#include "runtime/denormals.hpp"
 #include "io/output.hpp"
 #include "rle/environment.hpp"
 #include "rle/network.hpp"
@@ -18,11 +19,11 @@ namespace {
 
 void check_observation(std::span<const float> obs, std::int64_t expected, const std::string& env_name, std::int64_t t) {
   if (static_cast<std::int64_t>(obs.size()) != expected)
-    throw RunError(fmt::format("evaluation step {}: environment plugin '{}' returned {} observation values, its spec says {}",
+    throw RunFailure(fmt::format("evaluation step {}: environment plugin '{}' returned {} observation values, its spec says {}",
                                t, env_name, obs.size(), expected));
   for (float x : obs)
     if (!std::isfinite(x))
-      throw RunError(fmt::format("evaluation step {}: environment plugin '{}' returned a non-finite observation", t, env_name));
+      throw RunFailure(fmt::format("evaluation step {}: environment plugin '{}' returned a non-finite observation", t, env_name));
 }
 
 }  // namespace

@@ -7,6 +7,7 @@
 
 #include <fmt/format.h>
 
+#include "errors.hpp"
 #include "io/output.hpp"
 #include "rle/environment.hpp"
 #include "rle/network.hpp"
@@ -34,7 +35,7 @@ std::shared_ptr<QNetwork> make_network(const Plan& plan, const EnvSpec& spec) {
   auto network = factory<NetworkFactory>(*plan.network.component)
                      .make(plan.network.config, NetworkContext{spec.observation.size(), spec.action.n});
   if (parameter_count(*network) == 0)
-    throw Error("network plugin '" + plan.network.component->name + "' has no parameters");
+    throw BadInput("network plugin '" + plan.network.component->name + "' has no parameters");
   return network;
 }
 
@@ -58,13 +59,13 @@ void save_model(QNetwork& network, const std::filesystem::path& path) {
 }
 
 void load_model(QNetwork& network, const std::filesystem::path& path) {
-  if (!std::filesystem::is_regular_file(path)) throw Error(path.string() + ": no such model file");
+  if (!std::filesystem::is_regular_file(path)) throw BadInput(path.string() + ": no such model file");
   try {
     torch::serialize::InputArchive archive;
     archive.load_from(path.string());
     network.load(archive);
   } catch (const c10::Error& e) {
-    throw Error(path.string() + ": not a model file for this network: " + e.what_without_backtrace());
+    throw BadInput(path.string() + ": not a model file for this network: " + e.what_without_backtrace());
   }
 }
 
@@ -87,19 +88,19 @@ void load_state_dict(QNetwork& network, const Json& state_dict, const std::strin
   auto tensors = named_tensors(network);
   for (const auto& [name, entry] : entries)
     if (std::none_of(tensors.begin(), tensors.end(), [&key = name](const auto& t) { return t.first == key; }))
-      throw Error(source + ": unexpected tensor '" + name + "' for this network");
+      throw BadInput(source + ": unexpected tensor '" + name + "' for this network");
   torch::NoGradGuard no_grad;
   for (auto& [name, tensor] : tensors) {
     auto it = entries.find(name);
-    if (it == entries.end()) throw Error(source + ": missing tensor '" + name + "'");
+    if (it == entries.end()) throw BadInput(source + ": missing tensor '" + name + "'");
     std::vector<std::int64_t> shape;
     for (const auto& d : it->second.at("shape").array()) shape.push_back(static_cast<std::int64_t>(d.number()));
     if (c10::IntArrayRef(shape) != tensor.sizes())
-      throw Error(source + ": tensor '" + name + "' has shape " + shape_text(shape) + ", the network's is " +
+      throw BadInput(source + ": tensor '" + name + "' has shape " + shape_text(shape) + ", the network's is " +
                   shape_text(tensor.sizes()));
     const auto& values = it->second.at("values").array();
     if (static_cast<std::int64_t>(values.size()) != tensor.numel())
-      throw Error(source + ": tensor '" + name + "' has " + std::to_string(values.size()) + " values, expected " +
+      throw BadInput(source + ": tensor '" + name + "' has " + std::to_string(values.size()) + " values, expected " +
                   std::to_string(tensor.numel()));
     std::vector<float> data;
     data.reserve(values.size());

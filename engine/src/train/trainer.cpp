@@ -20,11 +20,12 @@
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
+#include "errors.hpp"
 #include "train/adam.hpp"
 #include "runtime/blas.hpp"
 #include "runtime/block_cache.hpp"
 #include "train/evaluate.hpp"
-#include "runtime/faults.hpp"
+#include "runtime/denormals.hpp"
 #include "train/model_io.hpp"
 #include "io/output.hpp"
 #include "io/progress.hpp"
@@ -190,10 +191,10 @@ struct Trainer::Impl {
     n_actions = spec.action.n;
     acting_values.resize(static_cast<std::size_t>(std::max<std::int64_t>(n_actions, 0)));
     if (obs_size <= 0 || n_actions <= 0)
-      throw Error("environment plugin '" + plan.env.component->name + "' has an empty observation or action space");
+      throw BadInput("environment plugin '" + plan.env.component->name + "' has an empty observation or action space");
     const auto limit = plan.env_engine.get_int("max_episode_steps");
     max_steps = limit > 0 ? limit : spec.max_episode_steps;
-    if (max_steps <= 0) throw Error("env.max_episode_steps: the environment has no default time limit; set one");
+    if (max_steps <= 0) throw BadInput("env.max_episode_steps: the environment has no default time limit; set one");
     total_timesteps = plan.experiment.get_int("total_timesteps");
     checkpoint_interval = plan.experiment.get_int("checkpoint_interval");
 
@@ -221,7 +222,7 @@ struct Trainer::Impl {
     } catch (const ConfigError&) {
       throw;  // located by the caller at the offending value
     } catch (const std::exception& e) {
-      throw Error(std::string(kind) + " plugin '" + role.component->name + "' failed to build: " + e.what());
+      throw BadInput(std::string(kind) + " plugin '" + role.component->name + "' failed to build: " + e.what());
     }
   }
 
@@ -234,13 +235,13 @@ struct Trainer::Impl {
     torch::NoGradGuard no_grad;
     const auto out = q->forward(torch::zeros({2, obs_size}));
     if (out.dim() != 2 || out.size(0) != 2 || out.size(1) != n_actions)
-      throw Error("network plugin '" + plan.network.component->name + "' maps [2, " + std::to_string(obs_size) +
+      throw BadInput("network plugin '" + plan.network.component->name + "' maps [2, " + std::to_string(obs_size) +
                   "] observations to " + fmt::format("[{}]", fmt::join(out.sizes(), ", ")) + ", expected [2, " + std::to_string(n_actions) + "]");
   }
 
   // `during_step`: the fault happened while taking step t + 1 (t counts the steps already taken).
   [[noreturn]] void plugin_fault(const std::string& what, bool during_step = true) const {
-    throw RunError(fmt::format("step {}: {}", counters.t + (during_step ? 1 : 0), what));
+    throw RunFailure(fmt::format("step {}: {}", counters.t + (during_step ? 1 : 0), what));
   }
 
   // An environment step, held to the environment's contract.
@@ -411,14 +412,14 @@ struct Trainer::Impl {
   void read_checkpoint(const fs::path& run_dir) {
     const fs::path file = run_dir / "checkpoint.rle";
     std::ifstream in(file, std::ios::binary);
-    if (!in) throw Error(file.string() + ": no checkpoint to resume from");
+    if (!in) throw BadInput(file.string() + ": no checkpoint to resume from");
     const std::string bytes{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
     if (bytes.size() < 64 || sha256_hex(std::string_view(bytes).substr(0, bytes.size() - 64)) != bytes.substr(bytes.size() - 64))
-      throw Error(file.string() + ": not an rle checkpoint, or truncated or corrupt");
+      throw BadInput(file.string() + ": not an rle checkpoint, or truncated or corrupt");
     ByteReader r(std::string_view(bytes).substr(0, bytes.size() - 64), file.string());
-    if (r.get_string() != kCheckpointMagic) throw Error(file.string() + ": not an rle checkpoint of this version");
+    if (r.get_string() != kCheckpointMagic) throw BadInput(file.string() + ": not an rle checkpoint of this version");
     if (const auto written = r.get_string(); written != identity())
-      throw Error(file.string() + ": written for another config or plugin version; checkpoint: " + written +
+      throw BadInput(file.string() + ": written for another config or plugin version; checkpoint: " + written +
                   "; now: " + identity());
     try {
       load_archive(r.get_string(), [&](auto& a) { q->load(a); });
@@ -431,7 +432,7 @@ struct Trainer::Impl {
         generator.set_state(state);
       });
     } catch (const c10::Error& e) {
-      throw Error(file.string() + ": cannot restore the networks: " + e.what_without_backtrace());
+      throw BadInput(file.string() + ": cannot restore the networks: " + e.what_without_backtrace());
     }
     for (Generator* g : {&streams.explore, &streams.replay}) g->set_state(r.get<Pcg64::State>());
     const std::string replay_state = r.get_string();
@@ -453,7 +454,7 @@ struct Trainer::Impl {
       if (s.terminated || ++length >= max_steps) obs = env->reset(std::nullopt), length = 0;
     }
     if (length != counters.episode_length || (!counters.actions.empty() && !std::equal(obs.begin(), obs.end(), counters.obs.begin(), counters.obs.end())))
-      throw RunError("environment plugin '" + plan.env.component->name +
+      throw RunFailure("environment plugin '" + plan.env.component->name +
                      "' did not replay to the checkpointed state: it is not deterministic given its seed and actions");
   }
 

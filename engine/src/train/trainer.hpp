@@ -6,8 +6,7 @@
 #include <memory>
 
 #include "setup/config.hpp"
-#include "runtime/faults.hpp"
-#include "rle/error.hpp"
+#include "errors.hpp"
 
 namespace rle::engine {
 
@@ -18,16 +17,6 @@ void configure_torch(int threads);
 void request_stop(int signal) noexcept;
 // The signal of a pending stop request, or 0.
 int stop_requested() noexcept;
-
-// Thrown by Trainer::run after the checkpoint of a requested stop has been written.
-class Interrupted : public std::runtime_error {
- public:
-  Interrupted(int signal, const std::string& message) : std::runtime_error(message), signal_(signal) {}
-  int signal() const { return signal_; }
-
- private:
-  int signal_;
-};
 
 class Trainer {
  public:

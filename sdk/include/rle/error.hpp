@@ -1,5 +1,7 @@
-// Error types shared by the engine and plugins. Every error the engine reports to a user is one
-// of these; the message is one line and names the file, key or plugin at fault.
+// The errors of bad input, shared by the engine and plugins: what a user (or a config) gave cannot
+// be used. The message is one line naming the file, key or plugin at fault; the engine prints it
+// and exits with 2. A factory that throws anything refuses its config (exit 2 as well); any other
+// exception from a component while a run goes on is a run-time failure (exit 1).
 #pragma once
 
 #include <stdexcept>
@@ -7,7 +9,7 @@
 
 namespace rle {
 
-// Base class: anything the engine can report as a one-line, user-facing failure.
+// Base class of every bad-input error.
 class Error : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;

@@ -1,19 +1,11 @@
-// Run-time failures and the FP environment of network work, shared by training and evaluation.
+// The floating-point environment of network work, shared by training and evaluation.
 #pragma once
 
 #include <xmmintrin.h>
 
-#include <stdexcept>
-
 namespace rle::engine {
 
-// A run that cannot go on: a non-finite loss, a plugin breaking its contract mid-run.
-class RunError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
-
-// Denormal floats make Adam about 5x slower on these networks. Flushed only around network
+// Denormal floats make Adam several times slower on these networks. Flushed only around network
 // work: the environments' physics keeps IEEE semantics, as in Gymnasium.
 class FlushDenormals {
  public:
