@@ -34,6 +34,7 @@ find_package(Torch REQUIRED)
 find_package(fmt REQUIRED)
 find_package(tomlplusplus REQUIRED)
 find_package(Boost 1.74 REQUIRED COMPONENTS filesystem)
+find_package(OpenSSL 3 REQUIRED COMPONENTS Crypto)
 
 add_subdirectory(sdk)
 add_subdirectory(engine)

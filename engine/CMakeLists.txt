@@ -5,12 +5,13 @@ add_library(rle_engine STATIC
   src/setup/config.cpp src/setup/registry.cpp
   src/train/adam.cpp src/train/evaluate.cpp src/train/model_io.cpp src/train/td_loss.cpp src/train/trainer.cpp
   src/runtime/blas.cpp src/runtime/block_cache.cpp
-  src/io/json.cpp src/io/output.cpp src/io/progress.cpp src/io/tensorboard.cpp
+  src/io/json.cpp src/io/output.cpp src/io/progress.cpp src/io/sha256.cpp src/io/tensorboard.cpp
   src/experiments/report.cpp src/experiments/run_eval.cpp src/experiments/stats.cpp src/experiments/sweep.cpp)
 target_include_directories(rle_engine PUBLIC src)
 # sqrt of the (never negative) second moments vectorizes only without errno.
 set_source_files_properties(src/train/adam.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)
-target_link_libraries(rle_engine PUBLIC rle::sdk PRIVATE ${TORCH_LIBRARIES} fmt::fmt Boost::filesystem ${CMAKE_DL_LIBS})
+target_link_libraries(rle_engine PUBLIC rle::sdk PRIVATE ${TORCH_LIBRARIES} fmt::fmt Boost::filesystem OpenSSL::Crypto
+  ${CMAKE_DL_LIBS})
 
 # toml++ 3.3.0 (Debian 12) reaches __builtin_unreachable() in is_non_ascii_horizontal_whitespace()
 # for the code points U+FB26..U+FEFE (tests/fuzz/regressions/config/toml_unreachable_U+FEFB.toml):

@@ -21,6 +21,7 @@
 #include "setup/config.hpp"
 #include "io/json.hpp"
 #include "io/output.hpp"
+#include "io/sha256.hpp"
 #include "setup/registry.hpp"
 #include "errors.hpp"
 #include "train/trainer.hpp"

@@ -14,10 +14,6 @@ namespace rle::engine {
 // RunFailure if it cannot be written (errors.hpp), naming the file.
 void write_file_atomic(const std::filesystem::path& path, std::string_view content);
 
-// SHA-256 as 64 hex digits, of a file's bytes or of a string.
-std::string sha256_file(const std::filesystem::path& path);
-std::string sha256_hex(std::string_view bytes);
-
 // Cuts `path` back to its first `size` bytes (what a checkpoint recorded of it), for a resumed
 // run to append to; BadInput if the file is missing or shorter.
 void cut_back(const std::filesystem::path& path, std::int64_t size);

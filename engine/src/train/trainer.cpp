@@ -28,6 +28,7 @@
 #include "runtime/denormals.hpp"
 #include "train/model_io.hpp"
 #include "io/output.hpp"
+#include "io/sha256.hpp"
 #include "io/progress.hpp"
 #include "rle/bytes.hpp"
 #include "train/td_loss.hpp"
