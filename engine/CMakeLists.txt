@@ -10,8 +10,8 @@ add_library(rle_engine STATIC
 target_include_directories(rle_engine PUBLIC src)
 # sqrt of the (never negative) second moments vectorizes only without errno.
 set_source_files_properties(src/train/adam.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)
-target_link_libraries(rle_engine PUBLIC rle::sdk PRIVATE ${TORCH_LIBRARIES} fmt::fmt Boost::filesystem OpenSSL::Crypto
-  ${CMAKE_DL_LIBS})
+target_link_libraries(rle_engine PUBLIC rle::sdk nlohmann_json::nlohmann_json PRIVATE ${TORCH_LIBRARIES} fmt::fmt Boost::filesystem
+  OpenSSL::Crypto ${CMAKE_DL_LIBS})
 
 # toml++ 3.3.0 (Debian 12) reaches __builtin_unreachable() in is_non_ascii_horizontal_whitespace()
 # for the code points U+FB26..U+FEFE (tests/fuzz/regressions/config/toml_unreachable_U+FEFB.toml):

@@ -1,10 +1,13 @@
-// The engine's file helpers: digests, the exit code of each failure.
+// The engine's file helpers: digests, JSON read back, the exit code of each failure.
 #include <doctest/doctest.h>
 
 #include <string>
 
+#include <nlohmann/json.hpp>
+
 #include "../support/temp_dir.hpp"
 #include "errors.hpp"
+#include "io/json.hpp"
 #include "io/sha256.hpp"
 
 using namespace rle;
@@ -29,4 +32,14 @@ TEST_CASE("exit codes: bad input 2 (the SDK's errors too), run-time failure 1 (a
   CHECK(exit_code(RunFailure("x")) == 1);
   CHECK(exit_code(std::runtime_error("x")) == 1);
   CHECK(exit_code(Interrupted(15, "x")) == 143);
+}
+
+TEST_CASE("JSON read back: malformed text, a missing member or another type is bad input naming the file") {
+  const Json doc = parse_json(R"({"env": "CartPole-v1", "returns": {"best": 500}, "values": [0.1, 1e-45, -2]})", "s.json");
+  CHECK(doc.at("returns").at("best").get<double>() == 500);
+  CHECK(static_cast<float>(doc.at("values")[1].get<double>()) == 1e-45f);
+  CHECK_THROWS_WITH_AS(parse_json("{\"a\": [1,", "bad.json"), doctest::Contains("bad.json: malformed JSON: "), BadInput);
+  CHECK_THROWS_WITH_AS(read_json("s.json", [&] { doc.at("plugins"); }), "s.json: key 'plugins' not found", BadInput);
+  CHECK_THROWS_WITH_AS(read_json("s.json", [&] { doc.at("env").get<double>(); }),
+                       "s.json: type must be number, but is string", BadInput);
 }

@@ -4,6 +4,8 @@
 
 #include <fstream>
 
+#include <nlohmann/json.hpp>
+
 #include "../support/plugins.hpp"
 #include "../support/temp_dir.hpp"
 #include "../../plugins/network/tqn/kernels.hpp"
@@ -41,16 +43,16 @@ void copy_parameters(const QNetwork& from, QNetwork& to) {
 
 torch::Tensor matrix(const Json& rows) {
   std::vector<float> data;
-  for (const auto& row : rows.array())
-    for (const auto& x : row.array()) data.push_back(static_cast<float>(x.number()));
-  const auto n = static_cast<std::int64_t>(rows.array().size());
+  for (const auto& row : rows)
+    for (const auto& x : row) data.push_back(static_cast<float>(x.get<double>()));
+  const auto n = static_cast<std::int64_t>(rows.size());
   return torch::from_blob(data.data(), {n, static_cast<std::int64_t>(data.size()) / n}, torch::kFloat32).clone();
 }
 
 void check_forward_identity(const std::string& plugin, const std::string& key) {
   const Json& case_ = reference().at(key);
   auto net = make_network(plugin);
-  CHECK(engine::parameter_count(*net) == static_cast<std::int64_t>(case_.at("n_parameters").number()));
+  CHECK(engine::parameter_count(*net) == static_cast<std::int64_t>(case_.at("n_parameters").get<double>()));
   engine::load_state_dict(*net, case_.at("state_dict"), key);
   net->eval();
   torch::NoGradGuard no_grad;
@@ -204,7 +206,7 @@ TEST_CASE("state dict JSON export and import round-trip exactly; mismatches are 
   auto b = make_network("tqn");
   const std::string json = engine::state_dict_json(*a);
   const Json doc = engine::parse_json(json, "export");
-  CHECK(doc.at("n_parameters").number() == 49155);
+  CHECK(doc.at("n_parameters").get<double>() == 49155);
   engine::load_state_dict(*b, doc.at("state_dict"), "export");
   const auto pa = a->named_parameters(), pb = b->named_parameters();
   for (const auto& p : pa) CHECK(torch::equal(p.value(), pb[p.key()]));

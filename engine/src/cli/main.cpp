@@ -14,6 +14,7 @@
 #include <vector>
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 #include "runtime/blas.hpp"
 #include "errors.hpp"
@@ -365,9 +366,8 @@ int cmd_import(const Args& args) {
   const std::string text{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
   const Json document = parse_json(text, source.string());
   if (!document.is_object()) throw BadInput(source.string() + ": expected a JSON object");
-  const auto& object = document.object();
-  const auto it = object.find("state_dict");
-  load_state_dict(*network, it != object.end() ? it->second : document, source.string());
+  const auto it = document.find("state_dict");
+  load_state_dict(*network, it != document.end() ? *it : document, source.string());
   save_model(*network, target);
   std::cout << target.string() << "\n";
   return 0;

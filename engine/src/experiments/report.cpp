@@ -7,6 +7,7 @@
 #include <set>
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 #include "io/json.hpp"
 #include "io/output.hpp"
@@ -79,9 +80,15 @@ std::string algorithm_name(const std::string& network) {
 }
 
 void load_run(const fs::path& dir, const ReportOptions& options, std::map<Key, std::vector<RunData>>& data) {
-  const Json summary = parse_json(read_text(dir / "summary.json"), (dir / "summary.json").string());
-  const Key key{summary.at("env").string(), algorithm_name(summary.at("plugins").at("network").at("name").string())};
-  const double total = summary.at("total_timesteps").number();
+  const std::string file = (dir / "summary.json").string();
+  const Json summary = parse_json(read_text(file), file);
+  Key key;
+  double total = 0;
+  read_json(file, [&] {
+    key = {summary.at("env").get<std::string>(),
+           algorithm_name(summary.at("plugins").at("network").at("name").get<std::string>())};
+    total = summary.at("total_timesteps").get<double>();
+  });
   RunData run;
   for (const auto& row : read_csv(dir / "episodes.csv")) {
     const double ret = std::stod(row.at("return"));

@@ -6,6 +6,7 @@
 #include <map>
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 #include "setup/config.hpp"
 #include "io/json.hpp"
@@ -90,8 +91,12 @@ void print_table(const fs::path& sweep_dir, std::int64_t episodes, const std::ve
   };
   std::map<std::pair<std::string, std::string>, Group> groups;
   for (const auto& dir : run_dirs) {
-    const Json summary = parse_json(read_text(dir / "summary.json"), (dir / "summary.json").string());
-    const std::pair key{summary.at("env").string(), summary.at("plugins").at("network").at("name").string()};
+    const std::string file = (dir / "summary.json").string();
+    const Json summary = parse_json(read_text(file), file);
+    std::pair<std::string, std::string> key;
+    read_json(file, [&] {
+      key = {summary.at("env").get<std::string>(), summary.at("plugins").at("network").at("name").get<std::string>()};
+    });
     auto returns = cached_returns(dir / "eval_best.csv", episodes);
     if (!returns) {
       returns.emplace();

@@ -17,6 +17,7 @@
 
 #include <fmt/chrono.h>
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 #include "setup/config.hpp"
 #include "io/json.hpp"
@@ -260,7 +261,7 @@ std::string summary_field(const fs::path& summary, const std::vector<std::string
                                 summary.string());
     const Json* node = &doc;
     for (const auto& key : path) node = &node->at(key);
-    if (std::holds_alternative<double>(node->value)) return fmt::format("{:.2f}", node->number());
+    if (node->is_number()) return fmt::format("{:.2f}", node->get<double>());
     return "-";
   } catch (const std::exception&) {
     return "-";

@@ -1,31 +1,22 @@
-// A small JSON reader (RFC 8259 values; numbers as double) for the files rle reads back:
-// named-tensor state dicts, run summaries.
+// The JSON files rle reads back (named-tensor state dicts, run summaries), on nlohmann-json. What a
+// file lacks or holds of the wrong type is bad input naming the file, like a malformed file.
 #pragma once
 
-#include <map>
-#include <memory>
+#include <functional>
 #include <string>
 #include <string_view>
-#include <variant>
-#include <vector>
+
+#include <nlohmann/json_fwd.hpp>
 
 namespace rle::engine {
 
-struct Json {
-  using Array = std::vector<Json>;
-  using Object = std::map<std::string, Json>;
-  std::variant<std::nullptr_t, bool, double, std::string, Array, Object> value;
+using Json = nlohmann::json;
 
-  bool is_object() const { return std::holds_alternative<Object>(value); }
-  const Object& object() const;
-  const Array& array() const;
-  double number() const;
-  const std::string& string() const;
-  // The member `key` of an object; throws rle::Error naming it when absent.
-  const Json& at(const std::string& key) const;
-};
-
-// Parses `text`; throws rle::Error("<source>: ... at offset N") on malformed input.
+// Parses `text`; throws BadInput("<source>: malformed JSON: ...") on malformed input.
 Json parse_json(std::string_view text, const std::string& source);
+
+// Runs `read`, which looks into a document from `source` (at(), get<T>()): a missing member or a
+// value of another type becomes BadInput("<source>: ...") instead of nlohmann's exception.
+void read_json(const std::string& source, const std::function<void()>& read);
 
 }  // namespace rle::engine

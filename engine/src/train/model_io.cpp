@@ -5,6 +5,8 @@
 
 #include <sstream>
 
+#include <nlohmann/json.hpp>
+
 #include <fmt/format.h>
 
 #include "errors.hpp"
@@ -84,27 +86,29 @@ std::string state_dict_json(QNetwork& network) {
 }
 
 void load_state_dict(QNetwork& network, const Json& state_dict, const std::string& source) {
-  const auto& entries = state_dict.object();
+  if (!state_dict.is_object()) throw BadInput(source + ": the state dict is not a JSON object");
   auto tensors = named_tensors(network);
-  for (const auto& [name, entry] : entries)
+  for (const auto& [name, entry] : state_dict.items())
     if (std::none_of(tensors.begin(), tensors.end(), [&key = name](const auto& t) { return t.first == key; }))
       throw BadInput(source + ": unexpected tensor '" + name + "' for this network");
   torch::NoGradGuard no_grad;
   for (auto& [name, tensor] : tensors) {
-    auto it = entries.find(name);
-    if (it == entries.end()) throw BadInput(source + ": missing tensor '" + name + "'");
+    auto it = state_dict.find(name);
+    if (it == state_dict.end()) throw BadInput(source + ": missing tensor '" + name + "'");
     std::vector<std::int64_t> shape;
-    for (const auto& d : it->second.at("shape").array()) shape.push_back(static_cast<std::int64_t>(d.number()));
-    if (c10::IntArrayRef(shape) != tensor.sizes())
-      throw BadInput(source + ": tensor '" + name + "' has shape " + shape_text(shape) + ", the network's is " +
-                  shape_text(tensor.sizes()));
-    const auto& values = it->second.at("values").array();
-    if (static_cast<std::int64_t>(values.size()) != tensor.numel())
-      throw BadInput(source + ": tensor '" + name + "' has " + std::to_string(values.size()) + " values, expected " +
-                  std::to_string(tensor.numel()));
     std::vector<float> data;
-    data.reserve(values.size());
-    for (const auto& v : values) data.push_back(static_cast<float>(v.number()));
+    read_json(source, [&] {
+      for (const auto& d : it->at("shape")) shape.push_back(static_cast<std::int64_t>(d.get<double>()));
+      if (c10::IntArrayRef(shape) != tensor.sizes())
+        throw BadInput(source + ": tensor '" + name + "' has shape " + shape_text(shape) + ", the network's is " +
+                       shape_text(tensor.sizes()));
+      const auto& values = it->at("values");
+      if (!values.is_array() || static_cast<std::int64_t>(values.size()) != tensor.numel())
+        throw BadInput(source + ": tensor '" + name + "' has " + std::to_string(values.size()) + " values, expected " +
+                       std::to_string(tensor.numel()));
+      data.reserve(values.size());
+      for (const auto& v : values) data.push_back(static_cast<float>(v.get<double>()));
+    });
     tensor.copy_(torch::from_blob(data.data(), tensor.sizes(), torch::kFloat32));
   }
 }
