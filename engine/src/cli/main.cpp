@@ -22,6 +22,7 @@
 #include "io/json.hpp"
 #include "train/model_io.hpp"
 #include "io/output.hpp"
+#include "setup/load.hpp"
 #include "setup/registry.hpp"
 #include "experiments/report.hpp"
 #include "experiments/run_eval.hpp"
@@ -253,22 +254,13 @@ std::int64_t parse_count(const std::string& option, const std::string& text, std
   return v;
 }
 
-struct Loaded {
-  Plan plan;
-  Registry registry;
-};
-
 // Config, overrides and plugins: everything `validate` and `run` share.
-Loaded load(const std::string& command, const Args& args) {
+Setup load(const std::string& command, const Args& args) {
   if (args.positional.size() != 1)
     throw BadInput("engine " + command + ": expected one CONFIG file; see engine " + command + " --help");
-  RawConfig raw = load_config(args.positional[0]);
-  for (const auto& s : args.sets) apply_override(raw, s);
-  if (args.seed) set_value(raw, "experiment", "seed", parse_count("--seed", *args.seed, 0), "--seed");
-  Registry registry(plugin_search_path(args.plugin_paths, raw.plugin_paths));
-  registry.require_no_rejected();
-  Plan plan = resolve(raw, registry);
-  return {std::move(plan), std::move(registry)};
+  Overrides overrides{args.sets, std::nullopt};
+  if (args.seed) overrides.seed = parse_count("--seed", *args.seed, 0);
+  return load_setup(args.positional[0], overrides, args.plugin_paths);
 }
 
 std::unique_ptr<Trainer> build_trainer(Plan plan, int threads) {
@@ -290,7 +282,7 @@ int cmd_resume(const Args& args, int threads) {
     throw BadInput("run directory " + run_dir.string() + " has no checkpoint to resume from");
   Args from_run = args;
   from_run.positional = {(run_dir / "config.toml").string()};
-  auto [plan, registry] = load("run", from_run);
+  auto [registry, plan] = load("run", from_run);
   auto trainer = build_trainer(std::move(plan), threads);
   trainer->run(run_dir, /*resume=*/true);
   return 0;
@@ -300,7 +292,7 @@ int cmd_run(const Args& args) {
   const int threads = args.threads ? static_cast<int>(parse_count("--threads", *args.threads, 1)) : 1;
   configure_torch(threads);
   if (args.resume) return cmd_resume(args, threads);
-  auto [plan, registry] = load("run", args);
+  auto [registry, plan] = load("run", args);
   const fs::path run_dir = fs::path(args.out.value_or("runs")) / plan.name() / ("seed_" + std::to_string(plan.seed()));
   auto trainer = build_trainer(std::move(plan), threads);
   std::error_code ec;
@@ -317,7 +309,7 @@ int cmd_run(const Args& args) {
 
 int cmd_validate(const Args& args) {
   configure_torch(1);
-  auto [plan, registry] = load("validate", args);
+  auto [registry, plan] = load("validate", args);
   const std::string summary =
       fmt::format("{}: ok: env {}, network {}, replay {}, explorer {}; {} steps, seed {}", args.positional[0],
                   plan.env.component->name, plan.network.component->name, plan.replay.component->name,
@@ -332,12 +324,7 @@ int cmd_validate(const Args& args) {
 
 // The network of a run directory, built from its resolved config.
 std::shared_ptr<QNetwork> run_network(const fs::path& run_dir, const Args& args) {
-  const fs::path config = run_dir / "config.toml";
-  if (!fs::is_regular_file(config)) throw BadInput(run_dir.string() + ": not a run directory (no config.toml)");
-  RawConfig raw = load_config(config);
-  Registry registry(plugin_search_path(args.plugin_paths, raw.plugin_paths));
-  registry.require_no_rejected();
-  return make_network(resolve(raw, registry));
+  return make_network(load_run_setup(run_dir, args.plugin_paths).plan);
 }
 
 int cmd_export(const Args& args) {

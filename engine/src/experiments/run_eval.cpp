@@ -11,7 +11,7 @@
 #include "setup/config.hpp"
 #include "io/json.hpp"
 #include "train/model_io.hpp"
-#include "setup/registry.hpp"
+#include "setup/load.hpp"
 #include "rle/environment.hpp"
 #include "errors.hpp"
 #include "rle/network.hpp"
@@ -58,12 +58,7 @@ std::optional<std::vector<double>> cached_returns(const fs::path& file, std::int
 
 RunEvaluation evaluate_run(const fs::path& run_dir, const std::string& model, std::int64_t episodes,
                            std::optional<std::uint64_t> seed, const std::vector<fs::path>& plugin_paths) {
-  const fs::path config = run_dir / "config.toml";
-  if (!fs::is_regular_file(config)) throw BadInput(run_dir.string() + ": not a run directory (no config.toml)");
-  const RawConfig raw = load_config(config);
-  Registry registry(plugin_search_path(plugin_paths, raw.plugin_paths));
-  registry.require_no_rejected();
-  const Plan plan = resolve(raw, registry);
+  const auto [registry, plan] = load_run_setup(run_dir, plugin_paths);
   auto env = factory<EnvironmentFactory>(*plan.env.component).make(plan.env.config);
   auto network = make_network(plan, env->spec());
   load_model(*network, run_dir / ("model_" + model + ".pt"));

@@ -23,7 +23,7 @@
 #include "io/json.hpp"
 #include "io/output.hpp"
 #include "io/sha256.hpp"
-#include "setup/registry.hpp"
+#include "setup/load.hpp"
 #include "errors.hpp"
 #include "train/trainer.hpp"
 
@@ -317,13 +317,9 @@ int sweep(const SweepOptions& options) {
   std::vector<std::string> plugin_hashes;
   for (const auto& config : options.configs) {
     for (const auto& point : points) {
-      RawConfig raw = load_config(config);
       std::vector<std::string> sets = options.sets;
       sets.insert(sets.end(), point.begin(), point.end());
-      for (const auto& s : sets) apply_override(raw, s);
-      Registry registry(plugin_search_path(options.plugin_paths, raw.plugin_paths));
-      registry.require_no_rejected();
-      const Plan plan = resolve(raw, registry);
+      const auto [registry, plan] = load_setup(config, {sets, std::nullopt}, options.plugin_paths);
       if (plugin_hashes.empty())
         for (const auto& c : registry.components())
           plugin_hashes.push_back(c.name + " " + c.version + " " + fs::absolute(c.file).lexically_normal().string() + " " +
