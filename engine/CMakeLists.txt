@@ -44,7 +44,8 @@ endif()
 target_include_directories(rle_engine BEFORE PRIVATE "${toml_copy}")
 set_source_files_properties(src/setup/config.cpp PROPERTIES COMPILE_DEFINITIONS TOML_HEADER_ONLY=1)
 
-add_executable(engine src/cli/main.cpp)
-target_link_libraries(engine PRIVATE rle_engine fmt::fmt)
+add_executable(engine src/cli/main.cpp src/cli/command_line.cpp src/cli/run_commands.cpp src/cli/plugins_command.cpp
+  src/cli/experiment_commands.cpp src/cli/model_commands.cpp)
+target_link_libraries(engine PRIVATE rle_engine fmt::fmt CLI11::CLI11)
 set_target_properties(engine PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 install(TARGETS engine RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -39,15 +39,9 @@ struct RunData {
 
 using Key = std::pair<std::string, std::string>;  // environment, algorithm
 
-std::string read_text(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw BadInput(path.string() + ": cannot read");
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
 // Rows of a headed CSV as maps, CRLF tolerated.
 std::vector<std::map<std::string, std::string>> read_csv(const fs::path& path) {
-  std::istringstream in(read_text(path));
+  std::istringstream in(read_file(path));
   std::vector<std::map<std::string, std::string>> rows;
   std::string line;
   std::vector<std::string> header;
@@ -81,7 +75,7 @@ std::string algorithm_name(const std::string& network) {
 
 void load_run(const fs::path& dir, const ReportOptions& options, std::map<Key, std::vector<RunData>>& data) {
   const std::string file = (dir / "summary.json").string();
-  const Json summary = parse_json(read_text(file), file);
+  const Json summary = parse_json(read_file(file), file);
   Key key;
   double total = 0;
   read_json(file, [&] {
@@ -295,6 +289,8 @@ void standard_protocol(const std::map<Key, std::vector<RunData>>& data, const Re
 }
 
 }  // namespace
+
+const std::map<std::string, double>& default_tau() { return kPaperTau; }
 
 void report(const ReportOptions& given) {
   ReportOptions options = given;

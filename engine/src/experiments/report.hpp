@@ -25,6 +25,9 @@ struct ReportOptions {
   std::vector<std::filesystem::path> plugin_paths;
 };
 
+// The target score tau of each environment the engine knows (the paper's for its three).
+const std::map<std::string, double>& default_tau();
+
 // Prints the tables, writes OUT/report.json and one CSV per figure.
 void report(const ReportOptions& options);
 

@@ -10,6 +10,7 @@
 
 #include "setup/config.hpp"
 #include "io/json.hpp"
+#include "io/output.hpp"
 #include "train/model_io.hpp"
 #include "setup/load.hpp"
 #include "rle/environment.hpp"
@@ -20,12 +21,6 @@ namespace fs = std::filesystem;
 
 namespace rle::engine {
 namespace {
-
-std::string read_text(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw BadInput(path.string() + ": cannot read");
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
 
 // The paper's Table 2 (greedy play of each seed's best model, 20 episodes x 20 seeds).
 struct PaperRow {
@@ -87,7 +82,7 @@ void print_table(const fs::path& sweep_dir, std::int64_t episodes, const std::ve
   std::map<std::pair<std::string, std::string>, Group> groups;
   for (const auto& dir : run_dirs) {
     const std::string file = (dir / "summary.json").string();
-    const Json summary = parse_json(read_text(file), file);
+    const Json summary = parse_json(read_file(file), file);
     std::pair<std::string, std::string> key;
     read_json(file, [&] {
       key = {summary.at("env").get<std::string>(), summary.at("plugins").at("network").at("name").get<std::string>()};

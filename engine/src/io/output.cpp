@@ -72,6 +72,12 @@ CsvFile::CsvFile(const fs::path& path, std::string_view header) : path_(path), f
   row(header);
 }
 
+std::string read_file(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw BadInput(path.string() + ": cannot read");
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
 void cut_back(const fs::path& path, std::int64_t size) {
   std::error_code ec;
   const auto actual = fs::file_size(path, ec);

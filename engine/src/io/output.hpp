@@ -14,6 +14,9 @@ namespace rle::engine {
 // RunFailure if it cannot be written (errors.hpp), naming the file.
 void write_file_atomic(const std::filesystem::path& path, std::string_view content);
 
+// The whole of a file; BadInput if it cannot be read.
+std::string read_file(const std::filesystem::path& path);
+
 // Cuts `path` back to its first `size` bytes (what a checkpoint recorded of it), for a resumed
 // run to append to; BadInput if the file is missing or shorter.
 void cut_back(const std::filesystem::path& path, std::int64_t size);

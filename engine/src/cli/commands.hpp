@@ -1,0 +1,14 @@
+// The engine's commands, each declared (options and all) by one of these. A new command is one
+// more add_* call in cli/main.cpp and a function beside these.
+#pragma once
+
+#include "cli/command_line.hpp"
+
+namespace rle::engine::cli {
+
+void add_run_commands(CommandLine& cli);         // run, validate (cli/run_commands.cpp)
+void add_plugins_command(CommandLine& cli);      // plugins (cli/plugins_command.cpp)
+void add_experiment_commands(CommandLine& cli);  // sweep, eval, table, report (cli/experiment_commands.cpp)
+void add_model_commands(CommandLine& cli);       // export, import (cli/model_commands.cpp)
+
+}  // namespace rle::engine::cli

@@ -1,0 +1,139 @@
+// engine run, engine validate: one config, one run.
+#include <filesystem>
+#include <iostream>
+#include <memory>
+
+#include <fmt/format.h>
+
+#include "cli/commands.hpp"
+#include "errors.hpp"
+#include "setup/load.hpp"
+#include "train/trainer.hpp"
+
+namespace fs = std::filesystem;
+
+namespace rle::engine::cli {
+namespace {
+
+constexpr const char* kRunsDir = "runs";
+
+// CONFIG with its overrides and plugins: what run and validate read.
+struct ConfigInput {
+  std::vector<std::string> config;  // one CONFIG file
+  std::vector<std::string> sets;
+  std::optional<std::int64_t> seed;
+  std::vector<fs::path> plugin_paths;
+
+  Setup load(const std::string& command) const {
+    if (config.size() != 1)
+      throw BadInput("engine " + command + ": expected one CONFIG file; see engine " + command + " --help");
+    return load_setup(config[0], {sets, seed}, plugin_paths);
+  }
+};
+
+void add_config_input(CLI::App& command, ConfigInput& input) {
+  add_positionals(command, input.config, "CONFIG");
+  add_repeatable(command, "--set", input.sets, "TABLE.KEY=VALUE",
+                 "override one config value; VALUE is TOML, or a bare string");
+  add_count(command, "--seed", input.seed, 0, "N", "override experiment.seed");
+}
+
+// A trainer for `plan`; a config value that a component refuses while it is built is reported at
+// the value's place in the config.
+std::unique_ptr<Trainer> build_trainer(Plan plan, int threads) {
+  const Plan located = plan;
+  try {
+    return std::make_unique<Trainer>(std::move(plan), threads);
+  } catch (const ConfigError& e) {
+    located.rethrow_located(e);
+  }
+}
+
+struct RunOptions {
+  ConfigInput input;
+  std::optional<std::string> out;
+  bool overwrite = false;
+  std::optional<std::string> resume;
+  int threads = 1;
+};
+
+int resume(const RunOptions& o) {
+  if (!o.input.config.empty() || !o.input.sets.empty() || o.input.seed || o.out || o.overwrite)
+    throw BadInput("engine run --resume RUN_DIR takes no CONFIG, --set, --seed, --out or --overwrite: the run's "
+                   "own config.toml is used");
+  const fs::path run_dir = *o.resume;
+  if (fs::exists(run_dir / "summary.json")) throw BadInput("run directory " + run_dir.string() + " is already complete");
+  if (!fs::exists(run_dir / "checkpoint.rle"))
+    throw BadInput("run directory " + run_dir.string() + " has no checkpoint to resume from");
+  ConfigInput from_run = o.input;
+  from_run.config = {(run_dir / "config.toml").string()};
+  auto [registry, plan] = from_run.load("run");
+  build_trainer(std::move(plan), o.threads)->run(run_dir, /*resume=*/true);
+  return 0;
+}
+
+int run(const RunOptions& o) {
+  configure_torch(o.threads);
+  if (o.resume) return resume(o);
+  auto [registry, plan] = o.input.load("run");
+  const fs::path run_dir = fs::path(o.out.value_or(kRunsDir)) / plan.name() / ("seed_" + std::to_string(plan.seed()));
+  auto trainer = build_trainer(std::move(plan), o.threads);
+  std::error_code ec;
+  if (fs::exists(run_dir, ec) && !fs::is_empty(run_dir, ec)) {
+    if (!o.overwrite)
+      throw BadInput("run directory " + run_dir.string() + " already exists (use --overwrite or another --out)");
+    fs::remove_all(run_dir);
+  }
+  fs::create_directories(run_dir, ec);
+  if (ec) throw BadInput(run_dir.string() + ": cannot create run directory: " + ec.message());
+  trainer->run(run_dir, /*resume=*/false);
+  return 0;
+}
+
+struct ValidateOptions {
+  ConfigInput input;
+  bool print = false;
+};
+
+int validate(const ValidateOptions& o) {
+  configure_torch(1);
+  auto [registry, plan] = o.input.load("validate");
+  const std::string status =
+      fmt::format("{}: ok: env {}, network {}, replay {}, explorer {}; {} steps, seed {}", o.input.config[0],
+                  plan.env.component->name, plan.network.component->name, plan.replay.component->name,
+                  plan.explorer.component->name, plan.experiment.get_int("total_timesteps"), plan.seed());
+  const Plan copy = plan;
+  auto trainer = build_trainer(std::move(plan), 1);
+  // The status goes to stderr, so that `validate --print > FILE` writes a config that runs as is.
+  if (o.print) std::cout << copy.to_toml(trainer->max_episode_steps());
+  std::cerr << status << "\n";
+  return 0;
+}
+
+}  // namespace
+
+void add_run_commands(CommandLine& cli) {
+  auto r = std::make_shared<RunOptions>();
+  CLI::App& run_command = cli.add("run", "train one run and write its run directory", R"(Trains one run of CONFIG and writes OUT/NAME/seed_SEED/: config.toml (resolved), episodes.csv,
+updates.csv, eval.csv, summary.json, model_best.pt, model_final.pt, and while it runs
+checkpoint.rle. SIGINT or SIGTERM writes a checkpoint and exits with 130 or 143; with
+--resume RUN_DIR instead of CONFIG (and only --threads and --plugin-path besides), it continues
+such a run (or one killed after a periodic checkpoint) exactly where it stood.)", r, run);
+  add_config_input(run_command, r->input);
+  run_command.add_option("--out", r->out, "parent of the run directories")->type_name("DIR")->default_str(kRunsDir);
+  run_command.add_flag("--overwrite", r->overwrite, "replace an existing run directory");
+  run_command.add_option("--resume", r->resume, "continue the interrupted run in RUN_DIR (its config.toml and checkpoint)")
+      ->type_name("RUN_DIR");
+  add_count(run_command, "--threads", r->threads, 1, "N", "intra-op threads (run seeds in parallel processes instead)");
+  add_plugin_path(run_command, r->input.plugin_paths);
+
+  auto v = std::make_shared<ValidateOptions>();
+  CLI::App& validate_command = cli.add("validate", "check a config and the plugins it names, write nothing", R"(Loads CONFIG (following `extends`), applies overrides, finds every plugin it names, checks every
+key against what the engine and the plugins declare, and builds the components. Writes nothing;
+the status line goes to stderr.)", v, validate);
+  add_config_input(validate_command, v->input);
+  validate_command.add_flag("--print", v->print, "print the resolved config on stdout");
+  add_plugin_path(validate_command, v->input.plugin_paths);
+}
+
+}  // namespace rle::engine::cli
