@@ -2,7 +2,7 @@
 # The folders are its rooms: setup (config, plugins), train (the DQN), runtime (threads, BLAS,
 # memory), io (files the engine writes and reads) and experiments (sweeps, evaluation, statistics).
 add_library(rle_engine STATIC
-  src/setup/config.cpp src/setup/load.cpp src/setup/registry.cpp
+  src/setup/config.cpp src/setup/engine_tables.cpp src/setup/load.cpp src/setup/registry.cpp
   src/train/adam.cpp src/train/evaluate.cpp src/train/model_io.cpp src/train/td_loss.cpp src/train/trainer.cpp
   src/runtime/blas.cpp src/runtime/block_cache.cpp
   src/io/json.cpp src/io/output.cpp src/io/progress.cpp src/io/sha256.cpp src/io/tensorboard.cpp

@@ -5,6 +5,7 @@
 
 #include "../support/plugins.hpp"
 #include "../support/temp_dir.hpp"
+#include "rle/environment.hpp"
 #include "setup/config.hpp"
 #include "rle/error.hpp"
 
@@ -53,6 +54,50 @@ TEST_CASE("extends merges key by key, the extending file winning") {
   CHECK(plan.agent.get_int("batch_size") == 64);
   CHECK(plan.agent.get_double("learning_rate") == 1e-4);  // a default
   CHECK(plan.network.component->name == "mlp");           // the default network
+}
+
+TEST_CASE("the engine's own tables fill their structs: each key its member, defaults included") {
+  TempDir dir;
+  RawConfig raw = load_config(dir.write("c.toml", kBase));
+  for (const char* set : {"agent.learning_rate=0.25", "agent.adam_eps=0.5", "agent.tau=0.75", "agent.train_freq=7",
+                          "agent.gradient_steps=-1", "agent.learning_starts=9", "agent.target_update_interval=11",
+                          "agent.max_grad_norm=3.5", "agent.loss=huber", "agent.double_q=false",
+                          "agent.bootstrap_on_truncation=false", "agent.skip_nonfinite_updates=true",
+                          "agent.fast_act=false", "experiment.eval_episodes=3", "experiment.progress_interval=2.5",
+                          "experiment.checkpoint_interval=13", "env.max_episode_steps=17"})
+    apply_override(raw, set);
+  const Plan plan = resolve(raw, test::registry());
+  const AgentConfig a = plan.agent_config();
+  CHECK(a.learning_rate == 0.25);
+  CHECK(a.adam_eps == 0.5);
+  CHECK(a.batch_size == 16);
+  CHECK(a.gamma == 0.9);
+  CHECK(a.tau == 0.75);
+  CHECK(a.train_freq == 7);
+  CHECK(a.gradient_steps == -1);
+  CHECK(a.learning_starts == 9);
+  CHECK(a.target_update_interval == 11);
+  CHECK(a.max_grad_norm == 3.5);
+  CHECK(a.huber());
+  CHECK_FALSE(a.double_q);
+  CHECK_FALSE(a.bootstrap_on_truncation);
+  CHECK(a.skip_nonfinite_updates);
+  CHECK_FALSE(a.fast_act);
+  CHECK(a.eval_mode);  // the default
+  const ExperimentConfig e = plan.experiment_config();
+  CHECK(e.name.empty());
+  CHECK(e.seed == 5);
+  CHECK(e.total_timesteps == 1000);
+  CHECK(e.eval_episodes == 3);
+  CHECK(e.progress_interval == 2.5);
+  CHECK(e.checkpoint_interval == 13);
+  CHECK(plan.name() == "c");
+  EnvSpec spec;
+  spec.max_episode_steps = 500;
+  CHECK(plan.time_limit(spec) == 17);
+  // Written back, a table is the view it was read from: every key, in declaration order.
+  CHECK(agent_table().values(a) == plan.agent.values());
+  CHECK(experiment_table().values(e) == plan.experiment.values());
 }
 
 TEST_CASE("--set parses TOML values, and bare words as strings") {

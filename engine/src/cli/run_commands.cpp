@@ -101,7 +101,7 @@ int validate(const ValidateOptions& o) {
   const std::string status =
       fmt::format("{}: ok: env {}, network {}, replay {}, explorer {}; {} steps, seed {}", o.input.config[0],
                   plan.env.component->name, plan.network.component->name, plan.replay.component->name,
-                  plan.explorer.component->name, plan.experiment.get_int("total_timesteps"), plan.seed());
+                  plan.explorer.component->name, plan.experiment_config().total_timesteps, plan.seed());
   const Plan copy = plan;
   auto trainer = build_trainer(std::move(plan), 1);
   // The status goes to stderr, so that `validate --print > FILE` writes a config that runs as is.

@@ -57,8 +57,7 @@ RunEvaluation evaluate_run(const fs::path& run_dir, const std::string& model, st
   auto env = factory<EnvironmentFactory>(*plan.env.component).make(plan.env.config);
   auto network = make_network(plan, env->spec());
   load_model(*network, run_dir / ("model_" + model + ".pt"));
-  const auto limit = plan.env_engine.get_int("max_episode_steps");
-  const auto max_steps = limit > 0 ? limit : env->spec().max_episode_steps;
+  const auto max_steps = plan.time_limit(env->spec());
   RunEvaluation result{env->spec().id, plan.network.component->name,
                        evaluate_greedy(*network, *env, plan.env.component->name, episodes,
                                        seed.value_or(eval_seed(plan.seed())), max_steps)};

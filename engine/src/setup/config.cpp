@@ -6,6 +6,7 @@
 #include <set>
 
 #include "errors.hpp"
+#include "rle/environment.hpp"
 #include "rle/error.hpp"
 #include "rle/plugin.hpp"
 
@@ -64,7 +65,7 @@ toml::table parse_file(const fs::path& file) {
 void switch_plugin(std::map<std::string, Entry>& table, const Value& plugin, const std::string& table_name) {
   auto current = table.find("plugin");
   if (current == table.end() || current->second.value == plugin) return;
-  const Keys engine_keys = table_name == "env" ? env_engine_keys() : Keys{};
+  const Keys engine_keys = table_name == "env" ? env_limits_table().keys() : Keys{};
   std::erase_if(table, [&](const auto& item) {
     return std::none_of(engine_keys.begin(), engine_keys.end(), [&](const Key& k) { return k.name() == item.first; });
   });
@@ -127,7 +128,7 @@ void merge_file(const fs::path& file, RawConfig& out, std::vector<fs::path>& sta
 }
 
 // Binds `given` against `keys`, reporting a ConfigError at the offending value's origin.
-ConfigView bind(const std::string& table, const Keys& keys, const std::map<std::string, Entry>& given,
+ConfigView bind_table(const std::string& table, const Keys& keys, const std::map<std::string, Entry>& given,
                 const RawConfig& config) {
   std::map<std::string, Value> values;
   for (const auto& [k, e] : given) values[k] = e.value;
@@ -148,42 +149,6 @@ std::vector<std::string> names_of(const Keys& keys) {
 }
 
 }  // namespace
-
-Keys experiment_keys() {
-  return {
-      Key("name", std::string(), "run name; the run directory is OUT/NAME/seed_SEED (default: the config file's stem)"),
-      Key("seed", std::int64_t{0}, "seeds the first env reset, exploration, replay sampling and network init").min(0),
-      Key("total_timesteps", std::int64_t{100'000}, "environment steps to train for").min(1),
-      Key("eval_episodes", std::int64_t{20}, "greedy episodes of the final model at the end of the run").min(0),
-      Key("progress_interval", 10.0, "seconds between progress lines when stderr is not a terminal").greater_than(0),
-      Key("checkpoint_interval", std::int64_t{10'000}, "environment steps between checkpoints (0: only when stopped by a signal)").min(0),
-  };
-}
-
-Keys agent_keys() {
-  return {
-      Key("learning_rate", 1e-4, "Adam step size").greater_than(0),
-      Key("adam_eps", 1e-8, "Adam epsilon").greater_than(0),
-      Key("batch_size", std::int64_t{32}, "transitions per gradient step").min(1),
-      Key("gamma", 0.99, "discount factor").min(0).max(1),
-      Key("tau", 1.0, "target update coefficient: 1 copies (hard update), < 1 is Polyak averaging").greater_than(0).max(1),
-      Key("train_freq", std::int64_t{4}, "train every train_freq environment steps").min(1),
-      Key("gradient_steps", std::int64_t{1}, "gradient steps per training round; -1: as many as env steps since the last").min(-1),
-      Key("learning_starts", std::int64_t{100}, "environment steps before training starts").min(0),
-      Key("target_update_interval", std::int64_t{10'000}, "environment steps between target updates").min(1),
-      Key("max_grad_norm", 10.0, "gradient clipping by global norm").greater_than(0),
-      Key("loss", std::string("mse"), "TD loss: mse (the paper) or huber (SB3)").one_of({"mse", "huber"}),
-      Key("double_q", true, "double DQN target (online argmax, target value); false: max over the target network"),
-      Key("bootstrap_on_truncation", true, "bootstrap from the last state of a time-limited episode; false treats it as terminal (the paper's code)"),
-      Key("skip_nonfinite_updates", false, "skip a gradient step whose loss or Q-value is not finite instead of stopping the run"),
-      Key("fast_act", true, "act through the network's batch-1 fast path when it has one (false: through forward(); they agree to 1e-6, so only a near-tie can flip an action)"),
-      Key("eval_mode", true, "networks in eval mode (dropout off) when acting and computing TD targets; false: train mode throughout (the paper's code)"),
-  };
-}
-
-Keys env_engine_keys() {
-  return {Key("max_episode_steps", std::int64_t{0}, "time limit (truncation); 0: the environment's own default").min(0)};
-}
 
 RawConfig load_config(const fs::path& file) {
   RawConfig config;
@@ -239,9 +204,19 @@ void apply_override(RawConfig& config, std::string_view assignment) {
   set_value(config, table, key, std::move(value), origin);
 }
 
+ExperimentConfig Plan::experiment_config() const { return experiment_table().read(experiment); }
+AgentConfig Plan::agent_config() const { return agent_table().read(agent); }
+
 std::string Plan::name() const {
-  const auto& n = experiment.get_string("name");
+  const std::string n = experiment_config().name;
   return n.empty() ? config_file.stem().string() : n;
+}
+
+std::uint64_t Plan::seed() const { return static_cast<std::uint64_t>(experiment_config().seed); }
+
+std::int64_t Plan::time_limit(const EnvSpec& spec) const {
+  const auto limit = env_limits_table().read(env_engine).max_episode_steps;
+  return limit > 0 ? limit : spec.max_episode_steps;
 }
 
 Plan resolve(const RawConfig& config, const Registry& registry) {
@@ -255,8 +230,8 @@ Plan resolve(const RawConfig& config, const Registry& registry) {
   };
   for (const auto& [name, entries] : config.tables)
     for (const auto& [key, entry] : entries) plan.origins[name + "." + key] = entry.origin;
-  plan.experiment = bind("experiment", experiment_keys(), table("experiment"), config);
-  plan.agent = bind("agent", agent_keys(), table("agent"), config);
+  plan.experiment = bind_table("experiment", experiment_table().keys(), table("experiment"), config);
+  plan.agent = bind_table("agent", agent_table().keys(), table("agent"), config);
   // The name is a directory under --out (which --overwrite may replace): one plain path component.
   if (const std::string name = plan.name();
       name.empty() || name == "." || name == ".." || name.find('/') != std::string::npos ||
@@ -289,7 +264,7 @@ Plan resolve(const RawConfig& config, const Registry& registry) {
     }
     // The plugin's keys; [env] also carries the engine's time limit.
     const Keys plugin_keys = component->factory->keys();
-    const Keys engine_keys = role.kind == Kind::environment ? env_engine_keys() : Keys{};
+    const Keys engine_keys = role.kind == Kind::environment ? env_limits_table().keys() : Keys{};
     std::map<std::string, Entry> for_plugin, for_engine;
     std::vector<std::string> known = names_of(plugin_keys);
     for (const auto& n : names_of(engine_keys)) known.push_back(n);
@@ -304,11 +279,11 @@ Plan resolve(const RawConfig& config, const Registry& registry) {
            ? for_engine
            : for_plugin)[k] = e;
     }
-    Role bound{component, bind(role.table, plugin_keys, for_plugin, config)};
+    Role bound{component, bind_table(role.table, plugin_keys, for_plugin, config)};
     switch (role.kind) {
       case Kind::environment:
         plan.env = std::move(bound);
-        plan.env_engine = bind("env", engine_keys, for_engine, config);
+        plan.env_engine = bind_table("env", engine_keys, for_engine, config);
         break;
       case Kind::network: plan.network = std::move(bound); break;
       case Kind::replay: plan.replay = std::move(bound); break;
@@ -326,23 +301,22 @@ void Plan::rethrow_located(const ConfigError& error) const {
 std::string Plan::to_toml(std::int64_t max_episode_steps) const {
   std::string out = "# Resolved by rle " RLE_SDK_VERSION " from " + config_file.string() +
                     ": every key, defaults included.\n";
-  auto table = [&](const std::string& name, const Role* role, const std::vector<const ConfigView*>& views) {
+  using Values = std::vector<std::pair<std::string, Value>>;
+  auto table = [&](const std::string& name, const Role* role, const std::vector<Values>& parts) {
     out += "\n[" + name + "]\n";
     if (role) out += "plugin = " + rle::to_toml(Value(role->component->name)) + "\n";
-    for (const auto* view : views)
-      for (const auto& [k, v] : view->values()) {
-        Value value = v;
-        if (view == &env_engine && k == "max_episode_steps") value = max_episode_steps;
-        if (view == &experiment && k == "name") value = Plan::name();
-        out += k + " = " + rle::to_toml(value) + "\n";
-      }
+    for (const auto& values : parts)
+      for (const auto& [k, v] : values) out += k + " = " + rle::to_toml(v) + "\n";
   };
-  table("experiment", nullptr, {&experiment});
-  table("env", &env, {&env_engine, &env.config});
-  table("network", &network, {&network.config});
-  table("replay", &replay, {&replay.config});
-  table("explorer", &explorer, {&explorer.config});
-  table("agent", nullptr, {&agent});
+  // What the defaults resolved to: the run's name, the environment's time limit.
+  ExperimentConfig resolved = experiment_config();
+  resolved.name = name();
+  table("experiment", nullptr, {experiment_table().values(resolved)});
+  table("env", &env, {env_limits_table().values(EnvLimits{max_episode_steps}), env.config.values()});
+  table("network", &network, {network.config.values()});
+  table("replay", &replay, {replay.config.values()});
+  table("explorer", &explorer, {explorer.config.values()});
+  table("agent", nullptr, {agent.values()});
   if (!plugin_paths.empty()) {
     out += "\n[plugins]\npaths = [";
     for (std::size_t i = 0; i < plugin_paths.size(); ++i)

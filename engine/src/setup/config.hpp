@@ -10,8 +10,13 @@
 #include <string_view>
 #include <vector>
 
+#include "setup/engine_tables.hpp"
 #include "setup/registry.hpp"
 #include "rle/config.hpp"
+
+namespace rle {
+struct EnvSpec;
+}  // namespace rle
 
 namespace rle::engine {
 
@@ -47,18 +52,17 @@ struct Plan {
   Role env, network, replay, explorer;
   std::map<std::string, std::string> origins;  // "table.key" -> where its value was set
 
+  ExperimentConfig experiment_config() const;
+  AgentConfig agent_config() const;
   std::string name() const;
-  std::uint64_t seed() const { return static_cast<std::uint64_t>(experiment.get_int("seed")); }
+  std::uint64_t seed() const;
+  // The episode step limit: env.max_episode_steps, or the environment's own default when it is 0.
+  std::int64_t time_limit(const EnvSpec& spec) const;
   // The fully resolved config, every key with its value, loadable by `engine run`.
   std::string to_toml(std::int64_t max_episode_steps) const;
   // A ConfigError raised while building a component, re-raised at its value's origin.
   [[noreturn]] void rethrow_located(const ConfigError& error) const;
 };
-
-// Keys the engine itself reads: [experiment], [agent], and [env] besides the plugin's own.
-Keys experiment_keys();
-Keys agent_keys();
-Keys env_engine_keys();
 
 // Validates every table of `config` against the registry's components; throws rle::Error with
 // the origin of the offending value.

@@ -55,32 +55,6 @@ struct Streams {
   std::uint64_t network_init, eval_env_seed;
 };
 
-struct Hyperparameters {
-  explicit Hyperparameters(const ConfigView& a)
-      : learning_rate(a.get_double("learning_rate")),
-        adam_eps(a.get_double("adam_eps")),
-        batch_size(a.get_int("batch_size")),
-        gamma(a.get_double("gamma")),
-        tau(a.get_double("tau")),
-        train_freq(a.get_int("train_freq")),
-        gradient_steps(a.get_int("gradient_steps")),
-        learning_starts(a.get_int("learning_starts")),
-        target_update_interval(a.get_int("target_update_interval")),
-        max_grad_norm(a.get_double("max_grad_norm")),
-        huber(a.get_string("loss") == "huber"),
-        double_q(a.get_bool("double_q")),
-        bootstrap_on_truncation(a.get_bool("bootstrap_on_truncation")),
-        eval_mode(a.get_bool("eval_mode")),
-        skip_nonfinite_updates(a.get_bool("skip_nonfinite_updates")),
-        fast_act(a.get_bool("fast_act")) {}
-  double learning_rate, adam_eps;
-  std::int64_t batch_size;
-  double gamma, tau;
-  std::int64_t train_freq, gradient_steps, learning_starts, target_update_interval;
-  double max_grad_norm;
-  bool huber, double_q, bootstrap_on_truncation, eval_mode, skip_nonfinite_updates, fast_act;
-};
-
 std::atomic<int> g_stop_signal{0};
 
 constexpr std::string_view kCheckpointMagic = "rle checkpoint 3\n";
@@ -184,7 +158,8 @@ struct Trainer::Impl {
   Impl(Plan p, int threads_)
       : plan(std::move(p)),
         threads(threads_),
-        hp(plan.agent),
+        hp(plan.agent_config()),
+        experiment(plan.experiment_config()),
         streams(plan.seed()),
         env(build_environment()),
         spec(env->spec()) {
@@ -193,11 +168,10 @@ struct Trainer::Impl {
     acting_values.resize(static_cast<std::size_t>(std::max<std::int64_t>(n_actions, 0)));
     if (obs_size <= 0 || n_actions <= 0)
       throw BadInput("environment plugin '" + plan.env.component->name + "' has an empty observation or action space");
-    const auto limit = plan.env_engine.get_int("max_episode_steps");
-    max_steps = limit > 0 ? limit : spec.max_episode_steps;
+    max_steps = plan.time_limit(spec);
     if (max_steps <= 0) throw BadInput("env.max_episode_steps: the environment has no default time limit; set one");
-    total_timesteps = plan.experiment.get_int("total_timesteps");
-    checkpoint_interval = plan.experiment.get_int("checkpoint_interval");
+    total_timesteps = experiment.total_timesteps;
+    checkpoint_interval = experiment.checkpoint_interval;
 
     torch::manual_seed(streams.network_init);
     q = built("network", plan.network, [&] { return make_network(plan, spec); });
@@ -329,7 +303,7 @@ struct Trainer::Impl {
     q->train();
     const auto q_all = q->forward(observations);
     const auto predicted = q_all.detach().gather(1, actions).squeeze(1);
-    const auto loss = td_loss(q_all, predicted, actions, td_target, weights, hp.huber);
+    const auto loss = td_loss(q_all, predicted, actions, td_target, weights, hp.huber());
     const UpdateStats stats{loss.item<float>(), predicted.mean().item<float>()};
     profile.lap(Profile::forward);
     if (!std::isfinite(stats.loss) || !std::isfinite(stats.q_mean)) {
@@ -461,7 +435,8 @@ struct Trainer::Impl {
 
   Plan plan;
   int threads;
-  Hyperparameters hp;
+  AgentConfig hp;
+  ExperimentConfig experiment;
   Streams streams;
   std::unique_ptr<Environment> env;
   EnvSpec spec;
@@ -504,7 +479,7 @@ void Trainer::run(const fs::path& run_dir, bool resume) {
     c.obs.assign(first.begin(), first.end());
   }
   Progress progress(m.plan.name() + " seed " + std::to_string(m.plan.seed()), m.total_timesteps,
-                    m.plan.experiment.get_double("progress_interval"));
+                    m.experiment.progress_interval);
   // TensorBoard scalars under the paper's tags, in one event file that a resumed run cuts back to
   // its checkpoint and continues, as the CSV records.
   fs::create_directories(run_dir / "tensorboard");
@@ -605,7 +580,7 @@ void Trainer::run(const fs::path& run_dir, bool resume) {
   save_model(*m.q, run_dir / "model_final.pt");
   auto eval_env = m.build_environment();
   const auto eval = evaluate_greedy(*m.q, *eval_env, m.plan.env.component->name,
-                                    m.plan.experiment.get_int("eval_episodes"), m.streams.eval_env_seed, m.max_steps,
+                                    m.experiment.eval_episodes, m.streams.eval_env_seed, m.max_steps,
                                     hp.fast_act);
   write_eval_csv(run_dir / "eval.csv", eval);
   double eval_sum = 0;
