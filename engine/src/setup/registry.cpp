@@ -108,7 +108,8 @@ void Registry::load(const fs::path& file) {
   const std::string plugin = manifest->plugin_name ? manifest->plugin_name : "?";
   for (std::uint32_t i = 0; i < manifest->component_count; ++i) {
     const rle_component& c = manifest->components[i];
-    if (c.kind < RLE_KIND_ENVIRONMENT || c.kind > RLE_KIND_EXPLORER || !c.name || !c.factory)
+    if (c.kind < static_cast<std::uint32_t>(Kind::environment) || c.kind > static_cast<std::uint32_t>(Kind::explorer) ||
+        !c.name || !c.factory)
       return reject("component " + std::to_string(i) + " of plugin '" + plugin + "' is malformed");
   }
   for (std::uint32_t i = 0; i < manifest->component_count; ++i) {

@@ -12,7 +12,7 @@
 
 namespace rle::engine {
 
-enum class Kind { environment = 1, network = 2, replay = 3, explorer = 4 };
+using rle::Kind;  // the SDK's, so that a plugin and the engine cannot count kinds differently
 std::string_view kind_name(Kind kind);  // "environment", "network", ...
 
 struct Component {

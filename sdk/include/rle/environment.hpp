@@ -69,7 +69,7 @@ using EnvironmentFactory = Factory<std::unique_ptr<Environment>>;
 // A manifest entry for environment class Env (Env(const ConfigView&), static Keys keys()).
 template <class Env>
 constexpr rle_component environment(const char* name, const char* version, const char* description) {
-  return component<std::unique_ptr<Environment>, Env>(RLE_KIND_ENVIRONMENT, name, version, description);
+  return component<std::unique_ptr<Environment>, Env>(Kind::environment, name, version, description);
 }
 
 }  // namespace rle

@@ -38,7 +38,7 @@ using ExplorerFactory = Factory<std::unique_ptr<Explorer>, ExplorerContext>;
 // A manifest entry for explorer class E (E(const ConfigView&, const ExplorerContext&)).
 template <class E>
 constexpr rle_component explorer(const char* name, const char* version, const char* description) {
-  return component<std::unique_ptr<Explorer>, E, ExplorerContext>(RLE_KIND_EXPLORER, name, version, description);
+  return component<std::unique_ptr<Explorer>, E, ExplorerContext>(Kind::explorer, name, version, description);
 }
 
 }  // namespace rle

@@ -41,7 +41,7 @@ using NetworkFactory = Factory<std::shared_ptr<QNetwork>, NetworkContext>;
 // A manifest entry for network class Net (Net(const ConfigView&, const NetworkContext&)).
 template <class Net>
 constexpr rle_component network(const char* name, const char* version, const char* description) {
-  return component<std::shared_ptr<QNetwork>, Net, NetworkContext>(RLE_KIND_NETWORK, name, version, description);
+  return component<std::shared_ptr<QNetwork>, Net, NetworkContext>(Kind::network, name, version, description);
 }
 
 }  // namespace rle

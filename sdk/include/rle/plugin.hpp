@@ -32,17 +32,16 @@
 
 #define RLE_EXPORT extern "C" __attribute__((visibility("default")))
 
+namespace rle {
+// What a component is. The manifest holds it as a plain number (rle_component::kind), which the
+// engine checks before it converts it.
+enum class Kind : std::uint32_t { environment = 1, network = 2, replay = 3, explorer = 4 };
+}  // namespace rle
+
 extern "C" {
 
-enum rle_kind : std::uint32_t {
-  RLE_KIND_ENVIRONMENT = 1,
-  RLE_KIND_NETWORK = 2,
-  RLE_KIND_REPLAY = 3,
-  RLE_KIND_EXPLORER = 4,
-};
-
 struct rle_component {
-  std::uint32_t kind;       // rle_kind
+  std::uint32_t kind;       // an rle::Kind
   const char* name;         // what a config's `plugin = "..."` names
   const char* version;
   const char* description;  // one line
@@ -97,8 +96,9 @@ inline constexpr Factory<Made, Context...> factory_of{
 
 // The manifest entry of a component of `kind` built by factory_of<...>.
 template <class Made, class Impl, class... Context>
-constexpr rle_component component(std::uint32_t kind, const char* name, const char* version, const char* description) {
-  return {kind, name, version, description, static_cast<const ComponentFactory*>(&factory_of<Made, Impl, Context...>)};
+constexpr rle_component component(Kind kind, const char* name, const char* version, const char* description) {
+  return {static_cast<std::uint32_t>(kind), name, version, description,
+          static_cast<const ComponentFactory*>(&factory_of<Made, Impl, Context...>)};
 }
 
 }  // namespace rle

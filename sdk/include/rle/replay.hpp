@@ -69,7 +69,7 @@ using ReplayFactory = Factory<std::unique_ptr<ReplayBuffer>, ReplayContext>;
 // A manifest entry for replay class Buffer (Buffer(const ConfigView&, const ReplayContext&)).
 template <class Buffer>
 constexpr rle_component replay(const char* name, const char* version, const char* description) {
-  return component<std::unique_ptr<ReplayBuffer>, Buffer, ReplayContext>(RLE_KIND_REPLAY, name, version, description);
+  return component<std::unique_ptr<ReplayBuffer>, Buffer, ReplayContext>(Kind::replay, name, version, description);
 }
 
 }  // namespace rle
