@@ -2,7 +2,6 @@
 // action 0 steps left and action 1 steps right; reaching the right end pays +1 and ends the
 // episode, every other step costs `step_cost`. Copy this file to start your own environment.
 #include <array>
-#include <random>
 
 #include "rle/environment.hpp"
 
@@ -25,7 +24,7 @@ class Corridor final : public rle::Environment {
 
   std::span<const float> reset(std::optional<std::uint64_t> seed) override {
     // Draw randomness only from the SDK's generator, so a seed fixes the episode.
-    if (seed || !rng_) rng_.emplace(seed ? *seed : std::random_device{}());
+    rle::reseed(rng_, seed);
     position_ = length_ / 2 + static_cast<std::int64_t>(rng_->below(2)) - 1;
     return observe();
   }

@@ -78,3 +78,17 @@ TEST_CASE("state() round-trips the stream") {
   g.set_state(saved);
   CHECK(g.next_u64() == next);
 }
+
+TEST_CASE("reseed: a seed starts the stream again, no seed continues it, the first reset always has one") {
+  std::optional<Generator> rng;
+  const double first = reseed(rng, 7).random();
+  REQUIRE(rng);
+  const double second = reseed(rng, std::nullopt).random();  // continues
+  Generator expected(7);
+  CHECK(first == expected.random());
+  CHECK(second == expected.random());
+  CHECK(reseed(rng, 7).random() == Generator(7).random());
+  std::optional<Generator> unseeded;
+  reseed(unseeded, std::nullopt);  // from the OS
+  CHECK(unseeded.has_value());
+}

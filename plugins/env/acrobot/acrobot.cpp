@@ -1,7 +1,6 @@
 // Acrobot-v1, a bit-exact port of Gymnasium 0.29.1's acrobot.py ("book" dynamics of Sutton & Barto,
 // no torque noise): swing the tip of a two-link pendulum above the bar.
 #include <cmath>
-#include <random>
 
 #include "rle/environment.hpp"
 #include "rle/pymath.hpp"
@@ -28,7 +27,7 @@ class Acrobot final : public rle::Environment {
   const rle::EnvSpec& spec() const override { return spec_; }
 
   std::span<const float> reset(std::optional<std::uint64_t> seed) override {
-    if (seed || !rng_) rng_.emplace(seed ? *seed : std::random_device{}());
+    rle::reseed(rng_, seed);
     // Gymnasium keeps the reset state in float32; it becomes float64 at the first step.
     for (double& s : state_) s = static_cast<float>(rng_->uniform(-0.1, 0.1));
     return observe();

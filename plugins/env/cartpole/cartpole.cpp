@@ -1,7 +1,6 @@
 // CartPole-v1, a bit-exact port of Gymnasium 0.29.1's cartpole.py (Barto, Sutton & Anderson 1983).
 #include <cmath>
 #include <limits>
-#include <random>
 
 #include "rle/environment.hpp"
 #include "rle/pymath.hpp"
@@ -30,7 +29,7 @@ class CartPole final : public rle::Environment {
   const rle::EnvSpec& spec() const override { return spec_; }
 
   std::span<const float> reset(std::optional<std::uint64_t> seed) override {
-    if (seed || !rng_) rng_.emplace(seed ? *seed : std::random_device{}());
+    rle::reseed(rng_, seed);
     for (double& s : state_) s = rng_->uniform(-0.05, 0.05);
     return observe();
   }

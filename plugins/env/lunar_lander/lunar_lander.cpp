@@ -6,7 +6,6 @@
 #include <array>
 #include <cmath>
 #include <memory>
-#include <random>
 
 #include "rle/environment.hpp"
 
@@ -45,7 +44,7 @@ class LunarLander final : public rle::Environment {
   const rle::EnvSpec& spec() const override { return spec_; }
 
   std::span<const float> reset(std::optional<std::uint64_t> seed) override {
-    if (seed || !rng_) rng_.emplace(seed ? *seed : std::random_device{}());
+    rle::reseed(rng_, seed);
     if (!world_ || rebuild_world_) {
       world_.reset();  // v3 (or the first reset): a fresh world
       world_ = std::make_unique<b2World>(vec(0, gravity_));

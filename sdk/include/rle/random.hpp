@@ -4,6 +4,8 @@
 
 #include <array>
 #include <cstdint>
+#include <optional>
+#include <random>
 #include <vector>
 
 namespace rle {
@@ -56,5 +58,12 @@ class Generator {
  private:
   Pcg64 bits_;
 };
+
+// An environment's reset(seed), as Gymnasium's: a seed reseeds its generator; no seed continues the
+// stream, except at the very first reset, which seeds it from the OS (as numpy does).
+inline Generator& reseed(std::optional<Generator>& rng, std::optional<std::uint64_t> seed) {
+  if (seed || !rng) rng.emplace(seed ? *seed : std::random_device{}());
+  return *rng;
+}
 
 }  // namespace rle
