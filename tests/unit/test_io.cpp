@@ -1,14 +1,20 @@
-// The engine's file helpers: digests, JSON read back, the exit code of each failure.
+// The engine's file helpers: whole files, digests, JSON read back, UTF-8, the exit code of each failure.
 #include <doctest/doctest.h>
 
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <string>
 
 #include <nlohmann/json.hpp>
 
 #include "../support/temp_dir.hpp"
 #include "errors.hpp"
+#include "io/files.hpp"
 #include "io/json.hpp"
 #include "io/sha256.hpp"
+#include "io/utf8.hpp"
 
 using namespace rle;
 using namespace rle::engine;
@@ -42,4 +48,26 @@ TEST_CASE("JSON read back: malformed text, a missing member or another type is b
   CHECK_THROWS_WITH_AS(read_json("s.json", [&] { doc.at("plugins"); }), "s.json: key 'plugins' not found", BadInput);
   CHECK_THROWS_WITH_AS(read_json("s.json", [&] { doc.at("env").get<double>(); }),
                        "s.json: type must be number, but is string", BadInput);
+}
+
+TEST_CASE("UTF-8: overlong forms, surrogates, code points past U+10FFFF and cut sequences are refused") {
+  for (const char* good : {"", "plain", "caf\xc3\xa9", "\xe2\x82\xac", "\xf0\x9f\x98\x80", "\xf4\x8f\xbf\xbf"})
+    CHECK_MESSAGE(is_utf8(good), good);
+  for (const char* bad : {"\xc0\xaf", "\xe0\x80\xaf", "\xed\xa0\x80", "\xf4\x90\x80\x80", "\xe2\x82", "\x80",
+                          "caf\xe9", "\xff"})
+    CHECK_FALSE_MESSAGE(is_utf8(bad), bad);
+}
+
+TEST_CASE("whole files: written atomically, read back; a full disk is a run-time failure naming the file") {
+  TempDir dir;
+  write_file_atomic(dir / "a.txt", "hello");
+  CHECK(read_file(dir / "a.txt") == "hello");
+  CHECK_FALSE(std::filesystem::exists(dir / "a.txt.tmp"));
+  CHECK_THROWS_WITH_AS(read_file(dir / "missing"), (dir / "missing").string().append(": cannot read").c_str(), BadInput);
+  CHECK_THROWS_AS(write_file_atomic(dir / "no" / "such" / "dir", "x"), BadInput);  // cannot create
+  const int full = ::open("/dev/full", O_WRONLY);
+  REQUIRE(full >= 0);
+  CHECK(write_fully(full, "abc") == 0);
+  CHECK(errno == ENOSPC);
+  ::close(full);
 }

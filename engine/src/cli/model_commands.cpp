@@ -8,7 +8,7 @@
 #include "cli/commands.hpp"
 #include "errors.hpp"
 #include "io/json.hpp"
-#include "io/output.hpp"
+#include "io/files.hpp"
 #include "setup/load.hpp"
 #include "train/model_io.hpp"
 #include "train/trainer.hpp"

@@ -10,7 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "io/json.hpp"
-#include "io/output.hpp"
+#include "io/files.hpp"
 #include "errors.hpp"
 #include "experiments/run_eval.hpp"
 #include "experiments/stats.hpp"

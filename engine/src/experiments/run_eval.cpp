@@ -10,7 +10,7 @@
 
 #include "setup/config.hpp"
 #include "io/json.hpp"
-#include "io/output.hpp"
+#include "io/files.hpp"
 #include "train/model_io.hpp"
 #include "setup/load.hpp"
 #include "rle/environment.hpp"

@@ -21,7 +21,7 @@
 
 #include "setup/config.hpp"
 #include "io/json.hpp"
-#include "io/output.hpp"
+#include "io/files.hpp"
 #include "io/sha256.hpp"
 #include "setup/load.hpp"
 #include "errors.hpp"

@@ -1,16 +1,45 @@
-// The JSON files rle reads back (named-tensor state dicts, run summaries), on nlohmann-json. What a
+// JSON: the engine's own writer for what it writes (summary.json, manifest.json, report.json), and
+// nlohmann-json for the files it reads back (named-tensor state dicts, run summaries), where what a
 // file lacks or holds of the wrong type is bad input naming the file, like a malformed file.
 #pragma once
 
+#include <cstdint>
 #include <functional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include <nlohmann/json_fwd.hpp>
 
 namespace rle::engine {
 
 using Json = nlohmann::json;
+
+// A small streaming JSON writer: objects, arrays, and scalars with commas placed for you. Its
+// layout (two-space indent, shortest round-trip numbers, non-finite numbers as null) is what
+// summary.json has always looked like.
+class JsonWriter {
+ public:
+  JsonWriter& begin_object(std::string_view key = {}) { return open(key, '{'); }
+  JsonWriter& end_object() { return close('}'); }
+  JsonWriter& begin_array(std::string_view key = {}) { return open(key, '['); }
+  JsonWriter& end_array() { return close(']'); }
+  JsonWriter& field(std::string_view key, std::string_view value);
+  JsonWriter& field(std::string_view key, const char* value) { return field(key, std::string_view(value)); }
+  JsonWriter& field(std::string_view key, const std::string& value) { return field(key, std::string_view(value)); }
+  JsonWriter& field(std::string_view key, double value);
+  JsonWriter& field(std::string_view key, std::int64_t value);
+  JsonWriter& field(std::string_view key, bool value);
+  JsonWriter& element(double value);
+  const std::string& str() const { return out_; }
+
+ private:
+  void prefix(std::string_view key);
+  JsonWriter& open(std::string_view key, char bracket);
+  JsonWriter& close(char bracket);
+  std::string out_;
+  std::vector<bool> first_;  // per open container: nothing written yet
+};
 
 // Parses `text`; throws BadInput("<source>: malformed JSON: ...") on malformed input.
 Json parse_json(std::string_view text, const std::string& source);

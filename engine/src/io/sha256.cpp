@@ -3,15 +3,13 @@
 #include <openssl/evp.h>
 
 #include <array>
-#include <cerrno>
-#include <cstring>
 #include <fstream>
 #include <memory>
 #include <stdexcept>
 
 #include <fmt/format.h>
 
-#include "errors.hpp"
+#include "io/files.hpp"
 
 namespace fs = std::filesystem;
 
@@ -51,7 +49,7 @@ std::string sha256_hex(std::string_view bytes) {
 
 std::string sha256_file(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw BadInput(path.string() + ": cannot read: " + std::strerror(errno));
+  if (!in) throw cannot_open(path, "cannot read");
   Sha256 sha;
   std::array<char, 1 << 16> buffer;
   while (in) {

@@ -14,7 +14,8 @@
 
 #include <fmt/format.h>
 
-#include "io/output.hpp"
+#include "io/files.hpp"
+#include "io/utf8.hpp"
 
 namespace fs = std::filesystem;
 
@@ -86,32 +87,6 @@ void put_record(std::string& out, std::string_view data) {
   put_le(out, mask_crc(crc32c(std::string_view(out).substr(start, 8))), 4);
   out += data;
   put_le(out, mask_crc(crc32c(data)), 4);
-}
-
-bool valid_utf8(std::string_view s) {
-  for (std::size_t i = 0; i < s.size();) {
-    const auto c = static_cast<unsigned char>(s[i]);
-    if (c < 0x80) {
-      ++i;
-      continue;
-    }
-    std::size_t len;
-    std::uint32_t cp, min;
-    if ((c & 0xE0) == 0xC0) len = 2, cp = c & 0x1F, min = 0x80;
-    else if ((c & 0xF0) == 0xE0) len = 3, cp = c & 0x0F, min = 0x800;
-    else if ((c & 0xF8) == 0xF0) len = 4, cp = c & 0x07, min = 0x10000;
-    else return false;
-    if (s.size() - i < len) return false;
-    for (std::size_t k = 1; k < len; ++k) {
-      const auto cc = static_cast<unsigned char>(s[i + k]);
-      if ((cc & 0xC0) != 0x80) return false;
-      cp = (cp << 6) | (cc & 0x3F);
-    }
-    // Overlong forms, surrogates and values past Unicode are invalid too.
-    if (cp < min || cp > 0x10FFFF || (cp >= 0xD800 && cp <= 0xDFFF)) return false;
-    i += len;
-  }
-  return true;
 }
 
 TensorBoardError io_error(const fs::path& path, std::string_view what, int err) {
@@ -334,7 +309,7 @@ void EventWriter::require_open() const {
 
 void EventWriter::scalar(std::string_view tag, std::int64_t step, float value, double wall_time) {
   require_open();
-  if (!valid_utf8(tag)) throw std::invalid_argument(fmt::format("{}: scalar tag is not valid UTF-8", path_.string()));
+  if (!is_utf8(tag)) throw std::invalid_argument(fmt::format("{}: scalar tag is not valid UTF-8", path_.string()));
   // Sizes are known up front, so the nested messages are written in place without temporaries.
   const std::size_t value_size = 1 + varint_size(tag.size()) + tag.size() + 1 + 4;
   const std::size_t summary_size = 1 + varint_size(value_size) + value_size;
@@ -352,17 +327,12 @@ void EventWriter::scalar(std::string_view tag, std::int64_t step, float value, d
 
 void EventWriter::flush() {
   require_open();
-  std::size_t done = 0;
-  while (done < buffer_.size()) {
-    const ssize_t n = ::write(fd_, buffer_.data() + done, buffer_.size() - done);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      const int err = errno;
-      buffer_.erase(0, done);  // what did reach the file must not be written twice on a retry
-      throw io_error(path_, "cannot write", err);
-    }
-    done += static_cast<std::size_t>(n);
-    flushed_ += n;
+  const std::size_t done = write_fully(fd_, buffer_);
+  flushed_ += static_cast<std::int64_t>(done);
+  if (done < buffer_.size()) {
+    const int err = errno;
+    buffer_.erase(0, done);  // what did reach the file must not be written twice on a retry
+    throw io_error(path_, "cannot write", err);
   }
   buffer_.clear();
 }

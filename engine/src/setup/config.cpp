@@ -6,6 +6,7 @@
 #include <set>
 
 #include "errors.hpp"
+#include "io/utf8.hpp"
 #include "rle/environment.hpp"
 #include "rle/error.hpp"
 #include "rle/plugin.hpp"
@@ -160,25 +161,6 @@ RawConfig load_config(const fs::path& file) {
 
 void set_value(RawConfig& config, const std::string& table, const std::string& key, Value value, std::string origin) {
   config.tables[table][key] = {std::move(value), std::move(origin)};
-}
-
-// Whether `s` is well-formed UTF-8 (TOML files must be; so must what --set adds to them).
-bool is_utf8(std::string_view s) {
-  for (std::size_t i = 0; i < s.size();) {
-    const auto c = static_cast<unsigned char>(s[i]);
-    const std::size_t n = c < 0x80 ? 1 : (c >> 5) == 0x6 ? 2 : (c >> 4) == 0xe ? 3 : (c >> 3) == 0x1e ? 4 : 0;
-    if (n == 0 || i + n > s.size()) return false;
-    std::uint32_t cp = n == 1 ? c : c & (0x7f >> n);
-    for (std::size_t k = 1; k < n; ++k) {
-      const auto d = static_cast<unsigned char>(s[i + k]);
-      if ((d >> 6) != 0x2) return false;
-      cp = (cp << 6) | (d & 0x3f);
-    }
-    static constexpr std::uint32_t kMin[] = {0, 0, 0x80, 0x800, 0x10000};
-    if (cp < kMin[n] || cp > 0x10ffff || (cp >= 0xd800 && cp <= 0xdfff)) return false;
-    i += n;
-  }
-  return true;
 }
 
 void apply_override(RawConfig& config, std::string_view assignment) {

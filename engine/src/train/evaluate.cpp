@@ -9,7 +9,7 @@
 
 #include "errors.hpp"
 #include "runtime/denormals.hpp"
-#include "io/output.hpp"
+#include "io/files.hpp"
 #include "rle/environment.hpp"
 #include "rle/network.hpp"
 #include "rle/random.hpp"

@@ -10,7 +10,7 @@
 #include <fmt/format.h>
 
 #include "errors.hpp"
-#include "io/output.hpp"
+#include "io/files.hpp"
 #include "rle/environment.hpp"
 #include "rle/network.hpp"
 
