@@ -3,8 +3,9 @@
 # memory), io (files the engine writes and reads) and experiments (sweeps, evaluation, statistics).
 add_library(rle_engine STATIC
   src/setup/config.cpp src/setup/engine_tables.cpp src/setup/load.cpp src/setup/registry.cpp
-  src/train/adam.cpp src/train/evaluate.cpp src/train/model_io.cpp src/train/td_loss.cpp src/train/trainer.cpp
-  src/runtime/blas.cpp src/runtime/block_cache.cpp
+  src/train/acting.cpp src/train/adam.cpp src/train/checkpoint.cpp src/train/evaluate.cpp src/train/model_io.cpp
+  src/train/summary.cpp src/train/td_loss.cpp src/train/trainer.cpp
+  src/runtime/blas.cpp src/runtime/block_cache.cpp src/runtime/stop.cpp src/runtime/threads.cpp
   src/io/csv.cpp src/io/files.cpp src/io/json.cpp src/io/progress.cpp src/io/sha256.cpp src/io/tensorboard.cpp
   src/io/utf8.cpp
   src/experiments/report.cpp src/experiments/run_eval.cpp src/experiments/stats.cpp src/experiments/sweep.cpp)

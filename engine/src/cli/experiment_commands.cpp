@@ -11,7 +11,7 @@
 #include "experiments/report.hpp"
 #include "experiments/run_eval.hpp"
 #include "experiments/sweep.hpp"
-#include "train/trainer.hpp"
+#include "runtime/threads.hpp"
 
 namespace fs = std::filesystem;
 

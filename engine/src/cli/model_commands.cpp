@@ -11,7 +11,7 @@
 #include "io/files.hpp"
 #include "setup/load.hpp"
 #include "train/model_io.hpp"
-#include "train/trainer.hpp"
+#include "runtime/threads.hpp"
 
 namespace fs = std::filesystem;
 

@@ -8,6 +8,7 @@
 #include "cli/commands.hpp"
 #include "errors.hpp"
 #include "setup/load.hpp"
+#include "runtime/threads.hpp"
 #include "train/trainer.hpp"
 
 namespace fs = std::filesystem;

@@ -25,7 +25,7 @@
 #include "io/sha256.hpp"
 #include "setup/load.hpp"
 #include "errors.hpp"
-#include "train/trainer.hpp"
+#include "runtime/stop.hpp"
 
 extern char** environ;
 namespace fs = std::filesystem;

@@ -8,8 +8,8 @@
 #include <fmt/format.h>
 
 #include "errors.hpp"
-#include "runtime/denormals.hpp"
 #include "io/files.hpp"
+#include "train/acting.hpp"
 #include "rle/environment.hpp"
 #include "rle/network.hpp"
 #include "rle/random.hpp"
@@ -34,26 +34,16 @@ std::vector<EvalEpisode> evaluate_greedy(QNetwork& network, Environment& env, co
   const auto obs_size = env.spec().observation.size();
   std::vector<EvalEpisode> results;
   std::vector<float> obs;
+  ActingQValues q_values(env.spec().action.n);
   network.eval();
-  c10::InferenceMode inference;
   for (std::int64_t e = 0; e < episodes; ++e) {
     auto first = env.reset(e == 0 ? std::optional<std::uint64_t>(seed) : std::nullopt);
     check_observation(first, obs_size, env_name, 0);
     obs.assign(first.begin(), first.end());
     EvalEpisode& episode = results.emplace_back();
-    std::vector<float> fast(static_cast<std::size_t>(env.spec().action.n));
     while (true) {
-      torch::Tensor q;
-      const float* values = fast.data();
-      std::int64_t n = static_cast<std::int64_t>(fast.size());
-      {
-        FlushDenormals ftz;
-        if (!fast_act || !network.act(obs, fast)) {
-          q = network.forward(torch::from_blob(obs.data(), {1, obs_size}, torch::kFloat32)).contiguous();
-          values = q.data_ptr<float>(), n = q.numel();
-        }
-      }
-      const auto action = std::max_element(values, values + n) - values;
+      const auto values = q_values(network, obs, fast_act);
+      const auto action = std::max_element(values.begin(), values.end()) - values.begin();
       episode.max_q.push_back(values[action]);
       const Step s = env.step(action);
       check_observation(s.observation, obs_size, env_name, episode.length + 1);

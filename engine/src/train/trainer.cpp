@@ -1,49 +1,42 @@
 #include "train/trainer.hpp"
 
-#include <dlfcn.h>
-#include <malloc.h>
-#include <unistd.h>
-
 #include <torch/torch.h>
 
-#include <array>
-#include <atomic>
 #include <chrono>
 #include <cmath>
-#include <csignal>
-#include <deque>
+#include <memory>
 #include <numeric>
-#include <fstream>
-#include <sstream>
 
-#include <fmt/chrono.h>
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
 #include "errors.hpp"
-#include "train/adam.hpp"
-#include "runtime/blas.hpp"
-#include "runtime/block_cache.hpp"
-#include "train/evaluate.hpp"
-#include "runtime/denormals.hpp"
-#include "train/model_io.hpp"
 #include "io/csv.hpp"
 #include "io/files.hpp"
-#include "io/json.hpp"
-#include "io/sha256.hpp"
 #include "io/progress.hpp"
-#include "rle/bytes.hpp"
-#include "train/td_loss.hpp"
 #include "io/tensorboard.hpp"
 #include "rle/environment.hpp"
 #include "rle/explorer.hpp"
 #include "rle/network.hpp"
 #include "rle/replay.hpp"
+#include "runtime/denormals.hpp"
+#include "runtime/stop.hpp"
+#include "train/acting.hpp"
+#include "train/adam.hpp"
+#include "train/checkpoint.hpp"
+#include "train/counters.hpp"
+#include "train/evaluate.hpp"
+#include "train/model_io.hpp"
+#include "train/profile.hpp"
+#include "train/summary.hpp"
+#include "train/td_loss.hpp"
 
 namespace fs = std::filesystem;
 
 namespace rle::engine {
 namespace {
+
+using Clock = std::chrono::steady_clock;
 
 // The engine's random streams, all derived from the one experiment seed. The environment takes
 // the seed itself at its first reset, exactly as Gymnasium's reset(seed=seed).
@@ -57,80 +50,38 @@ struct Streams {
   std::uint64_t network_init, eval_env_seed;
 };
 
-std::atomic<int> g_stop_signal{0};
+// The files a run appends to while it trains: new ones, or on resume the checkpoint's view of them.
+struct Records {
+  Records(const fs::path& run_dir, const Counters& c, const std::string& value_name)
+      : episodes(run_dir / "episodes.csv", "episode,step,return,length,terminated,truncated"),
+        updates(run_dir / "updates.csv", "update,step,loss,q_mean," + value_name),
+        tensorboard(run_dir / "tensorboard" / c.tensorboard_file) {}
+  Records(const fs::path& run_dir, const Counters& c)
+      : episodes(run_dir / "episodes.csv", c.episodes_csv_size),
+        updates(run_dir / "updates.csv", c.updates_csv_size),
+        tensorboard(EventWriter::resume(run_dir / "tensorboard" / c.tensorboard_file, c.tensorboard_size)) {}
 
-constexpr std::string_view kCheckpointMagic = "rle checkpoint 3\n";
+  void flush() { episodes.flush(), updates.flush(), tensorboard.flush(); }
 
-// Wall time of the training loop by phase, lap by lap: each lap() charges the time since the
-// previous one to its phase. Reported in summary.json (the last segment's, if resumed).
-class Profile {
- public:
-  enum Phase { acting, environment, replay, target_forward, forward, backward, optimizer, records, checkpoints, kPhases };
-  static constexpr std::array<const char*, kPhases> kNames = {
-      "acting", "environment", "replay", "target_forward", "forward_loss", "backward", "optimizer", "records", "checkpoints"};
-
-  void lap(Phase phase) {
-    const auto now = Clock::now();
-    seconds_[phase] += std::chrono::duration<double>(now - mark_).count();
-    mark_ = now;
-  }
-  double seconds(int phase) const { return seconds_[static_cast<std::size_t>(phase)]; }
-
- private:
-  using Clock = std::chrono::steady_clock;
-  std::array<double, kPhases> seconds_{};
-  Clock::time_point mark_ = Clock::now();
+  CsvFile episodes, updates;
+  // TensorBoard scalars under the paper's tags, in one event file that a resumed run cuts back to
+  // its checkpoint and continues, as the CSV records.
+  EventWriter tensorboard;
 };
 
-// Where the training loop stands: everything besides the components' own state that a resumed
-// run needs to go on exactly as the uninterrupted one.
-struct Counters {
-  std::int64_t t = 0;  // environment steps taken
-  std::int64_t episode = 0, update = 0, skipped_updates = 0, episode_length = 0;
-  double episode_return = 0, return_sum = 0;
-  double best_return = -std::numeric_limits<double>::infinity(), last_return = std::nan("");
-  std::int64_t best_episode = -1, best_step = 0;
-  std::vector<double> recent;        // the last 20 returns, for the progress line
-  std::vector<float> obs;            // the current observation
-  std::vector<std::int32_t> actions;  // every action so far: replaying them restores the environment
-  std::int64_t episodes_csv_size = 0, updates_csv_size = 0, tensorboard_size = 0;
-  std::string tensorboard_file;  // the run's one event file, under tensorboard/
-  double train_seconds = 0;  // over every segment of a resumed run
-  std::int64_t segments = 1;
-
-  void save(ByteWriter& out) const {
-    for (auto v : {t, episode, update, skipped_updates, episode_length, best_episode, best_step, episodes_csv_size,
-                   updates_csv_size, tensorboard_size, segments})
-      out.put(v);
-    out.put_string(tensorboard_file);
-    for (auto v : {episode_return, return_sum, best_return, last_return, train_seconds}) out.put(v);
-    out.put_vector(recent), out.put_vector(obs), out.put_vector(actions);
-  }
-  void load(ByteReader& in) {
-    for (auto* v : {&t, &episode, &update, &skipped_updates, &episode_length, &best_episode, &best_step,
-                    &episodes_csv_size, &updates_csv_size, &tensorboard_size, &segments})
-      *v = in.get<std::int64_t>();
-    tensorboard_file = in.get_string();
-    for (auto* v : {&episode_return, &return_sum, &best_return, &last_return, &train_seconds}) *v = in.get<double>();
-    recent = in.get_vector<double>(), obs = in.get_vector<float>(), actions = in.get_vector<std::int32_t>();
-  }
+// A batch sampled from the replay buffer, as tensors over its memory.
+struct BatchTensors {
+  torch::Tensor observations, next_observations, actions, rewards, discounts, weights;
 };
 
-template <class Archive>
-std::string archive_bytes(const std::function<void(Archive&)>& fill) {
-  Archive archive;
-  fill(archive);
-  std::ostringstream bytes;
-  archive.save_to(bytes);
-  return bytes.str();
-}
+struct UpdateStats {
+  float loss, q_mean;
+};
 
-void load_archive(const std::string& bytes, const std::function<void(torch::serialize::InputArchive&)>& use) {
-  std::istringstream in(bytes);
-  torch::serialize::InputArchive archive;
-  archive.load_from(in);
-  use(archive);
-}
+struct Loss {
+  torch::Tensor loss, predicted;  // the TD loss with its graph, Q(s_i, a_i) without
+  UpdateStats stats;
+};
 
 torch::Tensor as_tensor(std::span<const float> values, std::int64_t rows) {
   return torch::from_blob(const_cast<float*>(values.data()), {rows, static_cast<std::int64_t>(values.size()) / rows},
@@ -141,56 +92,65 @@ std::string number(double x) { return fmt::format("{}", x); }
 
 }  // namespace
 
-void request_stop(int signal) noexcept { g_stop_signal.store(signal); }
-int stop_requested() noexcept { return g_stop_signal.load(); }
-
-void configure_torch(int threads) {
-  // Tensors of a few hundred KiB (attention weights, batches) would each be a fresh mmap and a
-  // round of page faults; keeping freed memory in the heap makes them reuse it.
-  mallopt(M_MMAP_THRESHOLD, 256 << 20);
-  mallopt(M_TRIM_THRESHOLD, 512 << 20);
-  install_block_cache();
-  torch::set_num_threads(threads);
-  // Debian's LibTorch calls the system BLAS; OpenBLAS keeps its own thread pool.
-  using SetThreads = void (*)(int);
-  if (auto set = reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"))) set(threads);
-}
-
-struct Trainer::Impl {
-  Impl(Plan p, int threads_)
-      : plan(std::move(p)),
-        threads(threads_),
-        hp(plan.agent_config()),
-        experiment(plan.experiment_config()),
-        streams(plan.seed()),
-        env(build_environment()),
-        spec(env->spec()) {
-    obs_size = spec.observation.size();
-    n_actions = spec.action.n;
-    acting_values.resize(static_cast<std::size_t>(std::max<std::int64_t>(n_actions, 0)));
-    if (obs_size <= 0 || n_actions <= 0)
-      throw BadInput("environment plugin '" + plan.env.component->name + "' has an empty observation or action space");
-    max_steps = plan.time_limit(spec);
-    if (max_steps <= 0) throw BadInput("env.max_episode_steps: the environment has no default time limit; set one");
-    total_timesteps = experiment.total_timesteps;
-    checkpoint_interval = experiment.checkpoint_interval;
-
-    torch::manual_seed(streams.network_init);
-    q = built("network", plan.network, [&] { return make_network(plan, spec); });
-    q_target = built("network", plan.network, [&] { return make_network(plan, spec); });
+class Trainer::Impl {
+ public:
+  Impl(Plan p, int threads)
+      : plan_(std::move(p)),
+        threads_(threads),
+        agent_(plan_.agent_config()),
+        experiment_(plan_.experiment_config()),
+        streams_(plan_.seed()),
+        env_(build_environment()),
+        spec_(env_->spec()),
+        obs_size_(spec_.observation.size()),
+        n_actions_(spec_.action.n),
+        max_steps_(plan_.time_limit(spec_)),
+        acting_(n_actions_) {
+    if (obs_size_ <= 0 || n_actions_ <= 0)
+      throw BadInput("environment plugin '" + plan_.env.component->name + "' has an empty observation or action space");
+    if (max_steps_ <= 0) throw BadInput("env.max_episode_steps: the environment has no default time limit; set one");
+    torch::manual_seed(streams_.network_init);
+    q_ = built("network", plan_.network, [&] { return make_network(plan_, spec_); });
+    q_target_ = built("network", plan_.network, [&] { return make_network(plan_, spec_); });
     check_network_output();
-    target_update(1.0);
-    q_target->train(!hp.eval_mode);
-    optimizer = std::make_unique<Adam>(q->parameters(), hp.learning_rate, hp.adam_eps);
-    replay = built("replay", plan.replay, [&] {
-      return factory<ReplayFactory>(*plan.replay.component).make(plan.replay.config, ReplayContext{obs_size, hp.gamma});
+    update_target(1.0);
+    q_target_->train(!agent_.eval_mode);
+    optimizer_ = std::make_unique<Adam>(q_->parameters(), agent_.learning_rate, agent_.adam_eps);
+    replay_ = built("replay", plan_.replay, [&] {
+      return factory<ReplayFactory>(*plan_.replay.component).make(plan_.replay.config, ReplayContext{obs_size_, agent_.gamma});
     });
-    explorer = built("explorer", plan.explorer, [&] {
-      return factory<ExplorerFactory>(*plan.explorer.component)
-          .make(plan.explorer.config, ExplorerContext{total_timesteps, n_actions});
+    explorer_ = built("explorer", plan_.explorer, [&] {
+      return factory<ExplorerFactory>(*plan_.explorer.component)
+          .make(plan_.explorer.config, ExplorerContext{experiment_.total_timesteps, n_actions_});
     });
+    value_name_ = explorer_->value_name();
   }
 
+  std::int64_t max_episode_steps() const { return max_steps_; }
+
+  // The paper's Algorithm 2, one environment step per turn of the loop.
+  void run(const fs::path& run_dir, bool resume) {
+    segment_start_ = Clock::now();
+    const auto records = resume ? resume_run(run_dir) : start_run(run_dir);
+    Progress progress(plan_.name() + " seed " + std::to_string(plan_.seed()), experiment_.total_timesteps,
+                      experiment_.progress_interval);
+    profile_ = Profile();
+    while (counters_.t < experiment_.total_timesteps) {
+      const double explore_value = explorer_->value(counters_.t);
+      const std::int64_t action = act();
+      const Step step = step_environment(action);
+      const bool truncated = store(action, step);
+      if (step.terminated || truncated) end_episode(step.terminated, truncated, explore_value, *records, run_dir);
+      train(explore_value, *records);
+      update_target();
+      if (const int signal = stop_requested()) stop(signal, *records, progress, run_dir);
+      if (checkpoint_due()) checkpoint(*records, run_dir);
+      progress.update(counters_.t, mean_recent_return(), explore_value, value_name_);
+    }
+    finish(*records, progress, run_dir);
+  }
+
+ private:
   // A component's factory call; whatever it throws is reported as that plugin's failure.
   template <class Make>
   auto built(const char* kind, const Role& role, Make make) -> decltype(make()) {
@@ -204,443 +164,350 @@ struct Trainer::Impl {
   }
 
   std::unique_ptr<Environment> build_environment() {
-    return built("environment", plan.env, [&] { return factory<EnvironmentFactory>(*plan.env.component).make(plan.env.config); });
+    return built("environment", plan_.env,
+                 [&] { return factory<EnvironmentFactory>(*plan_.env.component).make(plan_.env.config); });
   }
 
   // A network that does not map [B, obs] to [B, n_actions] is refused before training.
   void check_network_output() {
     torch::NoGradGuard no_grad;
-    const auto out = q->forward(torch::zeros({2, obs_size}));
-    if (out.dim() != 2 || out.size(0) != 2 || out.size(1) != n_actions)
-      throw BadInput("network plugin '" + plan.network.component->name + "' maps [2, " + std::to_string(obs_size) +
-                  "] observations to " + fmt::format("[{}]", fmt::join(out.sizes(), ", ")) + ", expected [2, " + std::to_string(n_actions) + "]");
+    const auto out = q_->forward(torch::zeros({2, obs_size_}));
+    if (out.dim() != 2 || out.size(0) != 2 || out.size(1) != n_actions_)
+      throw BadInput(fmt::format("network plugin '{}' maps [2, {}] observations to [{}], expected [2, {}]",
+                                 plan_.network.component->name, obs_size_, fmt::join(out.sizes(), ", "), n_actions_));
   }
 
   // `during_step`: the fault happened while taking step t + 1 (t counts the steps already taken).
   [[noreturn]] void plugin_fault(const std::string& what, bool during_step = true) const {
-    throw RunFailure(fmt::format("step {}: {}", counters.t + (during_step ? 1 : 0), what));
-  }
-
-  // An environment step, held to the environment's contract.
-  Step checked_step(Environment& e, std::int64_t action) {
-    const Step s = e.step(action);
-    check_observation(s.observation, "step()");
-    if (!std::isfinite(s.reward))
-      plugin_fault(fmt::format("environment plugin '{}' returned a non-finite reward ({})", plan.env.component->name, s.reward));
-    return s;
+    throw RunFailure(fmt::format("step {}: {}", counters_.t + (during_step ? 1 : 0), what));
   }
 
   void check_observation(std::span<const float> obs, const char* call) const {
-    if (static_cast<std::int64_t>(obs.size()) != obs_size)
+    if (static_cast<std::int64_t>(obs.size()) != obs_size_)
       plugin_fault(fmt::format("environment plugin '{}' {} returned {} observation values, its spec says {}",
-                               plan.env.component->name, call, obs.size(), obs_size));
+                               plan_.env.component->name, call, obs.size(), obs_size_));
     for (float x : obs)
       if (!std::isfinite(x))
-        plugin_fault(fmt::format("environment plugin '{}' {} returned a non-finite observation", plan.env.component->name, call));
+        plugin_fault(fmt::format("environment plugin '{}' {} returned a non-finite observation",
+                                 plan_.env.component->name, call));
   }
 
-  // Q(s, .) of the online network for one observation, for acting.
-  std::span<const float> q_values(std::span<const float> obs) {
-    c10::InferenceMode inference;
-    FlushDenormals ftz;
-    q->train(!hp.eval_mode);
-    std::span<const float> values;
-    if (hp.fast_act && q->act(obs, acting_values)) {
-      values = acting_values;
-    } else {
-      acting_q = q->forward(as_tensor(obs, 1)).contiguous();
-      if (acting_q.numel() != n_actions)
-        plugin_fault(fmt::format("network plugin '{}' returned {} Q-values for one observation, expected {}",
-                                 plan.network.component->name, acting_q.numel(), n_actions));
-      values = {acting_q.data_ptr<float>(), static_cast<std::size_t>(n_actions)};
+  // An environment step, held to the environment's contract.
+  Step checked_step(std::int64_t action) {
+    const Step s = env_->step(action);
+    check_observation(s.observation, "step()");
+    if (!std::isfinite(s.reward))
+      plugin_fault(fmt::format("environment plugin '{}' returned a non-finite reward ({})", plan_.env.component->name,
+                               s.reward));
+    return s;
+  }
+
+  void reset_environment(std::optional<std::uint64_t> seed) {
+    const auto obs = env_->reset(seed);
+    check_observation(obs, "reset()");
+    counters_.obs.assign(obs.begin(), obs.end());
+  }
+
+  // A fresh run: its resolved config, new records, the environment's first reset with the seed.
+  std::unique_ptr<Records> start_run(const fs::path& run_dir) {
+    write_file_atomic(run_dir / "config.toml", plan_.to_toml(max_steps_));
+    counters_.tensorboard_file = event_file_name();
+    fs::create_directories(run_dir / "tensorboard");
+    auto records = std::make_unique<Records>(run_dir, counters_, value_name_);
+    reset_environment(plan_.seed());
+    return records;
+  }
+
+  // A stopped run: its checkpoint, the environment where it stood, the records cut back to it.
+  std::unique_ptr<Records> resume_run(const fs::path& run_dir) {
+    read_checkpoint(run_dir / "checkpoint.rle", checkpoint_identity(plan_, max_steps_), state());
+    ++counters_.segments;
+    restore_environment();
+    return std::make_unique<Records>(run_dir, counters_);
+  }
+
+  // Replays every action since the first reset: deterministic environments end where they were.
+  void restore_environment() {
+    env_->reset(plan_.seed());
+    std::int64_t length = 0;
+    std::span<const float> obs;
+    for (const auto action : counters_.actions) {
+      const Step s = checked_step(action);
+      obs = s.observation;
+      if (s.terminated || ++length >= max_steps_) obs = env_->reset(std::nullopt), length = 0;
     }
+    const auto& saved = counters_.obs;
+    if (length != counters_.episode_length ||
+        (!counters_.actions.empty() && !std::equal(obs.begin(), obs.end(), saved.begin(), saved.end())))
+      throw RunFailure("environment plugin '" + plan_.env.component->name +
+                       "' did not replay to the checkpointed state: it is not deterministic given its seed and actions");
+  }
+
+  // The explorer's action, from the online network's Q-values if it asks for them.
+  std::int64_t act() {
+    const auto timed = profile_.time(Profile::acting);
+    const QValues q_of_obs = [&] { return q_values(counters_.obs); };
+    const std::int64_t action = explorer_->act(q_of_obs, counters_.t, streams_.explore);
+    if (action < 0 || action >= n_actions_)
+      plugin_fault(fmt::format("explorer plugin '{}' chose action {} of {}", plan_.explorer.component->name, action,
+                               n_actions_));
+    return action;
+  }
+
+  // Q(s, .) of the online network for the current observation.
+  std::span<const float> q_values(std::span<const float> obs) {
+    q_->train(!agent_.eval_mode);
+    const auto values = acting_(*q_, obs, agent_.fast_act);
+    if (static_cast<std::int64_t>(values.size()) != n_actions_)
+      plugin_fault(fmt::format("network plugin '{}' returned {} Q-values for one observation, expected {}",
+                               plan_.network.component->name, values.size(), n_actions_));
     for (float v : values)
       if (!std::isfinite(v)) plugin_fault("non-finite Q-value while acting");
     return values;
   }
 
-  // target <- tau * online + (1 - tau) * target; buffers are copied.
-  void target_update(double tau) {
-    torch::NoGradGuard no_grad;
-    auto online = q->parameters(), target = q_target->parameters();
-    for (std::size_t i = 0; i < online.size(); ++i) {
-      if (tau == 1.0) target[i].copy_(online[i]);
-      else target[i].mul_(1.0 - tau).add_(online[i], tau);
-    }
-    auto online_buffers = q->buffers(), target_buffers = q_target->buffers();
-    for (std::size_t i = 0; i < online_buffers.size(); ++i) target_buffers[i].copy_(online_buffers[i]);
+  Step step_environment(std::int64_t action) {
+    const auto timed = profile_.time(Profile::environment);
+    return checked_step(action);
   }
 
-  struct UpdateStats {
-    float loss, q_mean;
-  };
-
-  // One gradient step on a sampled batch: y = r + discount * Q_target(s', a*), with
-  // a* = argmax_a Q_online(s', a) (double DQN) or argmax_a Q_target(s', a).
-  UpdateStats gradient_step() {
-    FlushDenormals ftz;
-    replay->sample(hp.batch_size, streams.replay, batch);
-    const auto B = batch.size;
-    auto observations = as_tensor(batch.observations, B), next_observations = as_tensor(batch.next_observations, B);
-    auto actions = torch::from_blob(batch.actions.data(), {B, 1}, torch::kInt64);
-    auto rewards = as_tensor(batch.rewards, B).view({B}), discounts = as_tensor(batch.discounts, B).view({B});
-    auto weights = as_tensor(batch.weights, B).view({B});
-    profile.lap(Profile::replay);
-
-    torch::Tensor td_target;
-    {
-      c10::InferenceMode no_grad;
-      auto next_q_target = q_target->forward(next_observations);
-      torch::Tensor next_q;
-      if (hp.double_q) {
-        q->train(!hp.eval_mode);
-        auto best = q->forward(next_observations).argmax(1, /*keepdim=*/true);
-        next_q = next_q_target.gather(1, best).squeeze(1);
-      } else {
-        next_q = std::get<0>(next_q_target.max(1));
-      }
-      td_target = rewards + discounts * next_q;
-    }
-    profile.lap(Profile::target_forward);
-    q->train();
-    const auto q_all = q->forward(observations);
-    const auto predicted = q_all.detach().gather(1, actions).squeeze(1);
-    const auto loss = td_loss(q_all, predicted, actions, td_target, weights, hp.huber());
-    const UpdateStats stats{loss.item<float>(), predicted.mean().item<float>()};
-    profile.lap(Profile::forward);
-    if (!std::isfinite(stats.loss) || !std::isfinite(stats.q_mean)) {
-      if (hp.skip_nonfinite_updates) {
-        ++counters.skipped_updates;
-        return stats;
-      }
-      plugin_fault(fmt::format("non-finite TD loss ({}) or Q-value ({}) in update {}; the run stopped, its last "
-                               "checkpoint kept (agent.skip_nonfinite_updates = true skips such updates instead)",
-                               stats.loss, stats.q_mean, counters.update), /*during_step=*/false);
-    }
-    optimizer->zero_grad();
-    loss.backward();
-    profile.lap(Profile::backward);
-    optimizer->clip_grad_norm(hp.max_grad_norm);
-    optimizer->step();
-    profile.lap(Profile::optimizer);
-    if (replay->uses_priorities()) {
-      auto td_error = (predicted - td_target).abs().contiguous();
-      replay->update_priorities(batch.indices, {td_error.data_ptr<float>(), static_cast<std::size_t>(B)});
-    }
-    return stats;
-  }
-
-  void write_provenance(JsonWriter& json) {
-    json.begin_object("versions")
-        .field("rle", RLE_SDK_VERSION)
-        .field("abi", std::int64_t{RLE_ABI_VERSION})
-        .field("torch", TORCH_VERSION)
-        .field("fingerprint", RLE_BUILD_FINGERPRINT)
-        .field("blas", blas_description())
-        .end_object();
-    json.begin_object("plugins");
-    const std::pair<const char*, const Role*> roles[] = {
-        {"env", &plan.env}, {"network", &plan.network}, {"replay", &plan.replay}, {"explorer", &plan.explorer}};
-    for (const auto& [name, role] : roles) {
-      const Component& c = *role->component;
-      json.begin_object(name)
-          .field("name", c.name)
-          .field("version", c.version)
-          .field("plugin", c.plugin)
-          .field("plugin_version", c.plugin_version)
-          .field("file", fs::absolute(c.file).lexically_normal().string())
-          .field("sha256", sha256_file(c.file))
-          .end_object();
-    }
-    json.end_object();
-  }
-
-  // What a checkpoint must agree with to be resumed: the resolved config, plugins, engine build.
-  std::string identity() const {
-    const std::string config = plan.to_toml(max_steps);
-    const std::string body = config.substr(config.find('\n') + 1);  // without the "resolved from FILE" line
-    std::string id = "rle " RLE_SDK_VERSION "; " RLE_BUILD_FINGERPRINT "; config sha256 " + sha256_hex(body);
-    for (const Role* role : {&plan.env, &plan.network, &plan.replay, &plan.explorer})
-      id += "; " + role->component->name + " " + role->component->version + " (plugin " + role->component->plugin +
-            " " + role->component->plugin_version + ")";
-    return id;
-  }
-
-  void write_checkpoint(const fs::path& run_dir) {
-    ByteWriter out;
-    out.put_string(kCheckpointMagic);
-    out.put_string(identity());
-    using Out = torch::serialize::OutputArchive;
-    out.put_string(archive_bytes<Out>([&](Out& a) { q->save(a); }));
-    out.put_string(archive_bytes<Out>([&](Out& a) { q_target->save(a); }));
-    out.put_string(archive_bytes<Out>([&](Out& a) { optimizer->save(a); }));
-    auto torch_rng = at::detail::getDefaultCPUGenerator().get_state();
-    out.put_string(archive_bytes<Out>([&](Out& a) { a.write("state", torch_rng); }));
-    for (const Generator* g : {&streams.explore, &streams.replay}) out.put(g->state());
-    ByteWriter replay_state;
-    replay->save(replay_state);
-    out.put_string(replay_state.bytes());
-    counters.save(out);
-    std::string bytes = out.take();
-    bytes += sha256_hex(bytes);  // a truncated or altered file fails this
-    write_file_atomic(run_dir / "checkpoint.rle", bytes);
-  }
-
-  void read_checkpoint(const fs::path& run_dir) {
-    const fs::path file = run_dir / "checkpoint.rle";
-    std::ifstream in(file, std::ios::binary);
-    if (!in) throw BadInput(file.string() + ": no checkpoint to resume from");
-    const std::string bytes{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-    if (bytes.size() < 64 || sha256_hex(std::string_view(bytes).substr(0, bytes.size() - 64)) != bytes.substr(bytes.size() - 64))
-      throw BadInput(file.string() + ": not an rle checkpoint, or truncated or corrupt");
-    ByteReader r(std::string_view(bytes).substr(0, bytes.size() - 64), file.string());
-    if (r.get_string() != kCheckpointMagic) throw BadInput(file.string() + ": not an rle checkpoint of this version");
-    if (const auto written = r.get_string(); written != identity())
-      throw BadInput(file.string() + ": written for another config or plugin version; checkpoint: " + written +
-                  "; now: " + identity());
-    try {
-      load_archive(r.get_string(), [&](auto& a) { q->load(a); });
-      load_archive(r.get_string(), [&](auto& a) { q_target->load(a); });
-      load_archive(r.get_string(), [&](auto& a) { optimizer->load(a); });
-      load_archive(r.get_string(), [&](auto& a) {
-        torch::Tensor state;
-        a.read("state", state);
-        at::Generator generator = at::detail::getDefaultCPUGenerator();  // a handle on the global one
-        generator.set_state(state);
-      });
-    } catch (const c10::Error& e) {
-      throw BadInput(file.string() + ": cannot restore the networks: " + e.what_without_backtrace());
-    }
-    for (Generator* g : {&streams.explore, &streams.replay}) g->set_state(r.get<Pcg64::State>());
-    const std::string replay_state = r.get_string();
-    ByteReader replay_reader(replay_state, file.string() + " (replay)");
-    replay->load(replay_reader);
-    replay_reader.finish();
-    counters.load(r);
-    r.finish();
-  }
-
-  // Replays every action since the first reset: deterministic environments end where they were.
-  void restore_environment() {
-    env->reset(plan.seed());
-    std::int64_t length = 0;
-    std::span<const float> obs;
-    for (const auto action : counters.actions) {
-      const Step s = checked_step(*env, action);
-      obs = s.observation;
-      if (s.terminated || ++length >= max_steps) obs = env->reset(std::nullopt), length = 0;
-    }
-    if (length != counters.episode_length || (!counters.actions.empty() && !std::equal(obs.begin(), obs.end(), counters.obs.begin(), counters.obs.end())))
-      throw RunFailure("environment plugin '" + plan.env.component->name +
-                     "' did not replay to the checkpointed state: it is not deterministic given its seed and actions");
-  }
-
-  Plan plan;
-  int threads;
-  AgentConfig hp;
-  ExperimentConfig experiment;
-  Streams streams;
-  std::unique_ptr<Environment> env;
-  EnvSpec spec;
-  std::int64_t obs_size = 0, n_actions = 0, max_steps = 0, total_timesteps = 0, checkpoint_interval = 0;
-  std::shared_ptr<QNetwork> q, q_target;
-  std::unique_ptr<Adam> optimizer;
-  std::unique_ptr<ReplayBuffer> replay;
-  std::unique_ptr<Explorer> explorer;
-  Batch batch;
-  torch::Tensor acting_q;
-  std::vector<float> acting_values;  // the fast path's Q-values
-  Counters counters;
-  Profile profile;
-};
-
-Trainer::Trainer(Plan plan, int threads) : impl_(std::make_unique<Impl>(std::move(plan), threads)) {}
-Trainer::~Trainer() = default;
-std::int64_t Trainer::max_episode_steps() const { return impl_->max_steps; }
-
-void Trainer::run(const fs::path& run_dir, bool resume) {
-  Impl& m = *impl_;
-  const auto& hp = m.hp;
-  Counters& c = m.counters;
-  const auto segment_start = std::chrono::steady_clock::now();
-  const std::string value_name(m.explorer->value_name());
-  Profile& profile = m.profile;
-  std::unique_ptr<CsvFile> episodes, updates;
-  if (resume) {
-    m.read_checkpoint(run_dir);
-    ++c.segments;
-    m.restore_environment();
-    episodes = std::make_unique<CsvFile>(run_dir / "episodes.csv", c.episodes_csv_size);
-    updates = std::make_unique<CsvFile>(run_dir / "updates.csv", c.updates_csv_size);
-  } else {
-    write_file_atomic(run_dir / "config.toml", m.plan.to_toml(m.max_steps));
-    episodes = std::make_unique<CsvFile>(run_dir / "episodes.csv", "episode,step,return,length,terminated,truncated");
-    updates = std::make_unique<CsvFile>(run_dir / "updates.csv", "update,step,loss,q_mean," + value_name);
-    const auto first = m.env->reset(m.plan.seed());
-    m.check_observation(first, "reset()");
-    c.obs.assign(first.begin(), first.end());
-  }
-  Progress progress(m.plan.name() + " seed " + std::to_string(m.plan.seed()), m.total_timesteps,
-                    m.experiment.progress_interval);
-  // TensorBoard scalars under the paper's tags, in one event file that a resumed run cuts back to
-  // its checkpoint and continues, as the CSV records.
-  fs::create_directories(run_dir / "tensorboard");
-  if (!resume) c.tensorboard_file = event_file_name();
-  EventWriter tensorboard = resume ? EventWriter::resume(run_dir / "tensorboard" / c.tensorboard_file, c.tensorboard_size)
-                                   : EventWriter(run_dir / "tensorboard" / c.tensorboard_file);
-  auto checkpoint = [&] {
-    episodes->flush(), updates->flush(), tensorboard.flush();
-    c.episodes_csv_size = episodes->size(), c.updates_csv_size = updates->size();
-    c.tensorboard_size = tensorboard.flushed_size();
-    c.train_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - segment_start).count();
-    m.write_checkpoint(run_dir);
-    c.train_seconds -= std::chrono::duration<double>(std::chrono::steady_clock::now() - segment_start).count();
-  };
-
-  profile = Profile();  // from here
-  while (c.t < m.total_timesteps) {
-    const double explore_value = m.explorer->value(c.t);
-    const QValues q_of_obs = [&] { return m.q_values(c.obs); };
-    const std::int64_t action = m.explorer->act(q_of_obs, c.t, m.streams.explore);
-    if (action < 0 || action >= m.n_actions)
-      m.plugin_fault(fmt::format("explorer plugin '{}' chose action {} of {}", m.plan.explorer.component->name, action, m.n_actions));
-    profile.lap(Profile::acting);
-    const Step s = m.checked_step(*m.env, action);
-    profile.lap(Profile::environment);
+  // Counts the step and stores its transition; returns whether the time limit truncated the episode.
+  bool store(std::int64_t action, const Step& s) {
+    const auto timed = profile_.time(Profile::replay);
+    Counters& c = counters_;
     ++c.t, ++c.episode_length, c.episode_return += s.reward;
     c.actions.push_back(static_cast<std::int32_t>(action));
-    const bool truncated = c.episode_length >= m.max_steps;
-    m.replay->add({c.obs, action, s.reward, s.observation,
-                   s.terminated || (truncated && !hp.bootstrap_on_truncation), truncated});
+    const bool truncated = c.episode_length >= max_steps_;
+    // `terminated`, or a truncation treated as terminal, stops bootstrapping.
+    replay_->add({c.obs, action, s.reward, s.observation, s.terminated || (truncated && !agent_.bootstrap_on_truncation),
+                  truncated});
     c.obs.assign(s.observation.begin(), s.observation.end());
-    profile.lap(Profile::replay);
+    return truncated;
+  }
 
-    if (s.terminated || truncated) {
-      episodes->row(fmt::format("{},{},{},{},{:d},{:d}", c.episode, c.t, number(c.episode_return), c.episode_length,
-                                s.terminated, truncated));
-      tensorboard.scalar("charts/score", c.episode, static_cast<float>(c.episode_return));
-      tensorboard.scalar("charts/length", c.episode, static_cast<float>(c.episode_length));
-      tensorboard.scalar("charts/" + value_name, c.t, static_cast<float>(explore_value));
-      episodes->flush(), updates->flush(), tensorboard.flush();
+  // The episode's records (and the best model when it beat every return so far), then a reset.
+  void end_episode(bool terminated, bool truncated, double explore_value, Records& records, const fs::path& run_dir) {
+    {
+      const auto timed = profile_.time(Profile::records);
+      Counters& c = counters_;
+      records.episodes.row(fmt::format("{},{},{},{},{:d},{:d}", c.episode, c.t, number(c.episode_return),
+                                       c.episode_length, terminated, truncated));
+      records.tensorboard.scalar("charts/score", c.episode, static_cast<float>(c.episode_return));
+      records.tensorboard.scalar("charts/length", c.episode, static_cast<float>(c.episode_length));
+      records.tensorboard.scalar("charts/" + value_name_, c.t, static_cast<float>(explore_value));
+      records.flush();
       if (c.episode_return > c.best_return) {  // the paper saves the best training episode's model
         c.best_return = c.episode_return, c.best_episode = c.episode, c.best_step = c.t;
-        save_model(*m.q, run_dir / "model_best.pt");
+        save_model(*q_, run_dir / "model_best.pt");
       }
       c.return_sum += c.episode_return, c.last_return = c.episode_return;
       c.recent.push_back(c.episode_return);
       if (c.recent.size() > 20) c.recent.erase(c.recent.begin());
       ++c.episode, c.episode_return = 0, c.episode_length = 0;
-      profile.lap(Profile::records);
-      const auto reset = m.env->reset(std::nullopt);
-      m.check_observation(reset, "reset()");
-      c.obs.assign(reset.begin(), reset.end());
-      profile.lap(Profile::environment);
     }
-
-    // `t` counts the environment steps taken, as SB3's num_timesteps.
-    if (c.t >= hp.learning_starts && c.t % hp.train_freq == 0) {
-      const std::int64_t n = hp.gradient_steps < 0 ? hp.train_freq : hp.gradient_steps;
-      for (std::int64_t g = 0; g < n; ++g) {
-        Impl::UpdateStats stats;
-        try {
-          stats = m.gradient_step();
-        } catch (const c10::Error& e) {
-          m.plugin_fault(fmt::format("LibTorch failed in update {}: {}", c.update, e.what_without_backtrace()), false);
-        }
-        updates->row(fmt::format("{},{},{},{},{}", c.update++, c.t, number(stats.loss), number(stats.q_mean),
-                                 number(explore_value)));
-        tensorboard.scalar("charts/loss", c.t, stats.loss);
-        tensorboard.scalar("charts/q_values", c.t, stats.q_mean);
-        profile.lap(Profile::records);
-      }
-    }
-    if (c.t >= hp.learning_starts && c.t % hp.target_update_interval == 0) {
-      m.target_update(hp.tau);
-      profile.lap(Profile::optimizer);
-    }
-
-    if (const int signal = g_stop_signal.load()) {
-      checkpoint();
-      progress.finish();
-      throw Interrupted(signal, fmt::format("stopped by signal {} at step {}: checkpoint written; continue with "
-                                            "engine run --resume {}",
-                                            signal, c.t, run_dir.string()));
-    }
-    if (m.checkpoint_interval > 0 && c.t % m.checkpoint_interval == 0 && c.t < m.total_timesteps) {
-      checkpoint();
-      profile.lap(Profile::checkpoints);
-    }
-    const double mean_recent =
-        c.recent.empty() ? std::nan("") : std::accumulate(c.recent.begin(), c.recent.end(), 0.0) / c.recent.size();
-    progress.update(c.t, mean_recent, explore_value, value_name);
+    const auto timed = profile_.time(Profile::environment);
+    reset_environment(std::nullopt);
   }
-  updates->flush();
-  tensorboard.close();
-  progress.finish();
-  c.train_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - segment_start).count();
 
-  save_model(*m.q, run_dir / "model_final.pt");
-  auto eval_env = m.build_environment();
-  const auto eval = evaluate_greedy(*m.q, *eval_env, m.plan.env.component->name,
-                                    m.experiment.eval_episodes, m.streams.eval_env_seed, m.max_steps,
-                                    hp.fast_act);
-  write_eval_csv(run_dir / "eval.csv", eval);
-  double eval_sum = 0;
-  for (const auto& e : eval) eval_sum += e.episode_return;
-  const double eval_mean = eval.empty() ? std::nan("") : eval_sum / eval.size();
+  // `gradient_steps` updates every `train_freq` steps once `learning_starts` steps are taken; t
+  // counts the environment steps taken, as SB3's num_timesteps.
+  void train(double explore_value, Records& records) {
+    const Counters& c = counters_;
+    if (c.t < agent_.learning_starts || c.t % agent_.train_freq != 0) return;
+    const std::int64_t n = agent_.gradient_steps < 0 ? agent_.train_freq : agent_.gradient_steps;
+    for (std::int64_t g = 0; g < n; ++g) {
+      UpdateStats stats;
+      try {
+        stats = gradient_step();
+      } catch (const c10::Error& e) {
+        plugin_fault(fmt::format("LibTorch failed in update {}: {}", c.update, e.what_without_backtrace()), false);
+      }
+      const auto timed = profile_.time(Profile::records);
+      records.updates.row(fmt::format("{},{},{},{},{}", counters_.update++, c.t, number(stats.loss),
+                                      number(stats.q_mean), number(explore_value)));
+      records.tensorboard.scalar("charts/loss", c.t, stats.loss);
+      records.tensorboard.scalar("charts/q_values", c.t, stats.q_mean);
+    }
+  }
 
-  char host[256] = {};
-  ::gethostname(host, sizeof host - 1);
-  JsonWriter json;
-  json.begin_object()
-      .field("experiment", m.plan.name())
-      .field("seed", static_cast<std::int64_t>(m.plan.seed()))
-      .field("env", m.spec.id)
-      .field("total_timesteps", m.total_timesteps)
-      .field("episodes", c.episode)
-      .field("updates", c.update)
-      .field("skipped_updates", c.skipped_updates)
-      .field("parameter_count", parameter_count(*m.q));
-  json.begin_object("returns")
-      .field("mean", c.episode ? c.return_sum / c.episode : std::nan(""))
-      .field("last", c.last_return)
-      .field("best", c.best_return)
-      .field("reward_threshold", m.spec.reward_threshold.value_or(std::nan("")))
-      .end_object();
-  json.begin_object("best_model")
-      .field("file", "model_best.pt")
-      .field("episode", c.best_episode)
-      .field("step", c.best_step)
-      .field("return", c.best_return)
-      .end_object();
-  json.begin_object("eval")
-      .field("model", "model_final.pt")
-      .field("episodes", static_cast<std::int64_t>(eval.size()))
-      .field("seed", static_cast<std::int64_t>(m.streams.eval_env_seed))
-      .field("mean_return", eval_mean)
-      .end_object();
-  m.write_provenance(json);
-  // Everything above is a function of config, seed and build; this is where and how fast it ran.
-  json.begin_object("timing")
-      .field("wall_time_s", c.train_seconds)
-      .field("steps_per_second", m.total_timesteps / c.train_seconds)
-      .field("segments", c.segments)
-      .field("threads", std::int64_t{m.threads})
-      .field("host", std::string(host));
-  json.begin_object("profile_s");  // this segment's training loop by phase
-  for (int phase = 0; phase < Profile::kPhases; ++phase)
-    json.field(Profile::kNames[static_cast<std::size_t>(phase)], profile.seconds(phase));
-  json.end_object()
-      .field("finished_at", fmt::format("{:%Y-%m-%dT%H:%M:%SZ}", fmt::gmtime(std::chrono::system_clock::to_time_t(
-                                                                       std::chrono::system_clock::now()))))
-      .end_object();
-  json.end_object();
-  write_file_atomic(run_dir / "summary.json", json.str());
-  std::error_code ec;
-  fs::remove(run_dir / "checkpoint.rle", ec);  // a finished run has its summary; the checkpoint is spent
-  fmt::print(stderr, "{} seed {}: {} episodes, last return {}, best {}, eval mean {} ({:.0f} steps/s) -> {}\n",
-             m.plan.name(), m.plan.seed(), c.episode, number(c.last_return), number(c.best_return),
-             eval.empty() ? "-" : number(eval_mean), m.total_timesteps / c.train_seconds, run_dir.string());
-}
+  // One gradient step on a sampled batch: y = r + discount * Q_target(s', a*), with
+  // a* = argmax_a Q_online(s', a) (double DQN) or argmax_a Q_target(s', a).
+  UpdateStats gradient_step() {
+    FlushDenormals ftz;
+    const BatchTensors b = sample_batch();
+    const torch::Tensor td_target = td_targets(b);
+    const Loss loss = forward_loss(b, td_target);
+    const UpdateStats stats = loss.stats;
+    if (!std::isfinite(stats.loss) || !std::isfinite(stats.q_mean)) {
+      if (agent_.skip_nonfinite_updates) {
+        ++counters_.skipped_updates;
+        return stats;
+      }
+      plugin_fault(fmt::format("non-finite TD loss ({}) or Q-value ({}) in update {}; the run stopped, its last "
+                               "checkpoint kept (agent.skip_nonfinite_updates = true skips such updates instead)",
+                               stats.loss, stats.q_mean, counters_.update),
+                   /*during_step=*/false);
+    }
+    backward(loss.loss);
+    optimize();
+    if (replay_->uses_priorities()) {
+      auto td_error = (loss.predicted - td_target).abs().contiguous();
+      replay_->update_priorities(batch_.indices, {td_error.data_ptr<float>(), static_cast<std::size_t>(batch_.size)});
+    }
+    return stats;
+  }
+
+  BatchTensors sample_batch() {
+    const auto timed = profile_.time(Profile::replay);
+    replay_->sample(agent_.batch_size, streams_.replay, batch_);
+    const auto B = batch_.size;
+    return {as_tensor(batch_.observations, B),         as_tensor(batch_.next_observations, B),
+            torch::from_blob(batch_.actions.data(), {B, 1}, torch::kInt64),
+            as_tensor(batch_.rewards, B).view({B}), as_tensor(batch_.discounts, B).view({B}),
+            as_tensor(batch_.weights, B).view({B})};
+  }
+
+  // y = r + discount * Q_target(s', a*), without autograd: no backward pass reads it.
+  torch::Tensor td_targets(const BatchTensors& b) {
+    const auto timed = profile_.time(Profile::target_forward);
+    c10::InferenceMode no_grad;
+    auto next_q_target = q_target_->forward(b.next_observations);
+    torch::Tensor next_q;
+    if (agent_.double_q) {
+      q_->train(!agent_.eval_mode);
+      auto best = q_->forward(b.next_observations).argmax(1, /*keepdim=*/true);
+      next_q = next_q_target.gather(1, best).squeeze(1);
+    } else {
+      next_q = std::get<0>(next_q_target.max(1));
+    }
+    return b.rewards + b.discounts * next_q;
+  }
+
+  // The online network on the batch: the loss (with its graph), Q(s_i, a_i) and the row of updates.csv.
+  Loss forward_loss(const BatchTensors& b, const torch::Tensor& td_target) {
+    const auto timed = profile_.time(Profile::forward);
+    q_->train();
+    const auto q_all = q_->forward(b.observations);
+    auto predicted = q_all.detach().gather(1, b.actions).squeeze(1);
+    auto loss = td_loss(q_all, predicted, b.actions, td_target, b.weights, agent_.huber());
+    const UpdateStats stats{loss.item<float>(), predicted.mean().item<float>()};
+    return {std::move(loss), std::move(predicted), stats};
+  }
+
+  void backward(const torch::Tensor& loss) {
+    const auto timed = profile_.time(Profile::backward);
+    optimizer_->zero_grad();
+    loss.backward();
+  }
+
+  void optimize() {
+    const auto timed = profile_.time(Profile::optimizer);
+    optimizer_->clip_grad_norm(agent_.max_grad_norm);
+    optimizer_->step();
+  }
+
+  // Every `target_update_interval` steps once `learning_starts` steps are taken.
+  void update_target() {
+    const Counters& c = counters_;
+    if (c.t < agent_.learning_starts || c.t % agent_.target_update_interval != 0) return;
+    const auto timed = profile_.time(Profile::optimizer);
+    update_target(agent_.tau);
+  }
+
+  // target <- tau * online + (1 - tau) * target; buffers are copied.
+  void update_target(double tau) {
+    torch::NoGradGuard no_grad;
+    auto online = q_->parameters(), target = q_target_->parameters();
+    for (std::size_t i = 0; i < online.size(); ++i) {
+      if (tau == 1.0) target[i].copy_(online[i]);
+      else target[i].mul_(1.0 - tau).add_(online[i], tau);
+    }
+    auto online_buffers = q_->buffers(), target_buffers = q_target_->buffers();
+    for (std::size_t i = 0; i < online_buffers.size(); ++i) target_buffers[i].copy_(online_buffers[i]);
+  }
+
+  TrainingState state() {
+    return {*q_, *q_target_, *optimizer_, streams_.explore, streams_.replay, *replay_, counters_};
+  }
+
+  double segment_seconds() const { return std::chrono::duration<double>(Clock::now() - segment_start_).count(); }
+
+  bool checkpoint_due() const {
+    const auto interval = experiment_.checkpoint_interval;
+    return interval > 0 && counters_.t % interval == 0 && counters_.t < experiment_.total_timesteps;
+  }
+
+  // The records flushed, then everything to resume from here; the time it takes is not training's.
+  void checkpoint(Records& records, const fs::path& run_dir) {
+    const auto timed = profile_.time(Profile::checkpoints);
+    Counters& c = counters_;
+    records.flush();
+    c.episodes_csv_size = records.episodes.size(), c.updates_csv_size = records.updates.size();
+    c.tensorboard_size = records.tensorboard.flushed_size();
+    c.train_seconds += segment_seconds();
+    write_checkpoint(run_dir / "checkpoint.rle", checkpoint_identity(plan_, max_steps_), state());
+    c.train_seconds -= segment_seconds();
+  }
+
+  // A requested stop: a checkpoint at the end of this step, then Interrupted.
+  [[noreturn]] void stop(int signal, Records& records, Progress& progress, const fs::path& run_dir) {
+    checkpoint(records, run_dir);
+    progress.finish();
+    throw Interrupted(signal, fmt::format("stopped by signal {} at step {}: checkpoint written; continue with "
+                                          "engine run --resume {}",
+                                          signal, counters_.t, run_dir.string()));
+  }
+
+  double mean_recent_return() const {
+    const auto& r = counters_.recent;
+    return r.empty() ? std::nan("") : std::accumulate(r.begin(), r.end(), 0.0) / r.size();
+  }
+
+  // The final model, its greedy evaluation, the summary; the spent checkpoint goes.
+  void finish(Records& records, Progress& progress, const fs::path& run_dir) {
+    Counters& c = counters_;
+    records.updates.flush();
+    records.tensorboard.close();
+    progress.finish();
+    c.train_seconds += segment_seconds();
+    save_model(*q_, run_dir / "model_final.pt");
+    auto eval_env = build_environment();
+    const auto eval = evaluate_greedy(*q_, *eval_env, plan_.env.component->name, experiment_.eval_episodes,
+                                      streams_.eval_env_seed, max_steps_, agent_.fast_act);
+    write_eval_csv(run_dir / "eval.csv", eval);
+    write_summary(run_dir / "summary.json",
+                  {plan_, spec_, c, parameter_count(*q_), eval, streams_.eval_env_seed, threads_, profile_});
+    std::error_code ec;
+    fs::remove(run_dir / "checkpoint.rle", ec);  // a finished run has its summary; the checkpoint is spent
+    fmt::print(stderr, "{} seed {}: {} episodes, last return {}, best {}, eval mean {} ({:.0f} steps/s) -> {}\n",
+               plan_.name(), plan_.seed(), c.episode, number(c.last_return), number(c.best_return),
+               eval.empty() ? "-" : number(eval_mean(eval)), experiment_.total_timesteps / c.train_seconds,
+               run_dir.string());
+  }
+
+  Plan plan_;
+  int threads_;
+  AgentConfig agent_;
+  ExperimentConfig experiment_;
+  Streams streams_;
+  std::unique_ptr<Environment> env_;
+  EnvSpec spec_;
+  std::int64_t obs_size_, n_actions_, max_steps_;
+  ActingQValues acting_;
+  std::shared_ptr<QNetwork> q_, q_target_;
+  std::unique_ptr<Adam> optimizer_;
+  std::unique_ptr<ReplayBuffer> replay_;
+  std::unique_ptr<Explorer> explorer_;
+  std::string value_name_;  // what the explorer's schedule is called: "epsilon"
+  Batch batch_;
+  Counters counters_;
+  Profile profile_;
+  Clock::time_point segment_start_;
+};
+
+Trainer::Trainer(Plan plan, int threads) : impl_(std::make_unique<Impl>(std::move(plan), threads)) {}
+Trainer::~Trainer() = default;
+std::int64_t Trainer::max_episode_steps() const { return impl_->max_episode_steps(); }
+void Trainer::run(const fs::path& run_dir, bool resume) { impl_->run(run_dir, resume); }
 
 }  // namespace rle::engine

@@ -2,21 +2,13 @@
 // hyperparameters, exact checkpoints. LibTorch stays behind this header.
 #pragma once
 
+#include <cstdint>
 #include <filesystem>
 #include <memory>
 
 #include "setup/config.hpp"
-#include "errors.hpp"
 
 namespace rle::engine {
-
-// One intra-op thread per run by default: runs go in parallel processes instead.
-void configure_torch(int threads);
-
-// Asks a running Trainer to checkpoint and stop at the end of the current step (async-signal-safe).
-void request_stop(int signal) noexcept;
-// The signal of a pending stop request, or 0.
-int stop_requested() noexcept;
 
 class Trainer {
  public:
@@ -25,11 +17,12 @@ class Trainer {
   ~Trainer();
   std::int64_t max_episode_steps() const;
   // Trains and writes the run into `run_dir`: a fresh, empty directory, or with `resume` one
-  // holding this plan's checkpoint, which is continued exactly.
+  // holding this plan's checkpoint, which is continued exactly. A stop request (runtime/stop.hpp)
+  // writes a checkpoint at the end of the current step and throws Interrupted.
   void run(const std::filesystem::path& run_dir, bool resume);
 
  private:
-  struct Impl;
+  class Impl;
   std::unique_ptr<Impl> impl_;
 };
 
