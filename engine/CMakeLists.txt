@@ -1,3 +1,8 @@
+# rliable's statistics (engine report) on their own: they need the SDK's generator and no LibTorch.
+add_library(rle_statistics STATIC src/experiments/stats.cpp)
+target_include_directories(rle_statistics PUBLIC src)
+target_link_libraries(rle_statistics PUBLIC rle::sdk)
+
 # The engine's parts live in a static library so the tests can link them; cli/ is the command line.
 # The folders are its rooms: setup (config, plugins), train (the DQN), runtime (threads, BLAS,
 # memory), io (files the engine writes and reads) and experiments (sweeps, evaluation, statistics).
@@ -8,11 +13,11 @@ add_library(rle_engine STATIC
   src/runtime/blas.cpp src/runtime/block_cache.cpp src/runtime/stop.cpp src/runtime/threads.cpp
   src/io/csv.cpp src/io/files.cpp src/io/json.cpp src/io/progress.cpp src/io/sha256.cpp src/io/tensorboard.cpp
   src/io/utf8.cpp
-  src/experiments/report.cpp src/experiments/run_eval.cpp src/experiments/stats.cpp src/experiments/sweep.cpp)
+  src/experiments/report.cpp src/experiments/run_eval.cpp src/experiments/sweep.cpp)
 target_include_directories(rle_engine PUBLIC src)
 # sqrt of the (never negative) second moments vectorizes only without errno.
 set_source_files_properties(src/train/adam.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)
-target_link_libraries(rle_engine PUBLIC rle::sdk nlohmann_json::nlohmann_json PRIVATE ${TORCH_LIBRARIES} fmt::fmt Boost::filesystem
+target_link_libraries(rle_engine PUBLIC rle::sdk rle_statistics nlohmann_json::nlohmann_json PRIVATE ${TORCH_LIBRARIES} fmt::fmt Boost::filesystem
   OpenSSL::Crypto ${CMAKE_DL_LIBS})
 
 # toml++ 3.3.0 (Debian 12) reaches __builtin_unreachable() in is_non_ascii_horizontal_whitespace()

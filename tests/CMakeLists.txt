@@ -36,10 +36,14 @@ set_target_properties(rle_tqn_baseline PROPERTIES PREFIX "" OUTPUT_NAME rle_tqn 
   "${RLE_BASELINE_PLUGIN_DIR}" CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
 list(APPEND RLE_TEST_PLUGINS rle_tqn_baseline)
 
+# LIBRARIES: what the test links instead of the whole engine library.
 function(rle_test name)
-  cmake_parse_arguments(T "" "LABEL;TIMEOUT" "SOURCES" ${ARGN})
+  cmake_parse_arguments(T "" "LABEL;TIMEOUT" "SOURCES;LIBRARIES" ${ARGN})
+  if(NOT T_LIBRARIES)
+    set(T_LIBRARIES rle_engine)
+  endif()
   add_executable(${name} unit/main.cpp ${T_SOURCES})
-  target_link_libraries(${name} PRIVATE rle_engine doctest::doctest)
+  target_link_libraries(${name} PRIVATE ${T_LIBRARIES} doctest::doctest)
   target_compile_definitions(${name} PRIVATE
     RLE_TEST_ENGINE="$<TARGET_FILE:engine>"
     RLE_TEST_PLUGIN_DIR="${RLE_PLUGIN_OUTPUT_DIR}"
@@ -56,8 +60,10 @@ endfunction()
 
 rle_test(unit_sdk LABEL unit TIMEOUT 60 SOURCES unit/test_random.cpp unit/test_config.cpp)
 rle_test(unit_engine LABEL unit TIMEOUT 120 SOURCES unit/test_engine_config.cpp unit/test_components.cpp
-  unit/test_stats.cpp unit/test_tensorboard.cpp unit/test_io.cpp)
-target_compile_definitions(unit_engine PRIVATE RLE_TEST_PAPER_DIR="${RLE_SHARED_DIR}/paper")
+  unit/test_tensorboard.cpp unit/test_io.cpp)
+# The statistics linked alone: that they build without LibTorch is part of the test.
+rle_test(unit_statistics LABEL unit TIMEOUT 60 SOURCES unit/test_stats.cpp LIBRARIES rle_statistics)
+target_compile_definitions(unit_statistics PRIVATE RLE_TEST_PAPER_DIR="${RLE_SHARED_DIR}/paper")
 rle_test(parity_classic_control LABEL parity TIMEOUT 120 SOURCES parity/test_classic_control.cpp)
 rle_test(integration_cli LABEL integration TIMEOUT 600 SOURCES integration/test_cli.cpp)
 rle_test(integration_runs LABEL integration TIMEOUT 900 SOURCES integration/test_runs.cpp)
