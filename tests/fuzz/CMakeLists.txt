@@ -21,5 +21,5 @@ foreach(target fuzz_config fuzz_env)
   target_compile_definitions(${target} PRIVATE
     RLE_FUZZ_PLUGIN_DIR="${RLE_PLUGIN_OUTPUT_DIR}"
     RLE_FUZZ_CONFIG_DIR="${PROJECT_SOURCE_DIR}/configs")
-  add_dependencies(${target} rle_cartpole rle_acrobot rle_lunar_lander rle_mlp rle_tqn rle_uniform rle_epsilon_greedy)
+  add_dependencies(${target} plugins)
 endforeach()
