@@ -108,7 +108,7 @@ struct NetworkScores {
 };
 
 // Each seed's training-episode scores resampled to max_len points, normalised with that network's
-// own minimum and the target tau (500 CartPole, -100 Acrobot, 200 LunarLander), transposed.
+// own minimum and the environment's target tau, transposed.
 NetworkScores network_scores(const std::vector<std::vector<double>>& seed_scores, double tau);
 
 // The sample-efficiency figure's input: the max_len-point sequences downsampled again to

@@ -21,11 +21,11 @@ struct SweepOptions {
 
 // The paper's seeds: 1693526400 + k * 86400, k = 0..19.
 std::vector<std::uint64_t> paper_seeds(std::size_t n = 20);
-// Parses --seeds; throws rle::Error on anything else.
+// Parses --seeds; throws BadInput on anything else.
 std::vector<std::uint64_t> parse_seeds(const std::string& text);
 
 // Runs the sweep; returns the process exit code (0: every run finished, 1: some failed,
-// 128 + signal when interrupted). Bad input throws rle::Error before any run starts.
+// 128 + signal when interrupted). Bad input throws BadInput before any run starts.
 int sweep(const SweepOptions& options);
 
 }  // namespace rle::engine

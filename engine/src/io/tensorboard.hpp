@@ -46,7 +46,7 @@ class EventWriter {
   // Creates `dir` if needed and writes `dir / event_file_name()`.
   static EventWriter in_directory(const std::filesystem::path& dir);
   // Continues `file` from its first `size` bytes (a resumed run's checkpoint): what came after is
-  // cut off (cut_back, output.hpp), so the file holds the events of an uninterrupted run.
+  // cut off (cut_back, io/files.hpp), so the file holds the events of an uninterrupted run.
   static EventWriter resume(const std::filesystem::path& file, std::int64_t size);
   ~EventWriter();  // flushes, ignoring errors: call close() to see them
   EventWriter(EventWriter&& other) noexcept;

@@ -32,7 +32,7 @@ struct RawConfig {
   std::vector<std::filesystem::path> plugin_paths;  // [plugins] paths, absolute
 };
 
-// Reads `file` and the files it extends; throws rle::Error naming the file, line and column.
+// Reads `file` and the files it extends; throws BadInput naming the file, line and column.
 RawConfig load_config(const std::filesystem::path& file);
 // Applies "table.key=value"; the value is parsed as TOML, or taken as a string if it is not TOML.
 void apply_override(RawConfig& config, std::string_view assignment);
@@ -64,7 +64,7 @@ struct Plan {
   [[noreturn]] void rethrow_located(const ConfigError& error) const;
 };
 
-// Validates every table of `config` against the registry's components; throws rle::Error with
+// Validates every table of `config` against the registry's components; throws BadInput with
 // the origin of the offending value.
 Plan resolve(const RawConfig& config, const Registry& registry);
 

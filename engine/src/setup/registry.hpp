@@ -46,7 +46,7 @@ class Registry {
 
   const std::vector<Component>& components() const { return components_; }
   const std::vector<Rejected>& rejected() const { return rejected_; }
-  // Throws PluginError if the first file of the search path was rejected.
+  // Throws PluginError, naming the first rejected file, if any file on the search path was rejected.
   void require_no_rejected() const;
   // Throws PluginError for an unknown name (with the available names and a "did you mean") or a
   // name that two files provide.

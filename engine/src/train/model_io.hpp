@@ -34,7 +34,7 @@ void load_model(QNetwork& network, const std::filesystem::path& path);
 // buffers in registration order.
 std::string state_dict_json(QNetwork& network);
 // Copies every tensor of `state_dict` (an object of name -> {shape, values}) into `network`.
-// Names and shapes must match exactly; throws rle::Error naming the first mismatch.
+// Names and shapes must match exactly; throws BadInput naming the first mismatch.
 void load_state_dict(QNetwork& network, const Json& state_dict, const std::string& source);
 
 }  // namespace rle::engine

@@ -64,8 +64,9 @@ RLE_EXPORT const rle_manifest* rle_plugin_manifest(void);
 
 #define RLE_ENTRY_POINT "rle_plugin_manifest"
 
-// Defines the entry point. The manifest is constant data: loading a plugin runs none of its code
-// until the engine has checked it.
+// Defines the entry point. It only returns constant data, so the engine checks the manifest before
+// it runs any other code of the plugin (a factory). Loading the library does run its static
+// initializers, and those of the libraries it links, as any dlopen does: keep them trivial.
 #define RLE_PLUGIN(NAME, VERSION, ...)                                                         \
   RLE_EXPORT const rle_manifest* rle_plugin_manifest(void) {                                   \
     static constexpr rle_component components[] = {__VA_ARGS__};                              \
