@@ -176,32 +176,27 @@ std::optional<bool> job_queued(const std::string& id) {
   return false;
 }
 
-// SLURM backend: one job array, one task per pending run, then wait for it.
-int run_slurm(const std::vector<RunSpec>& runs, const SweepOptions& options, int threads, std::vector<Outcome>& outcomes) {
-  const fs::path dir = options.out / "slurm";
-  fs::create_directories(dir);
-  // A sweep that died while its job array ran leaves the array running: submitting the unfinished
-  // runs again would give them two writers.
-  if (std::ifstream in(dir / "job_id"); in) {
-    std::string earlier;
-    std::getline(in, earlier);
-    if (!earlier.empty() && job_queued(earlier).value_or(true))
-      throw BadInput("job array " + earlier + " of an earlier start of this sweep is still in SLURM's queue (or squeue "
-                  "fails); wait for it to finish, or scancel " + earlier + ", then start the sweep again");
-  }
+// A sweep that died while its job array ran leaves the array running: submitting the unfinished
+// runs again would give them two writers.
+void refuse_if_still_queued(const fs::path& dir) {
+  std::ifstream in(dir / "job_id");
+  if (!in) return;
+  std::string earlier;
+  std::getline(in, earlier);
+  if (!earlier.empty() && job_queued(earlier).value_or(true))
+    throw BadInput("job array " + earlier + " of an earlier start of this sweep is still in SLURM's queue (or squeue "
+                   "fails); wait for it to finish, or scancel " + earlier + ", then start the sweep again");
+}
+
+// Submits one array task per pending run (line i + 1 of tasks.sh); returns the job id.
+std::string submit_array(const std::vector<RunSpec>& runs, const std::vector<std::size_t>& pending,
+                         const SweepOptions& options, int threads, const fs::path& dir) {
   std::string tasks;
-  std::vector<std::size_t> pending;
-  for (std::size_t i = 0; i < runs.size(); ++i) {
-    if (fs::exists(runs[i].dir / "summary.json")) {
-      outcomes[i].status = "skipped (already done)";
-      continue;
-    }
+  for (const auto i : pending) {
     std::string line;
     for (const auto& a : run_command(runs[i], options, threads)) line += (line.empty() ? "" : " ") + shell_quote(a);
     tasks += line + " >> " + shell_quote(runs[i].log.string()) + " 2>&1\n";
-    pending.push_back(i);
   }
-  if (pending.empty()) return 0;
   write_file_atomic(dir / "tasks.sh", tasks);
   write_file_atomic(dir / "job.sh",
                     "#!/bin/bash\n# One task of an rle sweep: line SLURM_ARRAY_TASK_ID + 1 of tasks.sh.\nset -euo pipefail\n"
@@ -219,13 +214,13 @@ int run_slurm(const std::vector<RunSpec>& runs, const SweepOptions& options, int
                job_id.end());
   if (job_id.empty()) throw BadInput("sbatch failed (is SLURM reachable? `" + submit + "`)");
   write_file_atomic(dir / "job_id", job_id + "\n");
-  std::fprintf(stderr, "sweep: submitted job array %s (%zu tasks)\n", job_id.c_str(), pending.size());
-  int stop_signal = 0;
-  const auto started = std::chrono::steady_clock::now();
-  // Until the array has left the queue. A failing squeue (a controller restart, say) is retried,
-  // never taken for "finished".
-  int failures = 0;
-  bool cancelled = false;
+  return job_id;
+}
+
+// Until the array has left the queue; returns the signal of a stop request (0: none). A failing
+// squeue (a controller restart, say) is retried, never taken for "finished".
+int wait_for_array(const std::string& job_id) {
+  int stop_signal = 0, failures = 0;
   while (true) {
     const auto queued = job_queued(job_id);
     if (!queued) {
@@ -234,15 +229,32 @@ int run_slurm(const std::vector<RunSpec>& runs, const SweepOptions& options, int
       continue;
     }
     failures = 0;
-    if (!*queued) break;
-    if (const int s = stop_requested(); s && !cancelled) {
+    if (!*queued) return stop_signal;
+    if (const int s = stop_requested(); s && !stop_signal) {
       // Pending tasks are dropped; running ones get SIGINT in every process, so they checkpoint.
-      stop_signal = s, cancelled = true;
+      stop_signal = s;
       std::system(("scancel --state=PENDING " + job_id + " 2>/dev/null").c_str());
       std::system(("scancel --full --signal=INT --state=RUNNING " + job_id + " 2>/dev/null").c_str());
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(500));
   }
+}
+
+// SLURM backend: one job array, one task per pending run, then wait for it.
+int run_slurm(const std::vector<RunSpec>& runs, const SweepOptions& options, int threads, std::vector<Outcome>& outcomes) {
+  const fs::path dir = options.out / "slurm";
+  fs::create_directories(dir);
+  refuse_if_still_queued(dir);
+  std::vector<std::size_t> pending;
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    if (fs::exists(runs[i].dir / "summary.json")) outcomes[i].status = "skipped (already done)";
+    else pending.push_back(i);
+  }
+  if (pending.empty()) return 0;
+  const std::string job_id = submit_array(runs, pending, options, threads, dir);
+  std::fprintf(stderr, "sweep: submitted job array %s (%zu tasks)\n", job_id.c_str(), pending.size());
+  const auto started = std::chrono::steady_clock::now();
+  const int stop_signal = wait_for_array(job_id);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   for (auto i : pending)
     outcomes[i] = {fs::exists(runs[i].dir / "summary.json") ? "done"
@@ -266,6 +278,91 @@ std::string summary_field(const fs::path& summary, const std::vector<std::string
   } catch (const std::exception&) {
     return "-";
   }
+}
+
+// Every run of the sweep, expanded and validated before any starts, and the plugins it can use.
+struct Expansion {
+  std::vector<RunSpec> runs;
+  std::vector<std::string> plugin_hashes;  // "NAME VERSION FILE SHA256" of every component found
+};
+
+Expansion expand(const SweepOptions& options, const std::vector<std::vector<std::string>>& points,
+                 const std::vector<std::uint64_t>& seeds) {
+  Expansion out;
+  for (const auto& config : options.configs) {
+    for (const auto& point : points) {
+      std::vector<std::string> sets = options.sets;
+      sets.insert(sets.end(), point.begin(), point.end());
+      const auto [registry, plan] = load_setup(config, {sets, std::nullopt}, options.plugin_paths);
+      if (out.plugin_hashes.empty())
+        for (const auto& c : registry.components())
+          out.plugin_hashes.push_back(c.name + " " + c.version + " " + fs::absolute(c.file).lexically_normal().string() +
+                                      " " + sha256_file(c.file));
+      std::string name = plan.name();
+      for (const auto& p : point) name += "__" + p;
+      for (const auto seed : seeds.empty() ? std::vector<std::uint64_t>{plan.seed()} : seeds) {
+        const fs::path dir = options.out / name / ("seed_" + std::to_string(seed));
+        out.runs.push_back(
+            {config, name, seed, sets, dir, options.out / "logs" / (name + "_seed_" + std::to_string(seed) + ".log")});
+      }
+    }
+  }
+  return out;
+}
+
+// OUT/manifest.json: what the sweep is (configs, sets, grid, seeds, engine and plugins, host,
+// backend) and each run's status; written when the sweep starts and again when it ends.
+struct Manifest {
+  const SweepOptions& options;
+  const std::vector<std::uint64_t>& seeds;
+  const Expansion& expansion;
+  int threads;
+  std::string started;
+
+  void write(const std::string& finished, const std::vector<Outcome>& outcomes) const {
+    char host[256] = {};
+    ::gethostname(host, sizeof host - 1);
+    JsonWriter json;
+    json.begin_object().field("engine", "rle " RLE_SDK_VERSION).field("fingerprint", RLE_BUILD_FINGERPRINT);
+    json.field("backend", options.backend).field("jobs", std::int64_t{options.jobs}).field("threads_per_run", std::int64_t{threads});
+    json.field("host", std::string(host)).field("started_at", started).field("finished_at", finished);
+    json.begin_array("configs");
+    for (const auto& c : options.configs) json.field({}, fs::absolute(c).lexically_normal().string());
+    json.end_array().begin_array("sets");
+    for (const auto& s : options.sets) json.field({}, s);
+    json.end_array().begin_array("grid");
+    for (const auto& g : options.grids) json.field({}, g);
+    json.end_array().begin_array("seeds");
+    for (const auto& s : seeds) json.field({}, static_cast<std::int64_t>(s));
+    json.end_array().begin_array("plugins");
+    for (const auto& p : expansion.plugin_hashes) json.field({}, p);
+    json.end_array().begin_array("runs");
+    const auto& runs = expansion.runs;
+    for (std::size_t i = 0; i < runs.size(); ++i)
+      json.begin_object()
+          .field("name", runs[i].name)
+          .field("seed", static_cast<std::int64_t>(runs[i].seed))
+          .field("dir", fs::relative(runs[i].dir, options.out).string())
+          .field("status", outcomes[i].status)
+          .end_object();
+    json.end_array().end_object();
+    write_file_atomic(options.out / "manifest.json", json.str());
+  }
+};
+
+// The closing table on stdout; returns whether any run failed or was not run.
+bool print_closing_table(const std::vector<RunSpec>& runs, const std::vector<Outcome>& outcomes) {
+  bool failed = false;
+  std::printf("%-44s %-11s %-24s %9s %9s %9s %8s\n", "RUN", "SEED", "STATUS", "LAST", "BEST", "EVAL", "WALL s");
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    const fs::path summary = runs[i].dir / "summary.json";
+    failed |= outcomes[i].status.rfind("failed", 0) == 0 || outcomes[i].status == "not run";
+    std::printf("%-44s %-11llu %-24s %9s %9s %9s %8s\n", runs[i].name.c_str(), static_cast<unsigned long long>(runs[i].seed),
+                outcomes[i].status.c_str(), summary_field(summary, {"returns", "last"}).c_str(),
+                summary_field(summary, {"returns", "best"}).c_str(), summary_field(summary, {"eval", "mean_return"}).c_str(),
+                summary_field(summary, {"timing", "wall_time_s"}).c_str());
+  }
+  return failed;
 }
 
 }  // namespace
@@ -311,81 +408,22 @@ int sweep(const SweepOptions& options) {
     throw BadInput("--backend " + options.backend + ": expected local or slurm");
   const std::vector<std::uint64_t> seeds = options.seeds.empty() ? std::vector<std::uint64_t>{} : parse_seeds(options.seeds);
   const auto points = grid_points(options.grids);
-
-  // Expand and validate every run before starting any.
-  std::vector<RunSpec> runs;
-  std::vector<std::string> plugin_hashes;
-  for (const auto& config : options.configs) {
-    for (const auto& point : points) {
-      std::vector<std::string> sets = options.sets;
-      sets.insert(sets.end(), point.begin(), point.end());
-      const auto [registry, plan] = load_setup(config, {sets, std::nullopt}, options.plugin_paths);
-      if (plugin_hashes.empty())
-        for (const auto& c : registry.components())
-          plugin_hashes.push_back(c.name + " " + c.version + " " + fs::absolute(c.file).lexically_normal().string() + " " +
-                                  sha256_file(c.file));
-      std::string name = plan.name();
-      for (const auto& p : point) name += "__" + p;
-      for (const auto seed : seeds.empty() ? std::vector<std::uint64_t>{plan.seed()} : seeds) {
-        const fs::path dir = options.out / name / ("seed_" + std::to_string(seed));
-        runs.push_back({config, name, seed, sets, dir, options.out / "logs" / (name + "_seed_" + std::to_string(seed) + ".log")});
-      }
-    }
-  }
+  const Expansion expansion = expand(options, points, seeds);
+  const auto& runs = expansion.runs;
   fs::create_directories(options.out / "logs");
   const int cores = std::max(1u, std::thread::hardware_concurrency());
   const int threads = std::max(1, cores / options.jobs);
 
-  const std::string started = now_iso();
-  auto write_manifest = [&](const std::string& finished, const std::vector<Outcome>& outcomes) {
-    char host[256] = {};
-    ::gethostname(host, sizeof host - 1);
-    JsonWriter json;
-    json.begin_object().field("engine", "rle " RLE_SDK_VERSION).field("fingerprint", RLE_BUILD_FINGERPRINT);
-    json.field("backend", options.backend).field("jobs", std::int64_t{options.jobs}).field("threads_per_run", std::int64_t{threads});
-    json.field("host", std::string(host)).field("started_at", started).field("finished_at", finished);
-    json.begin_array("configs");
-    for (const auto& c : options.configs) json.field({}, fs::absolute(c).lexically_normal().string());
-    json.end_array().begin_array("sets");
-    for (const auto& s : options.sets) json.field({}, s);
-    json.end_array().begin_array("grid");
-    for (const auto& g : options.grids) json.field({}, g);
-    json.end_array().begin_array("seeds");
-    for (const auto& s : seeds) json.field({}, static_cast<std::int64_t>(s));
-    json.end_array().begin_array("plugins");
-    for (const auto& p : plugin_hashes) json.field({}, p);
-    json.end_array().begin_array("runs");
-    for (std::size_t i = 0; i < runs.size(); ++i)
-      json.begin_object()
-          .field("name", runs[i].name)
-          .field("seed", static_cast<std::int64_t>(runs[i].seed))
-          .field("dir", fs::relative(runs[i].dir, options.out).string())
-          .field("status", outcomes[i].status)
-          .end_object();
-    json.end_array().end_object();
-    write_file_atomic(options.out / "manifest.json", json.str());
-  };
+  const Manifest manifest{options, seeds, expansion, threads, now_iso()};
   std::vector<Outcome> outcomes(runs.size(), Outcome{"not run"});
-  write_manifest("", outcomes);
+  manifest.write("", outcomes);
   std::fprintf(stderr, "sweep: %zu runs (%zu configs x %zu grid points x %zu seeds), %d at a time, %d thread(s) each, %s backend -> %s\n",
                runs.size(), options.configs.size(), points.size(), seeds.empty() ? std::size_t{1} : seeds.size(),
                options.jobs, threads, options.backend.c_str(), options.out.string().c_str());
-
-  int stop_signal = 0;
-  if (options.backend == "local") stop_signal = run_local(runs, options, threads, outcomes);
-  else stop_signal = run_slurm(runs, options, threads, outcomes);
-  write_manifest(now_iso(), outcomes);
-
-  bool failed = false;
-  std::printf("%-44s %-11s %-24s %9s %9s %9s %8s\n", "RUN", "SEED", "STATUS", "LAST", "BEST", "EVAL", "WALL s");
-  for (std::size_t i = 0; i < runs.size(); ++i) {
-    const fs::path summary = runs[i].dir / "summary.json";
-    failed |= outcomes[i].status.rfind("failed", 0) == 0 || outcomes[i].status == "not run";
-    std::printf("%-44s %-11llu %-24s %9s %9s %9s %8s\n", runs[i].name.c_str(), static_cast<unsigned long long>(runs[i].seed),
-                outcomes[i].status.c_str(), summary_field(summary, {"returns", "last"}).c_str(),
-                summary_field(summary, {"returns", "best"}).c_str(), summary_field(summary, {"eval", "mean_return"}).c_str(),
-                summary_field(summary, {"timing", "wall_time_s"}).c_str());
-  }
+  const int stop_signal = options.backend == "local" ? run_local(runs, options, threads, outcomes)
+                                                     : run_slurm(runs, options, threads, outcomes);
+  manifest.write(now_iso(), outcomes);
+  const bool failed = print_closing_table(runs, outcomes);
   if (stop_signal) return 128 + stop_signal;
   return failed ? 1 : 0;
 }

@@ -201,77 +201,91 @@ std::int64_t Plan::time_limit(const EnvSpec& spec) const {
   return limit > 0 ? limit : spec.max_episode_steps;
 }
 
+namespace {
+
+const std::map<std::string, Entry>& table_of(const RawConfig& config, const std::string& name) {
+  static const std::map<std::string, Entry> empty;
+  auto it = config.tables.find(name);
+  return it == config.tables.end() ? empty : it->second;
+}
+
+// The name is a directory under --out (which --overwrite may replace): one plain path component.
+void check_run_name(const Plan& plan, const RawConfig& config) {
+  const std::string name = plan.name();
+  if (!name.empty() && name != "." && name != ".." && name.find('/') == std::string::npos &&
+      std::none_of(name.begin(), name.end(), [](char c) { return static_cast<unsigned char>(c) < 0x20 || c == 0x7f; }))
+    return;
+  const auto& experiment = table_of(config, "experiment");
+  const auto it = experiment.find("name");
+  throw error_at(it != experiment.end() ? it->second.origin : config.file.string(),
+                 "experiment.name " + rle::to_toml(Value(name)) +
+                     " must be a plain directory name (no '/', no control characters, not '.' or '..')");
+}
+
+// The component a role's table names (or the role's default), located at its `plugin` value.
+const Component& component_of(const RoleTable& role, const RawConfig& config, const Registry& registry) {
+  const auto& given = table_of(config, role.table);
+  auto plugin_entry = given.find("plugin");
+  std::string plugin_name = role.default_plugin ? role.default_plugin : "";
+  std::string origin = config.table_origins.count(role.table) ? config.table_origins.at(role.table) : config.file.string();
+  if (plugin_entry != given.end()) {
+    origin = plugin_entry->second.origin;
+    const auto* s = std::get_if<std::string>(&plugin_entry->second.value);
+    if (!s) throw error_at(origin, std::string(role.table) + ".plugin must be a string");
+    plugin_name = *s;
+  } else if (!role.default_plugin) {
+    throw error_at(origin, "[" + std::string(role.table) + "] needs plugin = \"...\" (an " +
+                               std::string(kind_name(role.kind)) + " plugin)");
+  }
+  try {
+    return registry.find(role.kind, plugin_name);
+  } catch (const PluginError& e) {
+    throw error_at(origin, std::string(role.table) + ".plugin: " + e.what());
+  }
+}
+
+// Binds a role's table: the plugin's keys to the component, and in [env] the engine's time limit.
+void bind_role(const RoleTable& role, const RawConfig& config, const Registry& registry, Plan& plan) {
+  const Component& component = component_of(role, config, registry);
+  const Keys plugin_keys = component.factory->keys();
+  const Keys engine_keys = role.kind == Kind::environment ? env_limits_table().keys() : Keys{};
+  std::map<std::string, Entry> for_plugin, for_engine;
+  std::vector<std::string> known = names_of(plugin_keys);
+  for (const auto& n : names_of(engine_keys)) known.push_back(n);
+  for (const auto& [k, e] : table_of(config, role.table)) {
+    if (k == "plugin") continue;
+    if (std::find(known.begin(), known.end(), k) == known.end())
+      throw error_at(e.origin, "unknown key " + std::string(role.table) + "." + k + " for " +
+                                   std::string(kind_name(role.kind)) + " plugin '" + component.name + "'" +
+                                   did_you_mean(k, known));
+    const bool engine_key =
+        std::any_of(engine_keys.begin(), engine_keys.end(), [&name = k](const Key& key) { return key.name() == name; });
+    (engine_key ? for_engine : for_plugin)[k] = e;
+  }
+  Role bound{&component, bind_table(role.table, plugin_keys, for_plugin, config)};
+  switch (role.kind) {
+    case Kind::environment:
+      plan.env = std::move(bound);
+      plan.env_engine = bind_table("env", engine_keys, for_engine, config);
+      break;
+    case Kind::network: plan.network = std::move(bound); break;
+    case Kind::replay: plan.replay = std::move(bound); break;
+    case Kind::explorer: plan.explorer = std::move(bound); break;
+  }
+}
+
+}  // namespace
+
 Plan resolve(const RawConfig& config, const Registry& registry) {
   Plan plan;
   plan.config_file = config.file;
   plan.plugin_paths = config.plugin_paths;
-  static const std::map<std::string, Entry> empty;
-  auto table = [&](const std::string& name) -> const std::map<std::string, Entry>& {
-    auto it = config.tables.find(name);
-    return it == config.tables.end() ? empty : it->second;
-  };
   for (const auto& [name, entries] : config.tables)
     for (const auto& [key, entry] : entries) plan.origins[name + "." + key] = entry.origin;
-  plan.experiment = bind_table("experiment", experiment_table().keys(), table("experiment"), config);
-  plan.agent = bind_table("agent", agent_table().keys(), table("agent"), config);
-  // The name is a directory under --out (which --overwrite may replace): one plain path component.
-  if (const std::string name = plan.name();
-      name.empty() || name == "." || name == ".." || name.find('/') != std::string::npos ||
-      std::any_of(name.begin(), name.end(), [](char c) { return static_cast<unsigned char>(c) < 0x20 || c == 0x7f; })) {
-    const auto it = table("experiment").find("name");
-    throw error_at(it != table("experiment").end() ? it->second.origin : config.file.string(),
-                   "experiment.name " + rle::to_toml(Value(name)) +
-                       " must be a plain directory name (no '/', no control characters, not '.' or '..')");
-  }
-
-  for (const auto& role : kRoles) {
-    const auto& given = table(role.table);
-    auto plugin_entry = given.find("plugin");
-    std::string plugin_name = role.default_plugin ? role.default_plugin : "";
-    std::string origin = config.table_origins.count(role.table) ? config.table_origins.at(role.table) : config.file.string();
-    if (plugin_entry != given.end()) {
-      origin = plugin_entry->second.origin;
-      const auto* s = std::get_if<std::string>(&plugin_entry->second.value);
-      if (!s) throw error_at(origin, std::string(role.table) + ".plugin must be a string");
-      plugin_name = *s;
-    } else if (!role.default_plugin) {
-      throw error_at(origin, "[" + std::string(role.table) + "] needs plugin = \"...\" (an " +
-                                 std::string(kind_name(role.kind)) + " plugin)");
-    }
-    const Component* component;
-    try {
-      component = &registry.find(role.kind, plugin_name);
-    } catch (const PluginError& e) {
-      throw error_at(origin, std::string(role.table) + ".plugin: " + e.what());
-    }
-    // The plugin's keys; [env] also carries the engine's time limit.
-    const Keys plugin_keys = component->factory->keys();
-    const Keys engine_keys = role.kind == Kind::environment ? env_limits_table().keys() : Keys{};
-    std::map<std::string, Entry> for_plugin, for_engine;
-    std::vector<std::string> known = names_of(plugin_keys);
-    for (const auto& n : names_of(engine_keys)) known.push_back(n);
-    for (const auto& [k, e] : given) {
-      if (k == "plugin") continue;
-      if (std::find(known.begin(), known.end(), k) == known.end())
-        throw error_at(e.origin, "unknown key " + std::string(role.table) + "." + k + " for " +
-                                     std::string(kind_name(role.kind)) + " plugin '" + plugin_name + "'" +
-                                     did_you_mean(k, known));
-      (std::find_if(engine_keys.begin(), engine_keys.end(), [&name = k](const Key& key) { return key.name() == name; }) !=
-               engine_keys.end()
-           ? for_engine
-           : for_plugin)[k] = e;
-    }
-    Role bound{component, bind_table(role.table, plugin_keys, for_plugin, config)};
-    switch (role.kind) {
-      case Kind::environment:
-        plan.env = std::move(bound);
-        plan.env_engine = bind_table("env", engine_keys, for_engine, config);
-        break;
-      case Kind::network: plan.network = std::move(bound); break;
-      case Kind::replay: plan.replay = std::move(bound); break;
-      case Kind::explorer: plan.explorer = std::move(bound); break;
-    }
-  }
+  plan.experiment = bind_table("experiment", experiment_table().keys(), table_of(config, "experiment"), config);
+  plan.agent = bind_table("agent", agent_table().keys(), table_of(config, "agent"), config);
+  check_run_name(plan, config);
+  for (const auto& role : kRoles) bind_role(role, config, registry, plan);
   return plan;
 }
 
