@@ -71,6 +71,9 @@ rle_test(learning_cartpole LABEL learning TIMEOUT 1200 SOURCES integration/test_
 add_test(NAME integration_sdk_template
   COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/integration/sdk_template.sh" "${PROJECT_BINARY_DIR}" "${PROJECT_SOURCE_DIR}")
 set_tests_properties(integration_sdk_template PROPERTIES LABELS integration TIMEOUT 900)
+# The C++ style (.clang-format) of the directories tools/format covers.
+add_test(NAME format COMMAND "${PROJECT_SOURCE_DIR}/tools/format" --check)
+set_tests_properties(format PROPERTIES LABELS format TIMEOUT 120)
 add_test(NAME integration_tools_run
   COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/integration/tools_run.sh" "${PROJECT_BINARY_DIR}" "${PROJECT_SOURCE_DIR}")
 set_tests_properties(integration_tools_run PROPERTIES LABELS integration TIMEOUT 300)
