@@ -59,7 +59,8 @@ std::string option_line(const CLI::Option* option) {
   if (option->get_multi_option_policy() == CLI::MultiOptionPolicy::TakeAll) help += " (repeatable)";
   if (!option->get_default_str().empty()) help += " (default: " + option->get_default_str() + ")";
   std::string line = "  " + name;
-  line += line.size() + 2 <= kOptionColumn ? std::string(kOptionColumn - line.size(), ' ') : "\n" + std::string(kOptionColumn, ' ');
+  line += line.size() + 2 <= kOptionColumn ? std::string(kOptionColumn - line.size(), ' ')
+                                           : "\n" + std::string(kOptionColumn, ' ');
   return line + wrapped(help, kOptionColumn, kOptionColumn) + "\n";
 }
 
@@ -110,18 +111,23 @@ CommandLine::CommandLine() : app_(kDescription, "engine") {
   // An option given twice takes its last value; repeatable options say so (add_repeatable).
   app_.option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
   app_.require_subcommand(1);
-  app_.add_flag_callback("--version", [] {
+  const auto print_version = [] {
     std::cout << version();
     throw CLI::Success();
-  }, "print the version, the plugin ABI, the build fingerprint and the BLAS");
+  };
+  app_.add_flag_callback("--version", print_version,
+                         "print the version, the plugin ABI, the build fingerprint and the BLAS");
   // `engine help` is `engine --help`.
   app_.add_subcommand("help")->group("")->allow_extras()->callback([] { throw CLI::CallForHelp(); });
 }
 
 // What `engine --help` prints (App::help() would print the help of a command given after it).
-std::string CommandLine::overview() const { return app_.get_formatter()->make_help(&app_, "", CLI::AppFormatMode::Normal); }
+std::string CommandLine::overview() const {
+  return app_.get_formatter()->make_help(&app_, "", CLI::AppFormatMode::Normal);
+}
 
-CLI::App& CommandLine::add_command(const std::string& name, const std::string& summary, const std::string& description) {
+CLI::App& CommandLine::add_command(const std::string& name, const std::string& summary,
+                                   const std::string& description) {
   CLI::App& command = *app_.add_subcommand(name, summary);
   command.footer(description);
   return command;
@@ -155,7 +161,8 @@ void CommandLine::bad_command_line(const CLI::ParseError& error) const {
   if (chosen.empty()) {
     const auto rest = app_.remaining();
     const std::string given = rest.empty() ? "" : rest.front();
-    throw BadInput("unknown command '" + given + "'" + did_you_mean(given, command_names(&app_)) + "; see engine --help");
+    throw BadInput("unknown command '" + given + "'" + did_you_mean(given, command_names(&app_)) +
+                   "; see engine --help");
   }
   const CLI::App* command = chosen.front();
   const std::string name = "engine " + command->get_name(), see = "; see " + name + " --help";
@@ -167,7 +174,8 @@ void CommandLine::bad_command_line(const CLI::ParseError& error) const {
       throw BadInput(name + ": unknown option '" + extra + "'" + did_you_mean(extra, option_names(command)) + see);
     throw BadInput(name + ": unexpected argument '" + extra + "'" + see);
   }
-  if (dynamic_cast<const CLI::ArgumentMismatch*>(&error)) throw BadInput(name + ": option '" + option + "' needs a value");
+  if (dynamic_cast<const CLI::ArgumentMismatch*>(&error))
+    throw BadInput(name + ": option '" + option + "' needs a value");
   // A validator's message ("must be an integer >= 1, got '0'") after the option's name.
   if (dynamic_cast<const CLI::ValidationError*>(&error)) throw BadInput(option + what.substr(option.size() + 1));
   throw BadInput(name + ": " + what + see);
@@ -202,11 +210,10 @@ CLI::Option* add_repeatable(CLI::App& command, const std::string& name, std::vec
   return command.add_option(name, values, help)->type_name(value_name)->allow_extra_args(false)->take_all();
 }
 
-CLI::Option* add_count(CLI::App& command, const std::string& name, std::optional<std::int64_t>& value,
-                       std::int64_t min, const std::string& value_name, const std::string& help) {
-  return command.add_option_function<std::int64_t>(name, [&value](const std::int64_t& v) { value = v; }, help)
-      ->type_name(value_name)
-      ->check(at_least(min));
+CLI::Option* add_count(CLI::App& command, const std::string& name, std::optional<std::int64_t>& value, std::int64_t min,
+                       const std::string& value_name, const std::string& help) {
+  const auto set = [&value](const std::int64_t& v) { value = v; };
+  return command.add_option_function<std::int64_t>(name, set, help)->type_name(value_name)->check(at_least(min));
 }
 
 }  // namespace rle::engine::cli

@@ -66,8 +66,8 @@ CLI::Option* add_repeatable(CLI::App& command, const std::string& name, std::vec
 template <class Int>
 CLI::Option* add_count(CLI::App& command, const std::string& name, Int& value, std::int64_t min,
                        const std::string& value_name, const std::string& help);
-CLI::Option* add_count(CLI::App& command, const std::string& name, std::optional<std::int64_t>& value,
-                       std::int64_t min, const std::string& value_name, const std::string& help);
+CLI::Option* add_count(CLI::App& command, const std::string& name, std::optional<std::int64_t>& value, std::int64_t min,
+                       const std::string& value_name, const std::string& help);
 
 // An integer of at least `min`, checked before CLI11 converts it (so that "-1" is no uint64).
 CLI::Validator at_least(std::int64_t min);

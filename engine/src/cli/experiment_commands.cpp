@@ -85,23 +85,27 @@ int run_report(const ReportCommand& command) {
 }
 
 CLI::Validator one_of_final_best() {
-  return CLI::Validator([](std::string& s) -> std::string { return s == "final" || s == "best" ? "" : "must be final or best"; },
-                        "", "final_or_best");
+  return CLI::Validator(
+      [](std::string& s) -> std::string { return s == "final" || s == "best" ? "" : "must be final or best"; }, "",
+      "final_or_best");
 }
 
 void add_sweep(CommandLine& cli) {
   auto o = std::make_shared<SweepOptions>();
-  CLI::App& command = cli.add("sweep", "configs x grid points x seeds, each run its own process (local or SLURM)",
-                              R"(Expands CONFIG... x grid points x seeds into runs OUT/NAME[__GRID]/seed_SEED (the layout of
+  CLI::App& command =
+      cli.add("sweep", "configs x grid points x seeds, each run its own process (local or SLURM)",
+              R"(Expands CONFIG... x grid points x seeds into runs OUT/NAME[__GRID]/seed_SEED (the layout of
 engine run) and runs them, each in its own process, --jobs at a time with cores / jobs threads
 each. A stopped sweep started again skips finished runs and resumes interrupted ones. Writes
 OUT/manifest.json (configs, seeds, grid, engine and plugin hashes, host, backend, times) and
 logs in OUT/logs; prints a closing table. Exit code 1 if any run failed.)",
-                              o, run_sweep);
+              o, run_sweep);
   add_positionals(command, o->configs, "CONFIG...");
-  command.add_option("--seeds", o->seeds, "paper (the paper's 20), N (its first N), or a,b,c (default: each config's own)")
+  command
+      .add_option("--seeds", o->seeds, "paper (the paper's 20), N (its first N), or a,b,c (default: each config's own)")
       ->type_name("S");
-  add_repeatable(command, "--grid", o->grids, "TABLE.KEY=V1,V2", "one grid axis (the runs are the product of all axes)");
+  add_repeatable(command, "--grid", o->grids, "TABLE.KEY=V1,V2",
+                 "one grid axis (the runs are the product of all axes)");
   add_repeatable(command, "--set", o->sets, "TABLE.KEY=VALUE", "override one value in every run");
   add_count(command, "--jobs", o->jobs, 1, "N", "runs at a time");
   command.add_option("--backend", o->backend, "local, or slurm (one sbatch job array, then waits)")
@@ -113,11 +117,12 @@ logs in OUT/logs; prints a closing table. Exit code 1 if any run failed.)",
 
 void add_eval(CommandLine& cli) {
   auto o = std::make_shared<EvalOptions>();
-  CLI::App& command = cli.add("eval", "greedy episodes of a run's model, with a per-step Q-value trace",
-                              R"(Plays greedy episodes (argmax Q, network in eval mode) with a model of the run, on the run's
+  CLI::App& command =
+      cli.add("eval", "greedy episodes of a run's model, with a per-step Q-value trace",
+              R"(Plays greedy episodes (argmax Q, network in eval mode) with a model of the run, on the run's
 environment and time limit. Writes RUN_DIR/eval_MODEL.csv (episode,return,length) and
 RUN_DIR/eval_MODEL_trace.csv (episode,t,max_q,reward) and prints the mean and best return.)",
-                              o, eval);
+              o, eval);
   add_positionals(command, o->run_dir, "RUN_DIR");
   command.add_option("--model", o->model, "best, final, or any model_NAME.pt of the run")
       ->type_name("NAME")
@@ -129,12 +134,13 @@ RUN_DIR/eval_MODEL_trace.csv (episode,t,max_q,reward) and prints the mean and be
 
 void add_table(CommandLine& cli) {
   auto o = std::make_shared<TableOptions>();
-  CLI::App& command = cli.add("table", "the paper's Table 2: every run's best model, 20 greedy episodes each",
-                              R"(The paper's Table 2 as it computed it: every finished run below SWEEP_DIR plays greedy episodes
+  CLI::App& command =
+      cli.add("table", "the paper's Table 2: every run's best model, 20 greedy episodes each",
+              R"(The paper's Table 2 as it computed it: every finished run below SWEEP_DIR plays greedy episodes
 with its best model (model_best.pt); per environment and network, R_mean is the mean return
 over all those episodes and R_best the best one, printed beside the paper's values. Runs that
 already have eval_best.csv with the right number of episodes are not played again.)",
-                              o, table);
+              o, table);
   add_positionals(command, o->sweep_dir, "SWEEP_DIR");
   add_count(command, "--episodes", o->episodes, 1, "N", "episodes per run (the paper played 20)");
   add_plugin_path(command, o->plugin_paths);
@@ -143,8 +149,9 @@ already have eval_best.csv with the right number of episodes are not played agai
 void add_report(CommandLine& cli) {
   auto o = std::make_shared<ReportCommand>();
   ReportOptions& options = o->options;
-  CLI::App& command = cli.add("report", "rliable statistics (IQM, median, mean, optimality gap, P(X > Y), curves)",
-                              R"(rliable statistics (Agarwal et al. 2021) of the runs below DIR... (any run or sweep directory) and
+  CLI::App& command =
+      cli.add("report", "rliable statistics (IQM, median, mean, optimality gap, P(X > Y), curves)",
+              R"(rliable statistics (Agarwal et al. 2021) of the runs below DIR... (any run or sweep directory) and
 of paper logs (files ENV_NET_episodes.csv with seed,episode,score,length, as in ../shared/paper):
 median, IQM, mean and optimality gap with stratified-bootstrap 95% CIs, probability of
 improvement, sample-efficiency curves and performance profiles. Two protocols, both reported:
@@ -154,7 +161,7 @@ improvement, sample-efficiency curves and performance profiles. Two protocols, b
   standard  one score per run (mean greedy return of its final model, or --score best), runs =
             seeds, tasks = environments, one minimum per environment shared by all algorithms.
 Writes OUT/report.json and CSVs for every figure (tools/plot draws them).)",
-                              o, run_report);
+              o, run_report);
   add_positionals(command, options.inputs, "DIR...");
   std::string taus;
   for (const auto& [env, tau] : default_tau()) taus += (taus.empty() ? "" : ", ") + fmt::format("{} {}", env, tau);

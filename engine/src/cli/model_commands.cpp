@@ -7,11 +7,11 @@
 
 #include "cli/commands.hpp"
 #include "errors.hpp"
-#include "io/json.hpp"
 #include "io/files.hpp"
+#include "io/json.hpp"
+#include "runtime/threads.hpp"
 #include "setup/load.hpp"
 #include "train/model_io.hpp"
-#include "runtime/threads.hpp"
 
 namespace fs = std::filesystem;
 
@@ -66,12 +66,13 @@ int import_model(const ImportOptions& o) {
 
 void add_model_commands(CommandLine& cli) {
   auto e = std::make_shared<ExportOptions>();
-  CLI::App& export_command = cli.add("export", "write a run's model as a named-tensor JSON state dict (PyTorch names)",
-                                     R"(Writes the run's model as JSON: {"n_parameters": N, "state_dict": {NAME: {"shape": [...],
+  CLI::App& export_command =
+      cli.add("export", "write a run's model as a named-tensor JSON state dict (PyTorch names)",
+              R"(Writes the run's model as JSON: {"n_parameters": N, "state_dict": {NAME: {"shape": [...],
 "values": [...]}}}, PyTorch parameter names and row-major float32 values in round-trip
 precision. In Python: net.load_state_dict({k: torch.tensor(v["values"]).view(v["shape"])
 for k, v in json.load(f)["state_dict"].items()}).)",
-                                     e, export_model);
+              e, export_model);
   add_positionals(export_command, e->run_dir, "RUN_DIR");
   export_command.add_option("--model", e->model, "best, final or any model_NAME.pt of the run")
       ->type_name("NAME")
@@ -80,10 +81,11 @@ for k, v in json.load(f)["state_dict"].items()}).)",
   add_plugin_path(export_command, e->plugin_paths);
 
   auto i = std::make_shared<ImportOptions>();
-  CLI::App& import_command = cli.add("import", "load a named-tensor JSON state dict into a model file of the run",
-                                     R"(Loads a named-tensor JSON state dict (the form `engine export` writes, e.g. from PyTorch) into the
+  CLI::App& import_command =
+      cli.add("import", "load a named-tensor JSON state dict into a model file of the run",
+              R"(Loads a named-tensor JSON state dict (the form `engine export` writes, e.g. from PyTorch) into the
 run's network, checking every name and shape, and saves it as RUN_DIR/model_NAME.pt.)",
-                                     i, import_model);
+              i, import_model);
   add_positionals(import_command, i->arguments, "RUN_DIR STATE_DICT.json");
   import_command.add_option("--model", i->model, "the model file to write")->type_name("NAME")->capture_default_str();
   import_command.add_flag("--overwrite", i->overwrite, "replace an existing model file");

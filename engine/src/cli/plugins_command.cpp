@@ -58,11 +58,12 @@ int plugins(const PluginsOptions& o) {
 
 void add_plugins_command(CommandLine& cli) {
   auto o = std::make_shared<PluginsOptions>();
-  CLI::App& command = cli.add("plugins", "list the plugins found (and files rejected), or --describe NAME",
-                              R"(Lists every component found on the plugin search path (kind, name, version, file) and every
+  CLI::App& command =
+      cli.add("plugins", "list the plugins found (and files rejected), or --describe NAME",
+              R"(Lists every component found on the plugin search path (kind, name, version, file) and every
 file that was rejected, with the reason. Search order: --plugin-path, $RLE_PLUGIN_PATH
 (colon-separated), then the plugins installed with the engine.)",
-                              o, plugins);
+              o, plugins);
   command.add_option("--describe", o->describe, "show NAME's description and declared config keys with defaults")
       ->type_name("NAME");
   add_plugin_path(command, o->plugin_paths);

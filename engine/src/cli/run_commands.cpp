@@ -7,8 +7,8 @@
 
 #include "cli/commands.hpp"
 #include "errors.hpp"
-#include "setup/load.hpp"
 #include "runtime/threads.hpp"
+#include "setup/load.hpp"
 #include "train/trainer.hpp"
 
 namespace fs = std::filesystem;
@@ -60,10 +60,12 @@ struct RunOptions {
 
 int resume(const RunOptions& o) {
   if (!o.input.config.empty() || !o.input.sets.empty() || o.input.seed || o.out || o.overwrite)
-    throw BadInput("engine run --resume RUN_DIR takes no CONFIG, --set, --seed, --out or --overwrite: the run's "
-                   "own config.toml is used");
+    throw BadInput(
+        "engine run --resume RUN_DIR takes no CONFIG, --set, --seed, --out or --overwrite: the run's "
+        "own config.toml is used");
   const fs::path run_dir = *o.resume;
-  if (fs::exists(run_dir / "summary.json")) throw BadInput("run directory " + run_dir.string() + " is already complete");
+  if (fs::exists(run_dir / "summary.json"))
+    throw BadInput("run directory " + run_dir.string() + " is already complete");
   if (!fs::exists(run_dir / "checkpoint.rle"))
     throw BadInput("run directory " + run_dir.string() + " has no checkpoint to resume from");
   ConfigInput from_run = o.input;
@@ -115,23 +117,30 @@ int validate(const ValidateOptions& o) {
 
 void add_run_commands(CommandLine& cli) {
   auto r = std::make_shared<RunOptions>();
-  CLI::App& run_command = cli.add("run", "train one run and write its run directory", R"(Trains one run of CONFIG and writes OUT/NAME/seed_SEED/: config.toml (resolved), episodes.csv,
+  CLI::App& run_command =
+      cli.add("run", "train one run and write its run directory",
+              R"(Trains one run of CONFIG and writes OUT/NAME/seed_SEED/: config.toml (resolved), episodes.csv,
 updates.csv, eval.csv, summary.json, model_best.pt, model_final.pt, and while it runs
 checkpoint.rle. SIGINT or SIGTERM writes a checkpoint and exits with 130 or 143; with
 --resume RUN_DIR instead of CONFIG (and only --threads and --plugin-path besides), it continues
-such a run (or one killed after a periodic checkpoint) exactly where it stood.)", r, run);
+such a run (or one killed after a periodic checkpoint) exactly where it stood.)",
+              r, run);
   add_config_input(run_command, r->input);
   run_command.add_option("--out", r->out, "parent of the run directories")->type_name("DIR")->default_str(kRunsDir);
   run_command.add_flag("--overwrite", r->overwrite, "replace an existing run directory");
-  run_command.add_option("--resume", r->resume, "continue the interrupted run in RUN_DIR (its config.toml and checkpoint)")
+  run_command
+      .add_option("--resume", r->resume, "continue the interrupted run in RUN_DIR (its config.toml and checkpoint)")
       ->type_name("RUN_DIR");
   add_count(run_command, "--threads", r->threads, 1, "N", "intra-op threads (run seeds in parallel processes instead)");
   add_plugin_path(run_command, r->input.plugin_paths);
 
   auto v = std::make_shared<ValidateOptions>();
-  CLI::App& validate_command = cli.add("validate", "check a config and the plugins it names, write nothing", R"(Loads CONFIG (following `extends`), applies overrides, finds every plugin it names, checks every
+  CLI::App& validate_command =
+      cli.add("validate", "check a config and the plugins it names, write nothing",
+              R"(Loads CONFIG (following `extends`), applies overrides, finds every plugin it names, checks every
 key against what the engine and the plugins declare, and builds the components. Writes nothing;
-the status line goes to stderr.)", v, validate);
+the status line goes to stderr.)",
+              v, validate);
   add_config_input(validate_command, v->input);
   validate_command.add_flag("--print", v->print, "print the resolved config on stdout");
   add_plugin_path(validate_command, v->input.plugin_paths);

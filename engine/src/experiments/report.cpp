@@ -9,11 +9,11 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
-#include "io/json.hpp"
-#include "io/files.hpp"
 #include "errors.hpp"
 #include "experiments/run_eval.hpp"
 #include "experiments/stats.hpp"
+#include "io/files.hpp"
+#include "io/json.hpp"
 
 namespace fs = std::filesystem;
 
@@ -106,7 +106,8 @@ void load_paper_logs(const fs::path& file, std::map<Key, std::vector<RunData>>& 
   const auto first = stem.find('_'), second = stem.find('_', first + 1);
   const Key key{stem.substr(0, first), stem.substr(first + 1, second - first - 1)};
   std::map<long long, RunData> seeds;
-  for (const auto& row : read_csv(file)) seeds[std::stoll(row.at("seed"))].episode_returns.push_back(std::stod(row.at("score")));
+  for (const auto& row : read_csv(file))
+    seeds[std::stoll(row.at("seed"))].episode_returns.push_back(std::stod(row.at("score")));
   for (auto& [seed, run] : seeds) data[key].push_back(std::move(run));
 }
 
@@ -153,9 +154,10 @@ std::string header() {
 }
 
 void paper_protocol(const std::map<Key, std::vector<RunData>>& data, const ReportOptions& options, Writer& w) {
-  std::printf("Protocol: paper (each seed's training scores resampled to the network's longest episode count, "
-              "normalised by that network's own minimum; rliable's runs = episodes, tasks = seeds)\n%s\n",
-              header().c_str());
+  std::printf(
+      "Protocol: paper (each seed's training scores resampled to the network's longest episode count, "
+      "normalised by that network's own minimum; rliable's runs = episodes, tasks = seeds)\n%s\n",
+      header().c_str());
   const stats::BootstrapOptions boot{options.reps, 0.95, options.seed};
   w.json.begin_array("paper");
   std::map<std::string, std::map<std::string, ScoreMatrix>> by_env;
@@ -179,7 +181,8 @@ void paper_protocol(const std::map<Key, std::vector<RunData>>& data, const Repor
     for (std::size_t i = 0; i < curve.size(); ++i)
       w.efficiency += fmt::format("paper,{},{},{},{},{},{},{}\n", env, algorithm, i, i / 10.0, curve[i].point,
                                   curve[i].lower, curve[i].upper);
-    write_profile("paper", env, algorithm, network.scores, {std::min<std::size_t>(options.reps, 2000), 0.95, options.seed}, w);
+    write_profile("paper", env, algorithm, network.scores,
+                  {std::min<std::size_t>(options.reps, 2000), 0.95, options.seed}, w);
 
     // The paper's score-vs-episode curve: the mean over seeds of the resampled sequences, with a
     // rolling average over max_len / 10 episodes.
@@ -204,8 +207,14 @@ void paper_protocol(const std::map<Key, std::vector<RunData>>& data, const Repor
         const auto e = stats::probability_of_improvement_interval(sx, sy, boot);
         std::printf("  %-16s P(%s > %s) = %s\n", env.c_str(), x.c_str(), y.c_str(), ci(e).c_str());
         w.improvement += fmt::format("paper,{},{},{},{},{},{}\n", env, x, y, e.point, e.lower, e.upper);
-        w.json.begin_object().field("env", env).field("x", x).field("y", y).field("point", e.point)
-            .field("lower", e.lower).field("upper", e.upper).end_object();
+        w.json.begin_object()
+            .field("env", env)
+            .field("x", x)
+            .field("y", y)
+            .field("point", e.point)
+            .field("lower", e.lower)
+            .field("upper", e.upper)
+            .end_object();
       }
   w.json.end_array();
 }
@@ -223,9 +232,10 @@ void standard_protocol(const std::map<Key, std::vector<RunData>>& data, const Re
         runs_of[key.second][key.first] = &runs;
       }
   if (scores.empty()) return;
-  std::printf("\nProtocol: standard (one score per run: mean greedy return of its %s model; runs = seeds, tasks = "
-              "environments; per-environment minimum shared by all algorithms)\n%s\n",
-              options.score.c_str(), header().c_str());
+  std::printf(
+      "\nProtocol: standard (one score per run: mean greedy return of its %s model; runs = seeds, tasks = "
+      "environments; per-environment minimum shared by all algorithms)\n%s\n",
+      options.score.c_str(), header().c_str());
   const stats::BootstrapOptions boot{options.reps, 0.95, options.seed};
   std::set<std::string> envs;
   for (const auto& [env, m] : env_min) envs.insert(env);
@@ -282,8 +292,13 @@ void standard_protocol(const std::map<Key, std::vector<RunData>>& data, const Re
       const auto e = stats::probability_of_improvement_interval(sx, sy, boot);
       std::printf("  all              P(%s > %s) = %s\n", x.c_str(), y.c_str(), ci(e).c_str());
       w.improvement += fmt::format("standard,all,{},{},{},{},{}\n", x, y, e.point, e.lower, e.upper);
-      w.json.begin_object().field("x", x).field("y", y).field("point", e.point).field("lower", e.lower)
-          .field("upper", e.upper).end_object();
+      w.json.begin_object()
+          .field("x", x)
+          .field("y", y)
+          .field("point", e.point)
+          .field("lower", e.lower)
+          .field("upper", e.upper)
+          .end_object();
     }
   w.json.end_array();
 }
@@ -302,7 +317,8 @@ void report(const ReportOptions& given) {
     auto consider = [&](const fs::path& p) {
       if (p.filename() == "summary.json") runs.push_back(p.parent_path());
       const auto name = p.filename().string();
-      if (name.size() > 13 && name.substr(name.size() - 13) == "_episodes.csv" && std::count(name.begin(), name.end(), '_') == 2)
+      if (name.size() > 13 && name.substr(name.size() - 13) == "_episodes.csv" &&
+          std::count(name.begin(), name.end(), '_') == 2)
         logs.push_back(p);
     };
     if (fs::is_directory(input)) {
@@ -324,7 +340,9 @@ void report(const ReportOptions& given) {
     }
 
   Writer w;
-  w.json.begin_object().field("reps", static_cast<std::int64_t>(options.reps)).field("seed", static_cast<std::int64_t>(options.seed));
+  w.json.begin_object()
+      .field("reps", static_cast<std::int64_t>(options.reps))
+      .field("seed", static_cast<std::int64_t>(options.seed));
   paper_protocol(data, options, w);
   standard_protocol(data, options, w);
   w.json.end_object();
@@ -335,8 +353,10 @@ void report(const ReportOptions& given) {
   write_file_atomic(options.out / "sample_efficiency.csv", w.efficiency);
   write_file_atomic(options.out / "performance_profiles.csv", w.profiles);
   write_file_atomic(options.out / "training_curves.csv", w.curves);
-  std::printf("\nwrote %s/{report.json,aggregates.csv,probability_of_improvement.csv,sample_efficiency.csv,"
-              "performance_profiles.csv,training_curves.csv}\n", options.out.string().c_str());
+  std::printf(
+      "\nwrote %s/{report.json,aggregates.csv,probability_of_improvement.csv,sample_efficiency.csv,"
+      "performance_profiles.csv,training_curves.csv}\n",
+      options.out.string().c_str());
 }
 
 }  // namespace rle::engine

@@ -8,14 +8,14 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
-#include "setup/config.hpp"
-#include "io/json.hpp"
-#include "io/files.hpp"
-#include "train/model_io.hpp"
-#include "setup/load.hpp"
-#include "rle/environment.hpp"
 #include "errors.hpp"
+#include "io/files.hpp"
+#include "io/json.hpp"
+#include "rle/environment.hpp"
 #include "rle/network.hpp"
+#include "setup/config.hpp"
+#include "setup/load.hpp"
+#include "train/model_io.hpp"
 
 namespace fs = std::filesystem;
 
@@ -29,8 +29,9 @@ struct PaperRow {
   double mean, best;
 };
 constexpr PaperRow kPaperTable[] = {
-    {"Acrobot-v1", "mlp", -91.99, -61},   {"CartPole-v1", "mlp", 77.54, 281.00}, {"LunarLander-v2", "mlp", 151.88, 317.45},
-    {"Acrobot-v1", "tqn", -490.26, -72},  {"CartPole-v1", "tqn", 38.03, 500},    {"LunarLander-v2", "tqn", 46.3, 322.74},
+    {"Acrobot-v1", "mlp", -91.99, -61},        {"CartPole-v1", "mlp", 77.54, 281.00},
+    {"LunarLander-v2", "mlp", 151.88, 317.45}, {"Acrobot-v1", "tqn", -490.26, -72},
+    {"CartPole-v1", "tqn", 38.03, 500},        {"LunarLander-v2", "tqn", 46.3, 322.74},
 };
 
 // eval_best.csv of a run, if it holds `episodes` episodes.
@@ -96,7 +97,8 @@ void print_table(const fs::path& sweep_dir, std::int64_t episodes, const std::ve
     group.returns.insert(group.returns.end(), returns->begin(), returns->end());
     ++group.runs;
   }
-  std::printf("Table 2: greedy play of each run's best model, %lld episodes per run\n", static_cast<long long>(episodes));
+  std::printf("Table 2: greedy play of each run's best model, %lld episodes per run\n",
+              static_cast<long long>(episodes));
   std::printf("%-16s %-8s %5s %10s %10s   %12s %12s\n", "ENV", "NETWORK", "RUNS", "R_mean", "R_best", "paper R_mean",
               "paper R_best");
   for (const auto& [key, group] : groups) {

@@ -143,8 +143,7 @@ void stratified_draws(std::size_t num_runs, std::size_t num_tasks, Generator& ge
 }
 
 std::vector<IntervalEstimate> aggregate_intervals(const ScoreMatrix& scores, std::span<const Metric> metrics,
-                                                  const BootstrapOptions& options, double gamma,
-                                                  Generator& generator) {
+                                                  const BootstrapOptions& options, double gamma, Generator& generator) {
   require_scores(scores);
   std::vector<double> points;
   for (Metric m : metrics) points.push_back(aggregate(scores, m, gamma));

@@ -26,9 +26,7 @@ class ScoreMatrix {
   std::size_t num_tasks() const { return num_tasks_; }
   double& at(std::size_t run, std::size_t task) { return scores_[task * num_runs_ + run]; }
   double at(std::size_t run, std::size_t task) const { return scores_[task * num_runs_ + run]; }
-  std::span<const double> task_scores(std::size_t task) const {
-    return {scores_.data() + task * num_runs_, num_runs_};
-  }
+  std::span<const double> task_scores(std::size_t task) const { return {scores_.data() + task * num_runs_, num_runs_}; }
   std::span<const double> values() const { return scores_; }  // every score, task by task
 
  private:
@@ -62,9 +60,9 @@ std::vector<double> run_score_distribution(const ScoreMatrix& scores, std::span<
 double percentile(std::span<double> values, double q);
 
 struct BootstrapOptions {
-  std::size_t reps = 50000;   // rliable's get_interval_estimates default (its profiles use 2000)
-  double confidence = 0.95;   // CI = the (1 - c) / 2 and (1 + c) / 2 quantiles of the replications
-  std::uint64_t seed = 0;     // the replications draw from rle::Generator(seed)
+  std::size_t reps = 50000;  // rliable's get_interval_estimates default (its profiles use 2000)
+  double confidence = 0.95;  // CI = the (1 - c) / 2 and (1 + c) / 2 quantiles of the replications
+  std::uint64_t seed = 0;    // the replications draw from rle::Generator(seed)
 };
 
 struct IntervalEstimate {

@@ -19,13 +19,13 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
-#include "setup/config.hpp"
-#include "io/json.hpp"
-#include "io/files.hpp"
-#include "io/sha256.hpp"
-#include "setup/load.hpp"
 #include "errors.hpp"
+#include "io/files.hpp"
+#include "io/json.hpp"
+#include "io/sha256.hpp"
 #include "runtime/stop.hpp"
+#include "setup/config.hpp"
+#include "setup/load.hpp"
 
 extern char** environ;
 namespace fs = std::filesystem;
@@ -50,7 +50,8 @@ struct Outcome {
 fs::path self_executable() { return fs::read_symlink("/proc/self/exe"); }
 
 std::string now_iso() {
-  return fmt::format("{:%Y-%m-%dT%H:%M:%SZ}", fmt::gmtime(std::chrono::system_clock::to_time_t(std::chrono::system_clock::now())));
+  return fmt::format("{:%Y-%m-%dT%H:%M:%SZ}",
+                     fmt::gmtime(std::chrono::system_clock::to_time_t(std::chrono::system_clock::now())));
 }
 
 // Every combination of the grid axes, each as a list of "table.key=value" overrides.
@@ -118,12 +119,14 @@ pid_t spawn(const std::vector<std::string>& argv, const fs::path& log) {
 }
 
 std::string status_of_exit(int status) {
-  if (WIFEXITED(status)) return WEXITSTATUS(status) == 0 ? "done" : fmt::format("failed (exit {})", WEXITSTATUS(status));
+  if (WIFEXITED(status))
+    return WEXITSTATUS(status) == 0 ? "done" : fmt::format("failed (exit {})", WEXITSTATUS(status));
   return fmt::format("failed (signal {})", WTERMSIG(status));
 }
 
 // Local backend: at most `jobs` runs at a time, each its own process.
-int run_local(const std::vector<RunSpec>& runs, const SweepOptions& options, int threads, std::vector<Outcome>& outcomes) {
+int run_local(const std::vector<RunSpec>& runs, const SweepOptions& options, int threads,
+              std::vector<Outcome>& outcomes) {
   std::map<pid_t, std::pair<std::size_t, std::chrono::steady_clock::time_point>> running;
   std::size_t next = 0, finished = 0;
   int stop_signal = 0;
@@ -143,9 +146,11 @@ int run_local(const std::vector<RunSpec>& runs, const SweepOptions& options, int
     if (pid > 0 && running.count(pid)) {
       const auto [index, started] = running[pid];
       running.erase(pid);
-      outcomes[index] = {status_of_exit(status), std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count()};
+      outcomes[index] = {status_of_exit(status),
+                         std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count()};
       std::fprintf(stderr, "[%zu/%zu] %s seed %llu: %s (%.1f s)\n", ++finished, runs.size(), runs[index].name.c_str(),
-                   static_cast<unsigned long long>(runs[index].seed), outcomes[index].status.c_str(), outcomes[index].seconds);
+                   static_cast<unsigned long long>(runs[index].seed), outcomes[index].status.c_str(),
+                   outcomes[index].seconds);
       continue;
     }
     if (const int s = stop_requested(); s && !stop_signal) {
@@ -184,8 +189,10 @@ void refuse_if_still_queued(const fs::path& dir) {
   std::string earlier;
   std::getline(in, earlier);
   if (!earlier.empty() && job_queued(earlier).value_or(true))
-    throw BadInput("job array " + earlier + " of an earlier start of this sweep is still in SLURM's queue (or squeue "
-                   "fails); wait for it to finish, or scancel " + earlier + ", then start the sweep again");
+    throw BadInput(
+        fmt::format("job array {0} of an earlier start of this sweep is still in SLURM's queue (or squeue "
+                    "fails); wait for it to finish, or scancel {0}, then start the sweep again",
+                    earlier));
 }
 
 // Submits one array task per pending run (line i + 1 of tasks.sh); returns the job id.
@@ -198,20 +205,23 @@ std::string submit_array(const std::vector<RunSpec>& runs, const std::vector<std
     tasks += line + " >> " + shell_quote(runs[i].log.string()) + " 2>&1\n";
   }
   write_file_atomic(dir / "tasks.sh", tasks);
-  write_file_atomic(dir / "job.sh",
-                    "#!/bin/bash\n# One task of an rle sweep: line SLURM_ARRAY_TASK_ID + 1 of tasks.sh.\nset -euo pipefail\n"
-                    "eval \"$(sed -n \"$((SLURM_ARRAY_TASK_ID + 1))p\" " + shell_quote((dir / "tasks.sh").string()) + ")\"\n");
-  const std::string submit = fmt::format("sbatch --parsable --job-name=rle-sweep --array=0-{}%{} --cpus-per-task={} -o {} {}",
-                                         pending.size() - 1, options.jobs, threads,
-                                         shell_quote((dir / "task_%A_%a.out").string()), shell_quote((dir / "job.sh").string()));
+  write_file_atomic(
+      dir / "job.sh",
+      "#!/bin/bash\n# One task of an rle sweep: line SLURM_ARRAY_TASK_ID + 1 of tasks.sh.\nset -euo pipefail\n"
+      "eval \"$(sed -n \"$((SLURM_ARRAY_TASK_ID + 1))p\" " +
+          shell_quote((dir / "tasks.sh").string()) + ")\"\n");
+  const std::string submit = fmt::format(
+      "sbatch --parsable --job-name=rle-sweep --array=0-{}%{} --cpus-per-task={} -o {} {}", pending.size() - 1,
+      options.jobs, threads, shell_quote((dir / "task_%A_%a.out").string()), shell_quote((dir / "job.sh").string()));
   std::string job_id;
   if (FILE* p = popen(submit.c_str(), "r")) {
     char buf[256];
     while (std::fgets(buf, sizeof buf, p)) job_id += buf;
     if (pclose(p) != 0) job_id.clear();
   }
-  job_id.erase(std::remove_if(job_id.begin(), job_id.end(), [](char c) { return std::isspace(static_cast<unsigned char>(c)); }),
-               job_id.end());
+  job_id.erase(
+      std::remove_if(job_id.begin(), job_id.end(), [](char c) { return std::isspace(static_cast<unsigned char>(c)); }),
+      job_id.end());
   if (job_id.empty()) throw BadInput("sbatch failed (is SLURM reachable? `" + submit + "`)");
   write_file_atomic(dir / "job_id", job_id + "\n");
   return job_id;
@@ -224,7 +234,8 @@ int wait_for_array(const std::string& job_id) {
   while (true) {
     const auto queued = job_queued(job_id);
     if (!queued) {
-      if (++failures > 300) throw RunFailure("squeue keeps failing; the runs of job " + job_id + " may still be running");
+      if (++failures > 300)
+        throw RunFailure("squeue keeps failing; the runs of job " + job_id + " may still be running");
       std::this_thread::sleep_for(std::chrono::seconds(1));
       continue;
     }
@@ -241,7 +252,8 @@ int wait_for_array(const std::string& job_id) {
 }
 
 // SLURM backend: one job array, one task per pending run, then wait for it.
-int run_slurm(const std::vector<RunSpec>& runs, const SweepOptions& options, int threads, std::vector<Outcome>& outcomes) {
+int run_slurm(const std::vector<RunSpec>& runs, const SweepOptions& options, int threads,
+              std::vector<Outcome>& outcomes) {
   const fs::path dir = options.out / "slurm";
   fs::create_directories(dir);
   refuse_if_still_queued(dir);
@@ -258,8 +270,8 @@ int run_slurm(const std::vector<RunSpec>& runs, const SweepOptions& options, int
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   for (auto i : pending)
     outcomes[i] = {fs::exists(runs[i].dir / "summary.json") ? "done"
-                   : stop_signal                             ? "stopped"
-                                                             : "failed (see " + runs[i].log.string() + ")",
+                   : stop_signal                            ? "stopped"
+                                                            : "failed (see " + runs[i].log.string() + ")",
                    seconds};
   return stop_signal;
 }
@@ -269,8 +281,8 @@ std::string summary_field(const fs::path& summary, const std::vector<std::string
   try {
     std::ifstream in(summary);
     if (!in) return "-";
-    const Json doc = parse_json(std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()),
-                                summary.string());
+    const Json doc =
+        parse_json(std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()), summary.string());
     const Json* node = &doc;
     for (const auto& key : path) node = &node->at(key);
     if (node->is_number()) return fmt::format("{:.2f}", node->get<double>());
@@ -296,8 +308,8 @@ Expansion expand(const SweepOptions& options, const std::vector<std::vector<std:
       const auto [registry, plan] = load_setup(config, {sets, std::nullopt}, options.plugin_paths);
       if (out.plugin_hashes.empty())
         for (const auto& c : registry.components())
-          out.plugin_hashes.push_back(c.name + " " + c.version + " " + fs::absolute(c.file).lexically_normal().string() +
-                                      " " + sha256_file(c.file));
+          out.plugin_hashes.push_back(c.name + " " + c.version + " " +
+                                      fs::absolute(c.file).lexically_normal().string() + " " + sha256_file(c.file));
       std::string name = plan.name();
       for (const auto& p : point) name += "__" + p;
       for (const auto seed : seeds.empty() ? std::vector<std::uint64_t>{plan.seed()} : seeds) {
@@ -324,7 +336,9 @@ struct Manifest {
     ::gethostname(host, sizeof host - 1);
     JsonWriter json;
     json.begin_object().field("engine", "rle " RLE_SDK_VERSION).field("fingerprint", RLE_BUILD_FINGERPRINT);
-    json.field("backend", options.backend).field("jobs", std::int64_t{options.jobs}).field("threads_per_run", std::int64_t{threads});
+    json.field("backend", options.backend)
+        .field("jobs", std::int64_t{options.jobs})
+        .field("threads_per_run", std::int64_t{threads});
     json.field("host", std::string(host)).field("started_at", started).field("finished_at", finished);
     json.begin_array("configs");
     for (const auto& c : options.configs) json.field({}, fs::absolute(c).lexically_normal().string());
@@ -357,10 +371,11 @@ bool print_closing_table(const std::vector<RunSpec>& runs, const std::vector<Out
   for (std::size_t i = 0; i < runs.size(); ++i) {
     const fs::path summary = runs[i].dir / "summary.json";
     failed |= outcomes[i].status.rfind("failed", 0) == 0 || outcomes[i].status == "not run";
-    std::printf("%-44s %-11llu %-24s %9s %9s %9s %8s\n", runs[i].name.c_str(), static_cast<unsigned long long>(runs[i].seed),
-                outcomes[i].status.c_str(), summary_field(summary, {"returns", "last"}).c_str(),
-                summary_field(summary, {"returns", "best"}).c_str(), summary_field(summary, {"eval", "mean_return"}).c_str(),
-                summary_field(summary, {"timing", "wall_time_s"}).c_str());
+    std::printf(
+        "%-44s %-11llu %-24s %9s %9s %9s %8s\n", runs[i].name.c_str(), static_cast<unsigned long long>(runs[i].seed),
+        outcomes[i].status.c_str(), summary_field(summary, {"returns", "last"}).c_str(),
+        summary_field(summary, {"returns", "best"}).c_str(), summary_field(summary, {"eval", "mean_return"}).c_str(),
+        summary_field(summary, {"timing", "wall_time_s"}).c_str());
   }
   return failed;
 }
@@ -389,7 +404,8 @@ std::vector<std::uint64_t> parse_seeds(const std::string& text) {
   };
   if (text.find(',') == std::string::npos) {
     const auto n = number(text);
-    if (n < 1 || n > 20) throw BadInput("--seeds " + text + ": a count must be 1..20 (the paper's seeds); list seeds with a,b,c");
+    if (n < 1 || n > 20)
+      throw BadInput("--seeds " + text + ": a count must be 1..20 (the paper's seeds); list seeds with a,b,c");
     return paper_seeds(n);
   }
   std::vector<std::uint64_t> seeds;
@@ -406,7 +422,8 @@ int sweep(const SweepOptions& options) {
   if (options.jobs < 1) throw BadInput("--jobs must be >= 1");
   if (options.backend != "local" && options.backend != "slurm")
     throw BadInput("--backend " + options.backend + ": expected local or slurm");
-  const std::vector<std::uint64_t> seeds = options.seeds.empty() ? std::vector<std::uint64_t>{} : parse_seeds(options.seeds);
+  const std::vector<std::uint64_t> seeds =
+      options.seeds.empty() ? std::vector<std::uint64_t>{} : parse_seeds(options.seeds);
   const auto points = grid_points(options.grids);
   const Expansion expansion = expand(options, points, seeds);
   const auto& runs = expansion.runs;
@@ -417,7 +434,9 @@ int sweep(const SweepOptions& options) {
   const Manifest manifest{options, seeds, expansion, threads, now_iso()};
   std::vector<Outcome> outcomes(runs.size(), Outcome{"not run"});
   manifest.write("", outcomes);
-  std::fprintf(stderr, "sweep: %zu runs (%zu configs x %zu grid points x %zu seeds), %d at a time, %d thread(s) each, %s backend -> %s\n",
+  std::fprintf(stderr,
+               "sweep: %zu runs (%zu configs x %zu grid points x %zu seeds), %d at a time, %d thread(s) each, %s "
+               "backend -> %s\n",
                runs.size(), options.configs.size(), points.size(), seeds.empty() ? std::size_t{1} : seeds.size(),
                options.jobs, threads, options.backend.c_str(), options.out.string().c_str());
   const int stop_signal = options.backend == "local" ? run_local(runs, options, threads, outcomes)

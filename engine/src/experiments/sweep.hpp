@@ -14,7 +14,7 @@ struct SweepOptions {
   std::vector<std::string> grids;  // --grid table.key=v1,v2,...: one axis each
   std::string seeds;               // "paper", N (the first N paper seeds), "a,b,c", or "" (each config's own)
   int jobs = 1;
-  std::string backend = "local";   // local | slurm
+  std::string backend = "local";  // local | slurm
   std::filesystem::path out = "runs";
   std::vector<std::filesystem::path> plugin_paths;
 };

@@ -28,9 +28,9 @@ void Progress::update(std::int64_t step, double mean_recent_return, double explo
   const double rate = elapsed > 0 ? static_cast<double>(step) / elapsed : 0;
   const double eta = rate > 0 ? static_cast<double>(total_ - step) / rate : 0;
   const std::string ret = std::isnan(mean_recent_return) ? "-" : fmt::format("{:.1f}", mean_recent_return);
-  const std::string line = fmt::format("{} step {}/{} ({:.0f}%)  {:.0f} steps/s  return {}  {} {:.3f}  ETA {:.0f}s",
-                                       label_, step, total_, 100.0 * step / total_, rate, ret, value_name,
-                                       explore_value, eta);
+  const std::string line =
+      fmt::format("{} step {}/{} ({:.0f}%)  {:.0f} steps/s  return {}  {} {:.3f}  ETA {:.0f}s", label_, step, total_,
+                  100.0 * step / total_, rate, ret, value_name, explore_value, eta);
   if (tty_) {
     std::fprintf(stderr, "\r%s\x1b[K", line.c_str());
     drawn_ = true;

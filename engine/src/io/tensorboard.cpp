@@ -219,8 +219,8 @@ std::uint32_t crc32c(std::string_view data, std::uint32_t crc) {
   crc = ~crc;
   for (; n >= 8; p += 8, n -= 8) {
     const std::uint32_t lo = load_le32(p) ^ crc, hi = load_le32(p + 4);
-    crc = t[7][lo & 0xff] ^ t[6][(lo >> 8) & 0xff] ^ t[5][(lo >> 16) & 0xff] ^ t[4][lo >> 24] ^
-          t[3][hi & 0xff] ^ t[2][(hi >> 8) & 0xff] ^ t[1][(hi >> 16) & 0xff] ^ t[0][hi >> 24];
+    crc = t[7][lo & 0xff] ^ t[6][(lo >> 8) & 0xff] ^ t[5][(lo >> 16) & 0xff] ^ t[4][lo >> 24] ^ t[3][hi & 0xff] ^
+          t[2][(hi >> 8) & 0xff] ^ t[1][(hi >> 16) & 0xff] ^ t[0][hi >> 24];
   }
   for (; n > 0; ++p, --n) crc = (crc >> 8) ^ t[0][(crc ^ *p) & 0xff];
   return ~crc;
@@ -257,7 +257,8 @@ EventWriter::EventWriter(const fs::path& file, double start_time)
   }
 }
 
-EventWriter::EventWriter(const fs::path& file, int fd, std::int64_t flushed) : path_(file), fd_(fd), flushed_(flushed) {}
+EventWriter::EventWriter(const fs::path& file, int fd, std::int64_t flushed)
+    : path_(file), fd_(fd), flushed_(flushed) {}
 
 EventWriter EventWriter::resume(const fs::path& file, std::int64_t size) {
   cut_back(file, size);

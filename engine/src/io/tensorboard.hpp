@@ -25,9 +25,7 @@ class TensorBoardError : public RunFailure {
 std::uint32_t crc32c(std::string_view data, std::uint32_t crc = 0);
 
 // TFRecord's masked form of a CRC, stored in the file.
-constexpr std::uint32_t mask_crc(std::uint32_t crc) {
-  return ((crc >> 15) | (crc << 17)) + 0xa282ead8u;
-}
+constexpr std::uint32_t mask_crc(std::uint32_t crc) { return ((crc >> 15) | (crc << 17)) + 0xa282ead8u; }
 
 // Seconds since the Unix epoch, as TensorBoard's wall_time.
 double wall_time_now();
@@ -54,9 +52,7 @@ class EventWriter {
 
   // `tag` must be UTF-8 (std::invalid_argument otherwise): protobuf readers reject anything else.
   void scalar(std::string_view tag, std::int64_t step, float value, double wall_time);
-  void scalar(std::string_view tag, std::int64_t step, float value) {
-    scalar(tag, step, value, wall_time_now());
-  }
+  void scalar(std::string_view tag, std::int64_t step, float value) { scalar(tag, step, value, wall_time_now()); }
   // Hands everything buffered to the OS, where TensorBoard (another process) can read it.
   void flush();
   // Flushes and closes; the writer is unusable afterwards.

@@ -17,9 +17,9 @@ namespace {
 // deleter, given the data pointer alone (LibTorch's raw interface), knows where to file it, and
 // passes a block it did not allocate (a raw allocation made before the install) to the allocator
 // that did.
-constexpr std::size_t alignment = 64;           // as c10's CPU allocator
-constexpr std::size_t largest = 64 << 20;       // larger blocks go back to malloc at once
-constexpr std::size_t bound = std::size_t{1} << 30;  // what the cache may hold, headers included
+constexpr std::size_t alignment = 64;                   // as c10's CPU allocator
+constexpr std::size_t largest = 64 << 20;               // larger blocks go back to malloc at once
+constexpr std::size_t bound = std::size_t{1} << 30;     // what the cache may hold, headers included
 constexpr std::size_t tag_key = 0x726c65626c6f636bULL;  // "rleblock"
 
 struct Header {

@@ -49,7 +49,8 @@ Value to_value(const toml::node& node, const std::string& where) {
     }
     return list;
   }
-  throw error_at(origin_of(node.source()), where + ": unsupported value (expected a boolean, number, string or list of integers)");
+  throw error_at(origin_of(node.source()),
+                 where + ": unsupported value (expected a boolean, number, string or list of integers)");
 }
 
 toml::table parse_file(const fs::path& file) {
@@ -94,9 +95,10 @@ void merge_file(const fs::path& file, RawConfig& out, std::vector<fs::path>& sta
     if (name == "extends") continue;
     const auto* table = node.as_table();
     if (!table) {
-      throw error_at(origin_of(node.source()), std::find(kTables.begin(), kTables.end(), name) != kTables.end()
-                                                   ? "'" + name + "' must be a table ([" + name + "])"
-                                                   : "unknown top-level key '" + name + "'" + did_you_mean(name, kTables));
+      throw error_at(origin_of(node.source()),
+                     std::find(kTables.begin(), kTables.end(), name) != kTables.end()
+                         ? "'" + name + "' must be a table ([" + name + "])"
+                         : "unknown top-level key '" + name + "'" + did_you_mean(name, kTables));
     }
     if (std::find(kTables.begin(), kTables.end(), name) == kTables.end())
       throw error_at(origin_of(node.source()), "unknown table [" + name + "]" + did_you_mean(name, kTables));
@@ -104,8 +106,8 @@ void merge_file(const fs::path& file, RawConfig& out, std::vector<fs::path>& sta
     if (name == "plugins") {
       for (const auto& [pkey, pnode] : *table) {
         if (pkey.str() != "paths")
-          throw error_at(origin_of(pnode.source()), "unknown key plugins." + std::string(pkey.str()) +
-                                                        did_you_mean(pkey.str(), {"paths"}));
+          throw error_at(origin_of(pnode.source()),
+                         "unknown key plugins." + std::string(pkey.str()) + did_you_mean(pkey.str(), {"paths"}));
         const auto* array = pnode.as_array();
         if (!array) throw error_at(origin_of(pnode.source()), "plugins.paths must be a list of strings");
         for (const auto& item : *array) {
@@ -130,7 +132,7 @@ void merge_file(const fs::path& file, RawConfig& out, std::vector<fs::path>& sta
 
 // Binds `given` against `keys`, reporting a ConfigError at the offending value's origin.
 ConfigView bind_table(const std::string& table, const Keys& keys, const std::map<std::string, Entry>& given,
-                const RawConfig& config) {
+                      const RawConfig& config) {
   std::map<std::string, Value> values;
   for (const auto& [k, e] : given) values[k] = e.value;
   try {
@@ -227,7 +229,8 @@ const Component& component_of(const RoleTable& role, const RawConfig& config, co
   const auto& given = table_of(config, role.table);
   auto plugin_entry = given.find("plugin");
   std::string plugin_name = role.default_plugin ? role.default_plugin : "";
-  std::string origin = config.table_origins.count(role.table) ? config.table_origins.at(role.table) : config.file.string();
+  std::string origin =
+      config.table_origins.count(role.table) ? config.table_origins.at(role.table) : config.file.string();
   if (plugin_entry != given.end()) {
     origin = plugin_entry->second.origin;
     const auto* s = std::get_if<std::string>(&plugin_entry->second.value);
@@ -295,8 +298,8 @@ void Plan::rethrow_located(const ConfigError& error) const {
 }
 
 std::string Plan::to_toml(std::int64_t max_episode_steps) const {
-  std::string out = "# Resolved by rle " RLE_SDK_VERSION " from " + config_file.string() +
-                    ": every key, defaults included.\n";
+  std::string out =
+      "# Resolved by rle " RLE_SDK_VERSION " from " + config_file.string() + ": every key, defaults included.\n";
   using Values = std::vector<std::pair<std::string, Value>>;
   auto table = [&](const std::string& name, const Role* role, const std::vector<Values>& parts) {
     out += "\n[" + name + "]\n";

@@ -10,9 +10,9 @@
 #include <string_view>
 #include <vector>
 
+#include "rle/config.hpp"
 #include "setup/engine_tables.hpp"
 #include "setup/registry.hpp"
-#include "rle/config.hpp"
 
 namespace rle {
 struct EnvSpec;
@@ -36,8 +36,7 @@ struct RawConfig {
 RawConfig load_config(const std::filesystem::path& file);
 // Applies "table.key=value"; the value is parsed as TOML, or taken as a string if it is not TOML.
 void apply_override(RawConfig& config, std::string_view assignment);
-void set_value(RawConfig& config, const std::string& table, const std::string& key, Value value,
-               std::string origin);
+void set_value(RawConfig& config, const std::string& table, const std::string& key, Value value, std::string origin);
 
 // One role's component and its bound config.
 struct Role {

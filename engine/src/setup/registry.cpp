@@ -3,11 +3,11 @@
 #include <boost/dll/shared_library.hpp>
 #include <boost/system/system_error.hpp>
 
+#include <dlfcn.h>
 #include <algorithm>
 #include <cstdlib>
 #include <cstring>
 #include <set>
-#include <dlfcn.h>
 
 #include "rle/config.hpp"
 #include "rle/error.hpp"
@@ -68,8 +68,7 @@ Registry::Registry(const std::vector<fs::path>& search_path) {
   std::set<fs::path> seen;
   for (const auto& entry : search_path) {
     std::error_code ec;
-    if (!fs::exists(entry, ec))
-      throw PluginError("plugin path '" + entry.string() + "' does not exist");
+    if (!fs::exists(entry, ec)) throw PluginError("plugin path '" + entry.string() + "' does not exist");
     std::vector<fs::path> files;
     if (fs::is_directory(entry)) {
       for (const auto& item : fs::directory_iterator(entry))
@@ -88,8 +87,8 @@ void Registry::load(const fs::path& file) {
   boost::dll::shared_library* library = nullptr;
   try {
     // Never freed: the engine never unloads a plugin.
-    library = new boost::dll::shared_library(
-        file.string(), boost::dll::load_mode::rtld_now | boost::dll::load_mode::rtld_local);
+    library = new boost::dll::shared_library(file.string(),
+                                             boost::dll::load_mode::rtld_now | boost::dll::load_mode::rtld_local);
   } catch (const boost::system::system_error&) {
     // Boost.DLL swallows dlerror(); a second, direct attempt recovers the loader's reason.
     void* handle = dlopen(file.c_str(), RTLD_NOW | RTLD_LOCAL);

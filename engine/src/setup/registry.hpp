@@ -12,7 +12,7 @@
 
 namespace rle::engine {
 
-using rle::Kind;  // the SDK's, so that a plugin and the engine cannot count kinds differently
+using rle::Kind;                        // the SDK's, so that a plugin and the engine cannot count kinds differently
 std::string_view kind_name(Kind kind);  // "environment", "network", ...
 
 struct Component {
@@ -52,7 +52,6 @@ class Registry {
   // name that two files provide.
   const Component& find(Kind kind, std::string_view name) const;
   std::vector<const Component*> find_any_kind(std::string_view name) const;
-
 
  private:
   void load(const std::filesystem::path& file);

@@ -9,7 +9,8 @@
 
 namespace rle::engine {
 
-ActingQValues::ActingQValues(std::int64_t n_actions) : fast_(static_cast<std::size_t>(std::max<std::int64_t>(n_actions, 0))) {}
+ActingQValues::ActingQValues(std::int64_t n_actions)
+    : fast_(static_cast<std::size_t>(std::max<std::int64_t>(n_actions, 0))) {}
 
 std::span<const float> ActingQValues::operator()(QNetwork& network, std::span<const float> observation, bool fast) {
   c10::InferenceMode inference;

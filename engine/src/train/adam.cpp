@@ -53,7 +53,8 @@ RLE_ADAM_CLONES double Adam::clip_grad_norm(double max_norm) {
       for (int k = 0; k < 8; ++k) sums[k] += static_cast<double>(g[i + k]) * g[i + k];
     for (; i < n; ++i) sums[0] += static_cast<double>(g[i]) * g[i];
   }
-  const double norm = std::sqrt(((sums[0] + sums[1]) + (sums[2] + sums[3])) + ((sums[4] + sums[5]) + (sums[6] + sums[7])));
+  const double norm =
+      std::sqrt(((sums[0] + sums[1]) + (sums[2] + sums[3])) + ((sums[4] + sums[5]) + (sums[6] + sums[7])));
   const auto factor = static_cast<float>(max_norm / (norm + 1e-6));
   if (factor < 1.0f)
     for (auto& p : parameters_) {
@@ -81,10 +82,10 @@ RLE_ADAM_CLONES void Adam::step() {
       float* w = p.data_ptr<float>();
       float *m = exp_avg_.data() + offset, *v = exp_avg_sq_.data() + offset;
       for (std::size_t i = 0; i < n; ++i) {
-        m[i] = m[i] * b1 + a1 * g[i];                                 // exp_avg.mul_(beta1).add_(grad, 1 - beta1)
-        v[i] = v[i] * b2 + a2 * g[i] * g[i];                          // exp_avg_sq.mul_(beta2).addcmul_(grad, grad, 1 - beta2)
-        const float denom = std::sqrt(v[i]) / root2 + eps;            // (exp_avg_sq.sqrt() / sqrt(bc2)).add_(eps)
-        w[i] = w[i] + step_size * m[i] / denom;                       // p.addcdiv_(exp_avg, denom, -lr / bc1)
+        m[i] = m[i] * b1 + a1 * g[i];                       // exp_avg.mul_(beta1).add_(grad, 1 - beta1)
+        v[i] = v[i] * b2 + a2 * g[i] * g[i];                // exp_avg_sq.mul_(beta2).addcmul_(grad, grad, 1 - beta2)
+        const float denom = std::sqrt(v[i]) / root2 + eps;  // (exp_avg_sq.sqrt() / sqrt(bc2)).add_(eps)
+        w[i] = w[i] + step_size * m[i] / denom;             // p.addcdiv_(exp_avg, denom, -lr / bc1)
       }
     }
     offset += n;

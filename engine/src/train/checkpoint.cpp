@@ -61,8 +61,8 @@ std::string checkpoint_identity(const Plan& plan, std::int64_t max_episode_steps
   const std::string body = config.substr(config.find('\n') + 1);  // without the "resolved from FILE" line
   std::string id = "rle " RLE_SDK_VERSION "; " RLE_BUILD_FINGERPRINT "; config sha256 " + sha256_hex(body);
   for (const Role* role : {&plan.env, &plan.network, &plan.replay, &plan.explorer})
-    id += "; " + role->component->name + " " + role->component->version + " (plugin " + role->component->plugin +
-          " " + role->component->plugin_version + ")";
+    id += "; " + role->component->name + " " + role->component->version + " (plugin " + role->component->plugin + " " +
+          role->component->plugin_version + ")";
   return id;
 }
 

@@ -9,21 +9,23 @@
 
 #include "errors.hpp"
 #include "io/files.hpp"
-#include "train/acting.hpp"
 #include "rle/environment.hpp"
 #include "rle/network.hpp"
 #include "rle/random.hpp"
+#include "train/acting.hpp"
 
 namespace rle::engine {
 namespace {
 
 void check_observation(std::span<const float> obs, std::int64_t expected, const std::string& env_name, std::int64_t t) {
   if (static_cast<std::int64_t>(obs.size()) != expected)
-    throw RunFailure(fmt::format("evaluation step {}: environment plugin '{}' returned {} observation values, its spec says {}",
-                               t, env_name, obs.size(), expected));
+    throw RunFailure(
+        fmt::format("evaluation step {}: environment plugin '{}' returned {} observation values, its spec says {}", t,
+                    env_name, obs.size(), expected));
   for (float x : obs)
     if (!std::isfinite(x))
-      throw RunFailure(fmt::format("evaluation step {}: environment plugin '{}' returned a non-finite observation", t, env_name));
+      throw RunFailure(
+          fmt::format("evaluation step {}: environment plugin '{}' returned a non-finite observation", t, env_name));
 }
 
 }  // namespace

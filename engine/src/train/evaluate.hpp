@@ -16,8 +16,8 @@ namespace rle::engine {
 struct EvalEpisode {
   double episode_return = 0;
   std::int64_t length = 0;
-  std::vector<float> max_q;      // max_a Q(s_t, a) at each step
-  std::vector<double> rewards;   // the reward of each step
+  std::vector<float> max_q;     // max_a Q(s_t, a) at each step
+  std::vector<double> rewards;  // the reward of each step
 };
 
 // The first episode resets with `seed`, the others continue the environment's stream; the

@@ -11,8 +11,8 @@
 #include <memory>
 #include <string>
 
-#include "setup/config.hpp"
 #include "io/json.hpp"
+#include "setup/config.hpp"
 
 namespace rle {
 class QNetwork;

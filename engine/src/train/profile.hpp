@@ -10,10 +10,21 @@ namespace rle::engine {
 
 class Profile {
  public:
-  enum Phase { acting, environment, replay, target_forward, forward, backward, optimizer, records, checkpoints, kPhases };
-  static constexpr std::array<const char*, kPhases> kNames = {"acting",       "environment", "replay",
+  enum Phase {
+    acting,
+    environment,
+    replay,
+    target_forward,
+    forward,
+    backward,
+    optimizer,
+    records,
+    checkpoints,
+    kPhases
+  };
+  static constexpr std::array<const char*, kPhases> kNames = {"acting",         "environment",  "replay",
                                                               "target_forward", "forward_loss", "backward",
-                                                              "optimizer",    "records",     "checkpoints"};
+                                                              "optimizer",      "records",      "checkpoints"};
 
   // Charges the time from its making to its end of scope to one phase.
   class [[nodiscard]] Timed {

@@ -12,8 +12,7 @@ class TdLoss : public torch::autograd::Function<TdLoss> {
                                const torch::Tensor& predicted, const torch::Tensor& actions,
                                const torch::Tensor& td_target, const torch::Tensor& weights, bool huber) {
     const auto diff = predicted - td_target;
-    const auto elementwise =
-        huber ? torch::smooth_l1_loss(predicted, td_target, torch::Reduction::None) : diff.pow(2);
+    const auto elementwise = huber ? torch::smooth_l1_loss(predicted, td_target, torch::Reduction::None) : diff.pow(2);
     ctx->save_for_backward({diff, actions, weights});
     ctx->saved_data["huber"] = huber;
     ctx->saved_data["n_actions"] = q_all.size(1);
@@ -23,7 +22,8 @@ class TdLoss : public torch::autograd::Function<TdLoss> {
   // LibTorch's chain, op by op: mean's backward g / B; mul's, (g / B) w_i; pow's, that times
   // 2 x_i (x = predicted - y); smooth_l1's, -g, g or x g beyond -1, beyond 1 or between;
   // gather's, scattered into zeros.
-  static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx, torch::autograd::tensor_list grads) {
+  static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx,
+                                               torch::autograd::tensor_list grads) {
     const auto saved = ctx->get_saved_variables();
     const auto& diff = saved[0];
     const auto B = diff.size(0);

@@ -117,7 +117,8 @@ class Trainer::Impl {
     q_target_->train(!agent_.eval_mode);
     optimizer_ = std::make_unique<Adam>(q_->parameters(), agent_.learning_rate, agent_.adam_eps);
     replay_ = built("replay", plan_.replay, [&] {
-      return factory<ReplayFactory>(*plan_.replay.component).make(plan_.replay.config, ReplayContext{obs_size_, agent_.gamma});
+      return factory<ReplayFactory>(*plan_.replay.component)
+          .make(plan_.replay.config, ReplayContext{obs_size_, agent_.gamma});
     });
     explorer_ = built("explorer", plan_.explorer, [&] {
       return factory<ExplorerFactory>(*plan_.explorer.component)
@@ -239,8 +240,9 @@ class Trainer::Impl {
     const auto& saved = counters_.obs;
     if (length != counters_.episode_length ||
         (!counters_.actions.empty() && !std::equal(obs.begin(), obs.end(), saved.begin(), saved.end())))
-      throw RunFailure("environment plugin '" + plan_.env.component->name +
-                       "' did not replay to the checkpointed state: it is not deterministic given its seed and actions");
+      throw RunFailure(
+          "environment plugin '" + plan_.env.component->name +
+          "' did not replay to the checkpointed state: it is not deterministic given its seed and actions");
   }
 
   // The explorer's action, from the online network's Q-values if it asks for them.
@@ -279,8 +281,8 @@ class Trainer::Impl {
     c.actions.push_back(static_cast<std::int32_t>(action));
     const bool truncated = c.episode_length >= max_steps_;
     // `terminated`, or a truncation treated as terminal, stops bootstrapping.
-    replay_->add({c.obs, action, s.reward, s.observation, s.terminated || (truncated && !agent_.bootstrap_on_truncation),
-                  truncated});
+    replay_->add({c.obs, action, s.reward, s.observation,
+                  s.terminated || (truncated && !agent_.bootstrap_on_truncation), truncated});
     c.obs.assign(s.observation.begin(), s.observation.end());
     return truncated;
   }
@@ -361,9 +363,11 @@ class Trainer::Impl {
     const auto timed = profile_.time(Profile::replay);
     replay_->sample(agent_.batch_size, streams_.replay, batch_);
     const auto B = batch_.size;
-    return {as_tensor(batch_.observations, B),         as_tensor(batch_.next_observations, B),
+    return {as_tensor(batch_.observations, B),
+            as_tensor(batch_.next_observations, B),
             torch::from_blob(batch_.actions.data(), {B, 1}, torch::kInt64),
-            as_tensor(batch_.rewards, B).view({B}), as_tensor(batch_.discounts, B).view({B}),
+            as_tensor(batch_.rewards, B).view({B}),
+            as_tensor(batch_.discounts, B).view({B}),
             as_tensor(batch_.weights, B).view({B})};
   }
 
