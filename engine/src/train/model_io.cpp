@@ -92,7 +92,9 @@ void load_state_dict(QNetwork& network, const Json& state_dict, const std::strin
     if (std::none_of(tensors.begin(), tensors.end(), [&key = name](const auto& t) { return t.first == key; }))
       throw BadInput(source + ": unexpected tensor '" + name + "' for this network");
   torch::NoGradGuard no_grad;
-  for (auto& [name, tensor] : tensors) {
+  for (auto& named : tensors) {
+    const std::string& name = named.first;  // not a structured binding: the lambda below captures it
+    torch::Tensor& tensor = named.second;
     auto it = state_dict.find(name);
     if (it == state_dict.end()) throw BadInput(source + ": missing tensor '" + name + "'");
     std::vector<std::int64_t> shape;
