@@ -148,6 +148,18 @@ void write_profile(const std::string& protocol, const std::string& env, const st
                               profile[i].lower, profile[i].upper);
 }
 
+// One P(X > Y): its printed line, its CSV row and its report.json entry (which names the
+// environment in the paper protocol only: the standard one pools them).
+void write_improvement(const std::string& protocol, const std::string& env, const std::string& x, const std::string& y,
+                       const IntervalEstimate& e, Writer& w) {
+  std::printf("  %-16s P(%s > %s) = %s\n", env.c_str(), x.c_str(), y.c_str(), ci(e).c_str());
+  w.improvement += fmt::format("{},{},{},{},{},{},{}\n", protocol, env, x, y, e.point, e.lower, e.upper);
+  w.json.begin_object();
+  if (protocol == "paper") w.json.field("env", env);
+  w.json.field("x", x).field("y", y).field("point", e.point).field("lower", e.lower).field("upper", e.upper);
+  w.json.end_object();
+}
+
 std::string header() {
   return fmt::format("  {:<16} {:<6} {:<34} {:<34} {:<34} {:<34}", "ENV", "ALGO", "median [95% CI]", "IQM", "mean",
                      "optimality gap");
@@ -204,17 +216,7 @@ void paper_protocol(const std::map<Key, std::vector<RunData>>& data, const Repor
     for (const auto& [x, sx] : algorithms)
       for (const auto& [y, sy] : algorithms) {
         if (x == y) continue;
-        const auto e = stats::probability_of_improvement_interval(sx, sy, boot);
-        std::printf("  %-16s P(%s > %s) = %s\n", env.c_str(), x.c_str(), y.c_str(), ci(e).c_str());
-        w.improvement += fmt::format("paper,{},{},{},{},{},{}\n", env, x, y, e.point, e.lower, e.upper);
-        w.json.begin_object()
-            .field("env", env)
-            .field("x", x)
-            .field("y", y)
-            .field("point", e.point)
-            .field("lower", e.lower)
-            .field("upper", e.upper)
-            .end_object();
+        write_improvement("paper", env, x, y, stats::probability_of_improvement_interval(sx, sy, boot), w);
       }
   w.json.end_array();
 }
@@ -289,16 +291,7 @@ void standard_protocol(const std::map<Key, std::vector<RunData>>& data, const Re
   for (const auto& [x, sx] : matrices)
     for (const auto& [y, sy] : matrices) {
       if (x == y) continue;
-      const auto e = stats::probability_of_improvement_interval(sx, sy, boot);
-      std::printf("  all              P(%s > %s) = %s\n", x.c_str(), y.c_str(), ci(e).c_str());
-      w.improvement += fmt::format("standard,all,{},{},{},{},{}\n", x, y, e.point, e.lower, e.upper);
-      w.json.begin_object()
-          .field("x", x)
-          .field("y", y)
-          .field("point", e.point)
-          .field("lower", e.lower)
-          .field("upper", e.upper)
-          .end_object();
+      write_improvement("standard", "all", x, y, stats::probability_of_improvement_interval(sx, sy, boot), w);
     }
   w.json.end_array();
 }
