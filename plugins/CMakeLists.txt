@@ -9,3 +9,26 @@ rle_add_plugin(NAME tqn SOURCES network/tqn/tqn.cpp TORCH)
 target_compile_options(rle_tqn PRIVATE -fno-trapping-math)
 find_package(box2d 2.4 REQUIRED)
 rle_add_plugin(NAME lunar_lander SOURCES env/lunar_lander/lunar_lander.cpp LIBRARIES box2d::box2d)
+
+# The network plugins compiled for one CPU level alone, without the per-level dispatch
+# (RLE_NO_CPU_CLONES: rle/kernels/each_level.hpp compiles the kernels once, for -march), into
+# lib/rle/levels/LEVEL/: what a CPU of that level runs. unit_networks checks that they give the
+# numbers of the level this CPU runs, bit for bit, and tools/bench/bench times them side by side.
+set(RLE_LEVEL_PLUGIN_DIR "${CMAKE_BINARY_DIR}/lib/rle/levels")
+foreach(level x86-64-v3 x86-64)
+  foreach(plugin tqn mlp)
+    set(target rle_${plugin}_${level})
+    add_library(${target} MODULE EXCLUDE_FROM_ALL $<TARGET_PROPERTY:rle_${plugin},SOURCES>)
+    target_link_libraries(${target} PRIVATE $<TARGET_PROPERTY:rle_${plugin},LINK_LIBRARIES>)
+    target_include_directories(${target} PRIVATE $<TARGET_PROPERTY:rle_${plugin},INCLUDE_DIRECTORIES>)
+    target_compile_features(${target} PRIVATE cxx_std_20)
+    target_compile_options(${target} PRIVATE $<TARGET_PROPERTY:rle_${plugin},COMPILE_OPTIONS> -march=${level})
+    target_compile_definitions(${target} PRIVATE RLE_NO_CPU_CLONES)
+    target_link_options(${target} PRIVATE -Wl,--no-undefined)
+    set_target_properties(${target} PROPERTIES PREFIX "" OUTPUT_NAME rle_${plugin} CXX_VISIBILITY_PRESET hidden
+      VISIBILITY_INLINES_HIDDEN ON LIBRARY_OUTPUT_DIRECTORY "${RLE_LEVEL_PLUGIN_DIR}/${level}")
+    list(APPEND RLE_LEVEL_PLUGINS ${target})
+  endforeach()
+endforeach()
+set(RLE_LEVEL_PLUGINS ${RLE_LEVEL_PLUGINS} PARENT_SCOPE)
+set(RLE_LEVEL_PLUGIN_DIR ${RLE_LEVEL_PLUGIN_DIR} PARENT_SCOPE)

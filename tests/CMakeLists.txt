@@ -23,19 +23,6 @@ target_link_libraries(rle_hostile PRIVATE rle::sdk ${TORCH_LIBRARIES})
 set_target_properties(rle_hostile PROPERTIES PREFIX "" LIBRARY_OUTPUT_DIRECTORY "${RLE_HOSTILE_PLUGIN_DIR}")
 list(APPEND RLE_TEST_PLUGINS rle_hostile)
 
-# The TQN built for the x86-64 baseline alone, without CPU clones (its kernels' default clone),
-# with the real plugin's options: unit_networks checks that the clone this CPU runs gives the same
-# numbers bit for bit.
-set(RLE_BASELINE_PLUGIN_DIR "${CMAKE_CURRENT_BINARY_DIR}/baseline_plugins")
-add_library(rle_tqn_baseline MODULE ../plugins/network/tqn/tqn.cpp)
-target_link_libraries(rle_tqn_baseline PRIVATE rle::sdk ${TORCH_LIBRARIES})
-target_compile_features(rle_tqn_baseline PRIVATE cxx_std_20)
-target_compile_options(rle_tqn_baseline PRIVATE $<TARGET_PROPERTY:rle_tqn,COMPILE_OPTIONS>)
-target_compile_definitions(rle_tqn_baseline PRIVATE RLE_NO_CPU_CLONES)
-set_target_properties(rle_tqn_baseline PROPERTIES PREFIX "" OUTPUT_NAME rle_tqn LIBRARY_OUTPUT_DIRECTORY
-  "${RLE_BASELINE_PLUGIN_DIR}" CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
-list(APPEND RLE_TEST_PLUGINS rle_tqn_baseline)
-
 function(rle_test name)
   cmake_parse_arguments(T "" "LABEL;TIMEOUT" "SOURCES" ${ARGN})
   add_executable(${name} unit/main.cpp ${T_SOURCES})
@@ -45,11 +32,11 @@ function(rle_test name)
     RLE_TEST_PLUGIN_DIR="${RLE_PLUGIN_OUTPUT_DIR}"
     RLE_TEST_BAD_PLUGIN_DIR="${RLE_BAD_PLUGIN_DIR}"
     RLE_TEST_HOSTILE_PLUGIN_DIR="${RLE_HOSTILE_PLUGIN_DIR}"
-    RLE_TEST_BASELINE_PLUGIN_DIR="${RLE_BASELINE_PLUGIN_DIR}"
+    RLE_TEST_LEVEL_PLUGIN_DIR="${RLE_LEVEL_PLUGIN_DIR}"
     RLE_TEST_CONFIG_DIR="${PROJECT_SOURCE_DIR}/configs"
     RLE_TEST_REFERENCE_DIR="${RLE_SHARED_DIR}/reference")
   add_dependencies(${name} engine rle_cartpole rle_acrobot rle_lunar_lander rle_mlp rle_tqn rle_uniform rle_epsilon_greedy
-    ${RLE_TEST_PLUGINS})
+    ${RLE_TEST_PLUGINS} ${RLE_LEVEL_PLUGINS})
   add_test(NAME ${name} COMMAND ${name})
   set_tests_properties(${name} PROPERTIES LABELS "${T_LABEL}" TIMEOUT ${T_TIMEOUT})
 endfunction()
@@ -69,7 +56,6 @@ set_tests_properties(integration_sdk_template PROPERTIES LABELS integration TIME
 rle_test(unit_networks LABEL unit TIMEOUT 120 SOURCES unit/test_networks.cpp unit/test_optimizer.cpp unit/test_td_loss.cpp
   unit/test_block_cache.cpp)
 target_link_libraries(unit_networks PRIVATE ${TORCH_LIBRARIES})
-target_compile_options(unit_networks PRIVATE -Wno-psabi)  # tqn/kernels.hpp, for its dropout seeds
 rle_test(parity_lunar_lander LABEL parity TIMEOUT 300 SOURCES parity/test_lunar_lander.cpp)
 rle_test(integration_paper_configs LABEL integration TIMEOUT 600 SOURCES integration/test_paper_configs.cpp)
 rle_test(integration_reliability LABEL integration TIMEOUT 900 SOURCES integration/test_reliability.cpp)

@@ -1,6 +1,8 @@
 # rle_add_plugin(NAME name SOURCES file... [TORCH] [LIBRARIES lib...])
 # Builds rle_<name>.so: hidden visibility, no undefined symbols, linked to the SDK (and to
-# LibTorch with TORCH, which network plugins need; environment plugins must not use it).
+# LibTorch with TORCH, which network plugins need; environment plugins must not use it). The
+# calling directory is on the include path, so that a kernel file compiled per CPU level
+# (RLE_KERNELS_FILE, rle/kernels/each_level.hpp) is named relative to it.
 function(rle_add_plugin)
   cmake_parse_arguments(PLUGIN "TORCH" "NAME" "SOURCES;LIBRARIES" ${ARGN})
   if(NOT PLUGIN_NAME OR NOT PLUGIN_SOURCES)
@@ -16,9 +18,10 @@ function(rle_add_plugin)
     target_link_libraries(${target} PRIVATE ${TORCH_LIBRARIES})
   endif()
   target_compile_features(${target} PRIVATE cxx_std_20)
-  # -Wno-psabi (GCC, Clang): rle/simd.hpp passes 16-float vectors between always-inlined functions
-  # only, never across an ABI, so the compilers' note that their ABI differs between CPU clones
-  # does not apply.
+  target_include_directories(${target} PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
+  # -Wno-psabi (GCC, Clang): rle/kernels/simd.hpp passes 16-float vectors between always-inlined
+  # functions only, never across an ABI, so the compilers' note that their ABI differs between CPU
+  # levels does not apply.
   target_compile_options(${target} PRIVATE -ffp-contract=off $<$<CXX_COMPILER_ID:GNU,Clang>:-Wno-psabi>)
   target_link_options(${target} PRIVATE -Wl,--no-undefined)
   set_target_properties(${target} PROPERTIES PREFIX "" CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)

@@ -6,7 +6,7 @@
 
 #include "../support/plugins.hpp"
 #include "../support/temp_dir.hpp"
-#include "../../plugins/network/tqn/kernels.hpp"
+#include "../../plugins/network/tqn/dropout.hpp"
 #include "json.hpp"
 #include "model_io.hpp"
 #include "rle/network.hpp"
@@ -304,54 +304,67 @@ TEST_CASE("tqn's fused kernels compute what LibTorch's ops do: outputs, dropout 
     }
 }
 
-TEST_CASE("the TQN's kernels give the x86-64 baseline's numbers bit for bit in the clone this CPU runs") {
-  // tests/CMakeLists.txt builds the plugin a second time for the baseline alone (no CPU clones).
-  const engine::Registry baseline({RLE_TEST_BASELINE_PLUGIN_DIR});
-  REQUIRE(baseline.find(engine::Kind::network, "tqn").file != test::registry().find(engine::Kind::network, "tqn").file);
-  struct Shape {
-    std::int64_t obs, heads;
+TEST_CASE("the TQN and the MLP built for one CPU level alone give the numbers of the level this CPU runs, bit for bit") {
+  // plugins/CMakeLists.txt builds both for x86-64-v3 alone and for the x86-64 baseline alone.
+  struct Case {
+    std::string plugin;
+    std::map<std::string, Value> config;
+    std::int64_t obs;
   };
-  for (const auto [obs, heads] : {Shape{6, 6}, Shape{6, 3}, Shape{8, 8}})
-    for (const std::int64_t batch : {128, 57, 1}) {
-      CAPTURE(obs);
-      CAPTURE(heads);
-      CAPTURE(batch);
-      const std::map<std::string, Value> shape{{"heads", heads}};
-      auto native = make_network("tqn", shape, obs), base = make_network("tqn", shape, obs, 3, baseline);
-      copy_parameters(*native, *base);
-      torch::manual_seed(batch);
-      const auto x = 3 * torch::randn({batch, obs});
-      const auto weights = torch::randn({batch, 3});
-      for (const bool training : {true, false}) {
-        CAPTURE(training);
-        native->train(training), base->train(training);
-        auto forward = [&](QNetwork& net) {
-          torch::manual_seed(11);
-          return net.forward(x);
-        };
-        const auto out_native = forward(*native), out_base = forward(*base);
-        CHECK(torch::equal(out_native, out_base));
-        {
-          torch::NoGradGuard no_grad;  // the target network's path
-          CHECK(torch::equal(forward(*native), forward(*base)));
-        }
-        native->zero_grad(), base->zero_grad();
-        (out_native * weights).sum().backward();
-        (out_base * weights).sum().backward();
-        auto gb = base->named_parameters();
-        int differing = 0;
-        for (const auto& p : native->named_parameters()) differing += !torch::equal(p.value().grad(), gb[p.key()].grad());
-        CHECK(differing == 0);
-        std::vector<float> q_native(3), q_base(3);
-        const auto row = x.slice(0, 0, 1).contiguous();
-        const std::span<const float> observation(row.data_ptr<float>(), static_cast<std::size_t>(obs));
-        torch::manual_seed(12);
-        REQUIRE(native->act(observation, q_native));
-        torch::manual_seed(12);
-        REQUIRE(base->act(observation, q_base));
-        CHECK(q_native == q_base);
-      }
+  const std::vector<Case> cases{{"tqn", {{"heads", std::int64_t{6}}}, 6},
+                                {"tqn", {{"heads", std::int64_t{3}}}, 6},
+                                {"tqn", {{"heads", std::int64_t{8}}}, 8},
+                                {"mlp", {}, 6},
+                                {"mlp", {{"hidden_sizes", IntList{37}}}, 4}};
+  for (const std::string level : {"x86-64-v3", "x86-64"}) {
+    CAPTURE(level);
+    if (level == "x86-64-v3" && !__builtin_cpu_supports("x86-64-v3")) {
+      MESSAGE("this CPU cannot run the x86-64-v3 build");
+      continue;
     }
+    const engine::Registry single({std::string(RLE_TEST_LEVEL_PLUGIN_DIR) + "/" + level});
+    for (const auto& [plugin, config, obs] : cases)
+      for (const std::int64_t batch : {128, 57, 1}) {
+        CAPTURE(plugin);
+        CAPTURE(obs);
+        CAPTURE(batch);
+        REQUIRE(single.find(engine::Kind::network, plugin).file != test::registry().find(engine::Kind::network, plugin).file);
+        auto native = make_network(plugin, config, obs), other = make_network(plugin, config, obs, 3, single);
+        copy_parameters(*native, *other);
+        torch::manual_seed(batch);
+        const auto x = 3 * torch::randn({batch, obs});
+        const auto weights = torch::randn({batch, 3});
+        for (const bool training : {true, false}) {
+          CAPTURE(training);
+          native->train(training), other->train(training);
+          auto forward = [&](QNetwork& net) {
+            torch::manual_seed(11);
+            return net.forward(x);
+          };
+          const auto out_native = forward(*native), out_other = forward(*other);
+          CHECK(torch::equal(out_native, out_other));
+          {
+            torch::NoGradGuard no_grad;  // the target network's path
+            CHECK(torch::equal(forward(*native), forward(*other)));
+          }
+          native->zero_grad(), other->zero_grad();
+          (out_native * weights).sum().backward();
+          (out_other * weights).sum().backward();
+          auto grads = other->named_parameters();
+          int differing = 0;
+          for (const auto& p : native->named_parameters()) differing += !torch::equal(p.value().grad(), grads[p.key()].grad());
+          CHECK(differing == 0);
+          std::vector<float> q_native(3), q_other(3);
+          const auto row = x.slice(0, 0, 1).contiguous();
+          const std::span<const float> observation(row.data_ptr<float>(), static_cast<std::size_t>(obs));
+          torch::manual_seed(12);
+          REQUIRE(native->act(observation, q_native));
+          torch::manual_seed(12);
+          REQUIRE(other->act(observation, q_other));
+          CHECK(q_native == q_other);
+        }
+      }
+  }
 }
 
 TEST_CASE("relu_stack's node, narrow layers included, computes what LibTorch's ops and autograd do") {

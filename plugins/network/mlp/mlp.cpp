@@ -2,7 +2,7 @@
 // Layers are named fc1, fc2, ... as in the paper's PyTorch code, so state_dicts load by name.
 #include <torch/nn/modules/linear.h>
 
-#include "rle/inference.hpp"
+#include "rle/kernels/inference.hpp"
 #include "rle/network.hpp"
 
 namespace {

@@ -24,7 +24,7 @@
 #include <vector>
 
 #include "kernels.hpp"
-#include "rle/inference.hpp"
+#include "rle/kernels/inference.hpp"
 #include "rle/network.hpp"
 
 namespace {
@@ -36,13 +36,16 @@ using tqn::fast_dropout;
 // draws it, when active.
 struct TokenDropout {
   double p;
-  std::optional<tqn::DropoutMask> draw() const {
-    if (p == 0) return std::nullopt;
-    return tqn::DropoutMask(tqn::dropout_seed(), p);
+  // The next mask's values (scale or 0) of its first n elements; none when inactive.
+  std::vector<float> values(std::size_t n) const {
+    if (p == 0) return {};
+    std::vector<float> out(n);
+    tqn::kernels().mask_values(tqn::DropoutMask::draw(p), 0, static_cast<std::int64_t>(n), out.data());
+    return out;
   }
   void apply(std::vector<double>& x) const {
-    if (const auto mask = draw())
-      for (std::size_t j = 0; j < x.size(); ++j) x[j] *= mask->value(1.0f, static_cast<std::int64_t>(j));
+    const auto mask = values(x.size());
+    for (std::size_t j = 0; j < mask.size(); ++j) x[j] *= mask[j];
   }
 };
 
@@ -83,8 +86,9 @@ class AttentionImpl : public torch::nn::Module {
   std::vector<double> single_key(const std::vector<double>& key, const TokenDropout& dropout) {
     std::vector<double> v, out;
     rle::inference::linear(in_proj_weight, in_proj_bias, key, v, 2 * embed_, embed_);
-    if (const auto mask = dropout.draw())
-      for (std::size_t c = 0; c < v.size(); ++c) v[c] *= mask->value(1.0f, static_cast<std::int64_t>(c) / (embed_ / heads_));
+    const auto mask = dropout.values(static_cast<std::size_t>(heads_));
+    if (!mask.empty())
+      for (std::size_t c = 0; c < v.size(); ++c) v[c] *= mask[c / static_cast<std::size_t>(embed_ / heads_)];
     rle::inference::linear(out_proj->weight, out_proj->bias, v, out);
     return out;
   }
@@ -138,19 +142,19 @@ class LayerImpl : public torch::nn::Module {
 
   // The same through tqn::Layer: one graph node, or no graph at all without autograd.
   torch::Tensor fused(const torch::Tensor& x, const torch::Tensor& memory, double p) {
-    std::vector<torch::Tensor> params;
+    tqn::LayerParams params;
     auto attention = [&](Attention& a, torch::nn::LayerNorm& norm) {
-      params.insert(params.end(), {a->in_proj_weight, a->in_proj_bias, a->out_proj->weight, a->out_proj->bias,
-                                   norm->weight, norm->bias});
+      params.attentions.push_back(
+          {a->in_proj_weight, a->in_proj_bias, a->out_proj->weight, a->out_proj->bias, norm->weight, norm->bias});
     };
     attention(self_attn, norm1);
     if (multihead_attn) attention(multihead_attn, norm2);
-    auto& last = multihead_attn ? norm3 : norm2;
-    params.insert(params.end(), {linear1->weight, linear1->bias, linear2->weight, linear2->bias, last->weight, last->bias});
+    const auto& last = multihead_attn ? norm3 : norm2;
+    params.feed_forward = {linear1->weight, linear1->bias, linear2->weight, linear2->bias, last->weight, last->bias};
     const std::int64_t heads = self_attn->heads();
     if (!torch::GradMode::is_enabled()) return tqn::Layer::run(x, memory, params, heads, p, nullptr);
     return tqn::Layer::apply(x, multihead_attn ? c10::optional<torch::Tensor>(memory) : c10::nullopt,
-                             torch::TensorList(params), heads, p);
+                             torch::TensorList(params.flat()), heads, p);
   }
 
   // forward() for a sequence of one token, with its dropout masks when in training mode.

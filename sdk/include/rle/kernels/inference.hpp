@@ -1,6 +1,7 @@
-// Helpers for acting: linear_rows for forward() on one observation, and for QNetwork::act fast
-// paths small dense layers on one vector, accumulated in double, reading the parameters where
-// LibTorch keeps them (contiguous float32, updated in place).
+// Dense layers for network plugins: linear_rows for forward() on one observation; for
+// QNetwork::act fast paths, small dense layers on one vector, accumulated in double, reading the
+// parameters where LibTorch keeps them (contiguous float32, updated in place); and ReLU stacks as
+// one autograd node whose narrow layers run rle/kernels/dense.hpp, compiled per CPU level.
 #pragma once
 
 #include <ATen/core/LegacyTypeDispatch.h>
@@ -15,28 +16,34 @@
 #include <utility>
 #include <vector>
 
-#include "rle/simd.hpp"
+namespace rle::inference {
+
+// The kernels of rle/kernels/dense.hpp, one table per CPU level.
+struct DenseKernels {
+  void (*linear)(const float* w, const float* b, std::int64_t in, const double* x, double* y, std::int64_t count);
+  void (*narrow_forward)(const float* x, const float* w, const float* b, std::int64_t S, std::int64_t K, std::int64_t N,
+                         float* y);
+  void (*narrow_backward)(const float* dy, const float* x, const float* w, std::int64_t S, std::int64_t K, std::int64_t N,
+                          float* dw, float* dx);
+};
+
+}  // namespace rle::inference
+
+#define RLE_KERNELS_FILE "rle/kernels/dense.hpp"
+#include "rle/kernels/each_level.hpp"
 
 namespace rle::inference {
 
+// This CPU's dense kernels.
+inline const DenseKernels& dense() { return RLE_SIMD_PICK(rle::inference, kernels); }
+
 // y = W[rows] x + b[rows] for the rows [first, first + count) of a [out, in] weight.
-// Compiled for AVX2 and the x86-64 baseline (the same numbers on both: the same summation order).
-RLE_VECTOR_CLONES inline void linear(const torch::Tensor& weight, const torch::Tensor& bias, const std::vector<double>& x,
+inline void linear(const torch::Tensor& weight, const torch::Tensor& bias, const std::vector<double>& x,
                    std::vector<double>& y, std::int64_t first = 0, std::int64_t count = -1) {
   const std::int64_t in = weight.size(1);
   if (count < 0) count = weight.size(0) - first;
-  const float* w = weight.data_ptr<float>() + first * in;
-  const float* b = bias.data_ptr<float>() + first;
-  y.assign(static_cast<std::size_t>(count), 0.0);
-  for (std::int64_t r = 0; r < count; ++r) {
-    const float* row = w + r * in;
-    double s[8] = {};  // independent chains: the multiply-adds overlap, and vectorize
-    std::int64_t i = 0;
-    for (; i + 8 <= in; i += 8)
-      for (int k = 0; k < 8; ++k) s[k] += static_cast<double>(row[i + k]) * x[static_cast<std::size_t>(i + k)];
-    for (; i < in; ++i) s[0] += static_cast<double>(row[i]) * x[static_cast<std::size_t>(i)];
-    y[static_cast<std::size_t>(r)] = b[r] + (((s[0] + s[1]) + (s[2] + s[3])) + ((s[4] + s[5]) + (s[6] + s[7])));
-  }
+  y.resize(static_cast<std::size_t>(count));
+  dense().linear(weight.data_ptr<float>() + first * in, bias.data_ptr<float>() + first, in, x.data(), y.data(), count);
 }
 
 inline void relu(std::vector<double>& x) {
@@ -75,49 +82,32 @@ inline std::vector<float> transposed(const torch::Tensor& w) {
 }
 
 // A layer with a narrow output (at most 16 wide: a Q-network's last layer, one output per
-// action), where GEMM packs more than it multiplies (OpenBLAS: 12 us for [128, 256] x [256, 3],
-// 16 GFLOP/s, against 110 at 128 x 256; this: 4.6 us): row by row on rle::simd's vectors along the
+// action), where GEMM packs more than it multiplies: row by row on rle::simd's vectors along the
 // input, each sum in a fixed order. x [S, in], weight [out, in]; each returns new tensors.
 struct NarrowLinear {
   // Batch 1 goes through linear_rows' matrix-vector product instead.
   static bool applies(const torch::Tensor& x, const torch::Tensor& weight) { return x.size(0) > 1 && weight.size(0) <= 16; }
 
   // y_in = b_n + <x_i, W_n>.
-  RLE_WIDE_CLONES static torch::Tensor forward(const torch::Tensor& x_in, const torch::Tensor& weight, const torch::Tensor& bias) {
+  static torch::Tensor forward(const torch::Tensor& x_in, const torch::Tensor& weight, const torch::Tensor& bias) {
     const auto x = x_in.contiguous();
     const std::int64_t S = x.size(0), K = weight.size(1), N = weight.size(0);
     auto y = torch::empty({S, N}, x.options().requires_grad(false));
-    const float *px = x.data_ptr<float>(), *w = weight.data_ptr<float>(), *b = bias.data_ptr<float>();
-    float* py = y.data_ptr<float>();
-    for (std::int64_t i = 0; i < S; ++i)
-      for (std::int64_t n = 0; n < N; ++n) py[i * N + n] = b[n] + simd::dot(px + i * K, w + n * K, K);
+    dense().narrow_forward(x.data_ptr<float>(), weight.data_ptr<float>(), bias.data_ptr<float>(), S, K, N, y.data_ptr<float>());
     return y;
   }
 
   // For dy [S, N] and the layer's input x: dW_n = sum_i dy_in x_i (in order of the rows) and, when
   // wanted, dx_i = sum_n dy_in W_n (fused multiply-adds in order of n).
-  RLE_WIDE_CLONES static std::pair<torch::Tensor, torch::Tensor> backward(const torch::Tensor& dy_in, const torch::Tensor& x_in,
-                                                                          const torch::Tensor& weight, bool input_grad) {
-    using namespace rle::simd;
+  static std::pair<torch::Tensor, torch::Tensor> backward(const torch::Tensor& dy_in, const torch::Tensor& x_in,
+                                                          const torch::Tensor& weight, bool input_grad) {
     const auto dy = dy_in.contiguous(), x = x_in.contiguous();
     const std::int64_t S = x.size(0), K = weight.size(1), N = weight.size(0);
     const auto options = x.options().requires_grad(false);
     auto dw = torch::zeros({N, K}, options);
     auto dx = input_grad ? torch::empty({S, K}, options) : torch::Tensor();
-    const float *pdy = dy.data_ptr<float>(), *px = x.data_ptr<float>(), *w = weight.data_ptr<float>();
-    float *pdw = dw.data_ptr<float>(), *pdx = input_grad ? dx.data_ptr<float>() : nullptr;
-    for (std::int64_t i = 0; i < S; ++i) {
-      const float *xi = px + i * K, *dyi = pdy + i * N;
-      for_wide(K, [&](auto f, std::int64_t k) RLE_LAMBDA {
-        using F = decltype(f);
-        const F xk = load<F>(xi + k);
-        for (std::int64_t n = 0; n < N; ++n) {
-          float* acc = pdw + n * K + k;
-          store(acc, fma(F{} + dyi[n], xk, load<F>(acc)));
-        }
-        if (pdx) store(pdx + i * K + k, column_sum<F>(dyi, w + k, N, K));
-      });
-    }
+    dense().narrow_backward(dy.data_ptr<float>(), x.data_ptr<float>(), weight.data_ptr<float>(), S, K, N, dw.data_ptr<float>(),
+                            input_grad ? dx.data_ptr<float>() : nullptr);
     return {dw, dx};
   }
 };
