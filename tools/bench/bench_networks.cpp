@@ -1,9 +1,9 @@
 // Acting latency (one greedy action: batch-1 forward in eval mode, no autograd) and update
 // latency (one full gradient step at the paper's batch size: target-network forward, online
 // forward and backward, gradient clipping, Adam: the engine's) of each network plugin, on
-// Acrobot's sizes; then the updates of the TQN and the MLP as built for each CPU level alone
-// (lib/rle/levels/LEVEL, plugins/CMakeLists.txt) beside the default build's, in alternating rounds,
-// since the host's speed drifts. Median and range over repeats. Figures only.
+// Acrobot's sizes; then the TQN and the MLP as built for each CPU level alone (lib/rle/levels/LEVEL,
+// plugins/CMakeLists.txt) beside the default build, in alternating rounds, since the host's speed
+// drifts. Median and range over repeats. Figures only.
 #include <torch/torch.h>
 
 #include <algorithm>
@@ -114,31 +114,41 @@ void latencies(const Registry& registry) {
   }
 }
 
-// The updates of `plugin` in the default build and in each single-level build, round by round.
+// The update and the acting fast path of `plugin` in the default build and in each single-level
+// build, round by round.
 void levels(const std::string& plugin, const Registry& registry, const std::vector<std::pair<std::string, Registry>>& builds,
             int rounds) {
   struct Run {
     std::string build;
     Update update;
-    std::vector<double> rounds;
+    std::shared_ptr<QNetwork> actor;
+    std::vector<double> updates, acts;
   };
   std::vector<Run> runs;
-  runs.push_back({fmt::format("default ({})", rle::simd::level_name(rle::simd::cpu_level())),
-                  Update(registry.find(Kind::network, plugin)), {}});
-  for (const auto& [level, single] : builds)
-    runs.push_back({level + " alone", Update(single.find(Kind::network, plugin)), {}});
-  for (auto& run : runs) run.update();  // warm-up
+  auto add = [&](std::string build, const Component& component) {
+    runs.push_back({std::move(build), Update(component), make(component), {}, {}});
+    runs.back().actor->eval();
+  };
+  add(fmt::format("default ({})", rle::simd::level_name(rle::simd::cpu_level())), registry.find(Kind::network, plugin));
+  for (const auto& [level, single] : builds) add(level + " alone", single.find(Kind::network, plugin));
+  const auto one = torch::randn({1, 6});
+  std::vector<float> q(3);
   for (int r = 0; r < rounds; ++r)
-    for (auto& run : runs) run.rounds.push_back(time_round(plugin == "tqn" ? 40 : 100, std::ref(run.update)));
-  const double base = summarize(runs.front().rounds).median;
+    for (auto& run : runs) {
+      if (r == 0) run.update(), run.actor->act({one.data_ptr<float>(), 6}, q);  // warm-up
+      run.updates.push_back(time_round(plugin == "tqn" ? 40 : 100, std::ref(run.update)));
+      run.acts.push_back(time_round(5000, [&] { run.actor->act({one.data_ptr<float>(), 6}, q); }));
+    }
+  const double base = summarize(runs.front().updates).median;
   for (const auto& run : runs) {
-    const Figure f = summarize(run.rounds);
-    const double ratio = f.median / base;
-    // The TQN's target: each level's build within 1.6x of the default build's step on this CPU.
+    const Figure update = summarize(run.updates), act = summarize(run.acts);
+    const double ratio = update.median / base;
+    // The TQN's target: the AVX2-only build's step within 1.6x of the default build's on this CPU.
     std::string verdict;
-    if (plugin == "tqn" && &run != &runs.front() && run.build.starts_with("x86-64-v3"))
+    if (plugin == "tqn" && run.build.starts_with("x86-64-v3"))
       verdict = ratio <= 1.6 ? "  (target 1.6x: met)" : fmt::format("  (target 1.6x: missed by {:.2f}x)", ratio - 1.6);
-    std::printf("%-8s %-34s %s us  %5.2fx%s\n", plugin.c_str(), run.build.c_str(), figure(f).c_str(), ratio, verdict.c_str());
+    std::printf("%-8s %-32s %s us %5.2fx   act %s us%s\n", plugin.c_str(), run.build.c_str(), figure(update).c_str(), ratio,
+                figure(act, 6).c_str(), verdict.c_str());
   }
 }
 
@@ -156,7 +166,7 @@ int main() {
     if (level == "x86-64-v3" && rle::simd::cpu_level() < 3) continue;  // this CPU cannot run it
     builds.emplace_back(level, Registry(std::vector<std::filesystem::path>{levels_dir / level}));
   }
-  std::printf("== update, batch 128, of each CPU level's build alone beside the default build (median [min, max] of 7 "
-              "alternating rounds)\n");
+  std::printf("== update (batch 128) and act (fast path) of each CPU level's build alone beside the default build "
+              "(median [min, max] of 7 alternating rounds)\n");
   for (const std::string plugin : {"tqn", "mlp"}) levels(plugin, registry, builds, 7);
 }
