@@ -1,0 +1,86 @@
+// Pendulum-v1, a port of Gymnasium 0.29.1's pendulum.py with discrete actions (../action_bins.hpp):
+// the torque is the float32 value of the action's bin, and the dynamics, reward and observation
+// are Gymnasium's for that value, bit for bit, as numpy computes them with libm's sin, cos and pow
+// (numpy 1.22-1.25 on AVX-512 CPUs uses SVML instead, which differs in the last bit; see README).
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+#include "../action_bins.hpp"
+#include "rle/environment.hpp"
+#include "rle/pymath.hpp"
+
+namespace {
+
+using rle::py_pow;
+
+// numpy's float64 `a % b` (npy_divmod): fmod's remainder, moved to the sign of b.
+double py_mod(double a, double b) {
+  double mod = std::fmod(a, b);
+  if (mod == 0) return std::copysign(0.0, b);
+  if ((b < 0) != (mod < 0)) mod += b;
+  return mod;
+}
+
+double angle_normalize(double x) { return py_mod(x + M_PI, 2 * M_PI) - M_PI; }
+
+class Pendulum final : public rle::Environment {
+ public:
+  static constexpr double max_speed = 8, max_torque = 2.0, dt = 0.05, g = 10.0, m = 1.0, l = 1.0;
+
+  static rle::Keys keys() { return rle::envs::ActionBins::keys("torque in [-2, 2]"); }
+
+  explicit Pendulum(const rle::ConfigView& config) : bins_(config, -max_torque, max_torque) {
+    const float v = max_speed;
+    spec_ = {"Pendulum-v1", {{3}, {-1, -1, -v}, {1, 1, v}}, {bins_.size()}, std::nullopt, 200};
+  }
+
+  const rle::EnvSpec& spec() const override { return spec_; }
+
+  std::span<const float> reset(std::optional<std::uint64_t> seed) override {
+    if (seed || !rng_) rng_.emplace(seed ? *seed : std::random_device{}());
+    const double theta = rng_->uniform(-M_PI, M_PI);
+    state_ = {theta, rng_->uniform(-1.0, 1.0)};
+    return observe();
+  }
+
+  rle::Step step(std::int64_t action) override {
+    // Every bin lies in [-max_torque, max_torque], so Gymnasium's np.clip leaves the torque as is.
+    const float u = bins_.at(action, spec_.id);
+    const auto [th, thdot] = state_;
+    const double costs = py_pow(angle_normalize(th), 2) + 0.1 * py_pow(thdot, 2) + 0.001 * py_pow(u, 2);
+    double newthdot = thdot + (3 * g / (2 * l) * std::sin(th) + 3.0 / (m * l * l) * u) * dt;
+    newthdot = std::clamp(newthdot, -max_speed, max_speed);
+    const double newth = th + newthdot * dt;
+    state_ = {newth, newthdot};
+    return {observe(), -costs, false};
+  }
+
+  std::vector<double> state() const override { return {state_.begin(), state_.end()}; }
+
+  std::span<const float> set_state(std::span<const double> state) override {
+    if (state.size() != state_.size()) throw rle::EnvironmentError("Pendulum-v1: set_state() takes 2 values");
+    std::copy(state.begin(), state.end(), state_.begin());
+    return observe();
+  }
+
+ private:
+  std::span<const float> observe() {
+    const auto [theta, thetadot] = state_;
+    obs_ = {static_cast<float>(std::cos(theta)), static_cast<float>(std::sin(theta)), static_cast<float>(thetadot)};
+    return obs_;
+  }
+
+  rle::envs::ActionBins bins_;
+  rle::EnvSpec spec_;
+  std::optional<rle::Generator> rng_;
+  std::array<double, 2> state_{};  // theta (0 is upright), theta_dot
+  std::array<float, 3> obs_{};
+};
+
+}  // namespace
+
+RLE_PLUGIN("pendulum", "1.0.0",
+           rle::environment<Pendulum>("pendulum", "1.0.0",
+                                      "Pendulum-v1 with action_bins discrete torques: swing up and balance "
+                                      "(Gymnasium's dynamics, bit-exact)"))
