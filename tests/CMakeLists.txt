@@ -47,8 +47,10 @@ function(rle_test name)
     RLE_TEST_HOSTILE_PLUGIN_DIR="${RLE_HOSTILE_PLUGIN_DIR}"
     RLE_TEST_BASELINE_PLUGIN_DIR="${RLE_BASELINE_PLUGIN_DIR}"
     RLE_TEST_CONFIG_DIR="${PROJECT_SOURCE_DIR}/configs"
-    RLE_TEST_REFERENCE_DIR="${RLE_SHARED_DIR}/reference")
-  add_dependencies(${name} engine rle_cartpole rle_acrobot rle_lunar_lander rle_mlp rle_tqn rle_uniform rle_epsilon_greedy
+    RLE_TEST_REFERENCE_DIR="${RLE_SHARED_DIR}/reference"
+    RLE_TEST_OWN_REFERENCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/parity/reference")
+  add_dependencies(${name} engine rle_cartpole rle_acrobot rle_mountain_car rle_mountain_car_continuous rle_pendulum
+    rle_lunar_lander rle_mlp rle_tqn rle_uniform rle_epsilon_greedy
     ${RLE_TEST_PLUGINS})
   add_test(NAME ${name} COMMAND ${name})
   set_tests_properties(${name} PROPERTIES LABELS "${T_LABEL}" TIMEOUT ${T_TIMEOUT})
