@@ -77,6 +77,12 @@ TEST_CASE("engine plugins lists components and rejected files; --describe shows 
   CHECK(d.out.find("buffer_size = 1000000") != std::string::npos);
   CHECK(d.out.find("(>= 1)") != std::string::npos);
   check_bad_input({"plugins", "--describe", "mpl"}, "unknown plugin 'mpl' (did you mean 'mlp'?)");
+
+  const auto pendulum = run_engine({"plugins", "--describe", "pendulum"});
+  CHECK(pendulum.code == 0);
+  CHECK(pendulum.out.find("action_bins = 5") != std::string::npos);
+  CHECK(pendulum.out.find("bin_mode = \"endpoints\"") != std::string::npos);
+  CHECK(pendulum.out.find("(one of endpoints, centers)") != std::string::npos);
 }
 
 TEST_CASE("engine validate accepts every shipped config") {
@@ -98,7 +104,10 @@ TEST_CASE("bad input: one line naming the file, key or plugin, exit code 2, noth
   check_bad_input({"run", malformed}, malformed + ":2:");
   check_bad_input({"run", (dir / "missing.toml").string()}, "missing.toml: no such config file");
   check_bad_input({"run", config("plugin.toml", "[env]\nplugin = \"cartpol\"\n")},
-                  "unknown environment plugin 'cartpol' (did you mean 'cartpole'?); available: acrobot, cartpole, lunar_lander");
+                  "unknown environment plugin 'cartpol' (did you mean 'cartpole'?); available: acrobot, cartpole, lunar_lander, "
+                  "mountain_car, mountain_car_continuous, pendulum");
+  check_bad_input({"run", base, "--set", "env.plugin=pendulum", "--set", "env.action_bins=1"},
+                  "env.action_bins = 1 is out of range: must be >= 2");
   check_bad_input({"run", config("net.toml", "[env]\nplugin = \"cartpole\"\n[network]\nplugin = \"mpl\"\n")},
                   "unknown network plugin 'mpl' (did you mean 'mlp'?)");
 
