@@ -26,8 +26,11 @@ using stats::ScoreMatrix;
 constexpr Metric kMetrics[] = {Metric::median, Metric::iqm, Metric::mean, Metric::optimality_gap};
 constexpr const char* kMetricNames[] = {"median", "iqm", "mean", "optimality_gap"};
 
-// The paper's targets tau.
-const std::map<std::string, double> kPaperTau = {{"CartPole-v1", 500}, {"Acrobot-v1", -100}, {"LunarLander-v2", 200}};
+// The default targets tau: the paper's, and Gymnasium's reward thresholds for the other
+// environments; Pendulum-v1 has none, so about what rl-baselines3-zoo's best agents score (README).
+const std::map<std::string, double> kDefaultTau = {
+    {"CartPole-v1", 500}, {"Acrobot-v1", -100}, {"LunarLander-v2", 200},
+    {"MountainCar-v0", -110}, {"MountainCarContinuous-v0", 90}, {"Pendulum-v1", -150}};
 
 // One seed of one algorithm on one environment.
 struct RunData {
@@ -315,9 +318,9 @@ void report(const ReportOptions& given) {
   if (data.empty()) throw Error("engine report: no runs (summary.json) or paper logs (ENV_NET_episodes.csv) found");
   for (const auto& [key, runs] : data)
     if (!options.tau.count(key.first)) {
-      if (!kPaperTau.count(key.first))
+      if (!kDefaultTau.count(key.first))
         throw Error("engine report: no target score for " + key.first + "; give one with --tau " + key.first + "=T");
-      options.tau[key.first] = kPaperTau.at(key.first);
+      options.tau[key.first] = kDefaultTau.at(key.first);
     }
 
   Writer w;

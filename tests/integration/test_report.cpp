@@ -83,3 +83,24 @@ TEST_CASE("the standard protocol on a sweep: one score per run, both protocols r
   CHECK(tau.code == 2);
   CHECK(tau.err.find("--tau CartPole-v1=x: T must be a number") != std::string::npos);
 }
+
+TEST_CASE("default targets for the environments beyond the paper's") {
+  TempDir out;
+  const std::string configs = RLE_TEST_CONFIG_DIR, sweep = (out / "sweep").string();
+  const std::vector<std::string> brief = {"--seeds", "2", "--jobs", "2", "--out", sweep, "--set",
+                                          "experiment.total_timesteps=600", "--set", "experiment.eval_episodes=1"};
+  auto run_sweep = [&](std::vector<std::string> args) {
+    args.insert(args.begin(), "sweep");
+    args.insert(args.end(), brief.begin(), brief.end());
+    REQUIRE(run_engine(args).code == 0);
+  };
+  run_sweep({configs + "/dqn_mountaincar.toml", "--grid", "env.plugin=mountain_car,mountain_car_continuous"});
+  run_sweep({configs + "/dqn_pendulum.toml"});
+  const Result r = run_engine({"report", sweep, "--reps", "100", "--out", (out / "report").string()});
+  CAPTURE(r.err);
+  REQUIRE(r.code == 0);
+  for (const char* target : {"MountainCar-v0 min -200 tau -110", "MountainCarContinuous-v0 min", "Pendulum-v1 min"})
+    CHECK(r.out.find(target) != std::string::npos);
+  CHECK(r.out.find(" tau 90;") != std::string::npos);
+  CHECK(r.out.find(" tau -150") != std::string::npos);
+}
