@@ -4,41 +4,31 @@
 // numpy 2's promotion rules would keep `3 * position` and `force * power` in float32).
 #include <algorithm>
 #include <cmath>
-#include <random>
 
 #include "../action_bins.hpp"
-#include "rle/environment.hpp"
+#include "../mountain_car/track.hpp"
 #include "rle/pymath.hpp"
 
 namespace {
 
 using rle::py_pow;
 
-class MountainCarContinuous final : public rle::Environment {
+class MountainCarContinuous final : public rle::envs::MountainCarTrack {
  public:
   static constexpr double min_action = -1.0, max_action = 1.0;
-  static constexpr double min_position = -1.2, max_position = 0.6, max_speed = 0.07;
   static constexpr double goal_position = 0.45, goal_velocity = 0, power = 0.0015;
 
   static rle::Keys keys() { return rle::envs::ActionBins::keys("force in [-1, 1]"); }
 
-  explicit MountainCarContinuous(const rle::ConfigView& config) : bins_(config, min_action, max_action) {
-    const float x0 = min_position, x1 = max_position, v = max_speed;
-    spec_ = {"MountainCarContinuous-v0", {{2}, {x0, -v}, {x1, v}}, {bins_.size()}, 90.0, 999};
-  }
-
-  const rle::EnvSpec& spec() const override { return spec_; }
-
-  std::span<const float> reset(std::optional<std::uint64_t> seed) override {
-    if (seed || !rng_) rng_.emplace(seed ? *seed : std::random_device{}());
-    state_ = {rng_->uniform(-0.6, -0.4), 0.0};  // float64 until the first step stores float32
-    return observe();
+  explicit MountainCarContinuous(const rle::ConfigView& config)
+      : MountainCarTrack("MountainCarContinuous-v0", 90.0, 999), bins_(config, min_action, max_action) {
+    spec_.action = {bins_.size()};
   }
 
   rle::Step step(std::int64_t action) override {
     // Every bin lies in [min_action, max_action], so Gymnasium's clipping of the force leaves it as is.
     const float force = bins_.at(action, spec_.id);
-    auto [position, velocity] = state_;
+    auto [position, velocity] = state_;  // float64 after a reset, float32 values after a step
     velocity += force * power - 0.0025 * std::cos(3 * position);
     velocity = std::min(std::max(velocity, -max_speed), max_speed);
     position += velocity;
@@ -51,26 +41,8 @@ class MountainCarContinuous final : public rle::Environment {
     return {observe(), reward, terminated};
   }
 
-  std::vector<double> state() const override { return {state_.begin(), state_.end()}; }
-
-  std::span<const float> set_state(std::span<const double> state) override {
-    if (state.size() != state_.size())
-      throw rle::EnvironmentError("MountainCarContinuous-v0: set_state() takes 2 values");
-    std::copy(state.begin(), state.end(), state_.begin());
-    return observe();
-  }
-
  private:
-  std::span<const float> observe() {
-    for (std::size_t i = 0; i < state_.size(); ++i) obs_[i] = static_cast<float>(state_[i]);
-    return obs_;
-  }
-
   rle::envs::ActionBins bins_;
-  rle::EnvSpec spec_;
-  std::optional<rle::Generator> rng_;
-  std::array<double, 2> state_{};  // position, velocity
-  std::array<float, 2> obs_{};
 };
 
 }  // namespace
