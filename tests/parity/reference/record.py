@@ -5,10 +5,10 @@ their columns and how to run it). Writes the CSV files into the directory given 
 script's directory)."""
 import os
 
-# numpy 1.22 to 1.25 computes float64 sin, cos and power with Intel's SVML on AVX-512 CPUs, which
-# differs from glibc's libm in the last bit for about 60% of inputs (numpy issues #23523, #23289),
-# so Gymnasium's own Pendulum differs between machines. Record what numpy computes on every other
-# CPU and version: libm. This must be set before numpy is imported.
+# numpy (1.24 here; SVML came with 1.22) computes float64 sin, cos and power with Intel's SVML on
+# AVX-512 CPUs, which differs from glibc's libm in the last bit for about 60% of inputs (numpy
+# issues #23523, #23289), so Gymnasium's own Pendulum differs between machines. Record what numpy
+# computes on CPUs without AVX-512: libm. This must be set before numpy is imported.
 os.environ["NPY_DISABLE_CPU_FEATURES"] = "AVX512F AVX512CD AVX512_SKX AVX512_CLX AVX512_CNL AVX512_ICL"
 
 import math
