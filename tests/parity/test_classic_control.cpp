@@ -50,7 +50,8 @@ std::string config_key(const Csv& csv, std::size_t row) {
 
 std::vector<double> columns(const Csv& csv, std::size_t row, const std::string& prefix) {
   std::vector<double> values;
-  for (int i = 0; csv.has(prefix + std::to_string(i)); ++i) values.push_back(csv.number(row, prefix + std::to_string(i)));
+  for (int i = 0; csv.has(prefix + std::to_string(i)); ++i)
+    values.push_back(csv.number(row, prefix + std::to_string(i)));
   return values;
 }
 
@@ -342,7 +343,8 @@ TEST_CASE("specs and invalid actions") {
   CHECK(continuous->spec().reward_threshold == 90.0);
   continuous->reset(1);
   CHECK_THROWS_WITH(continuous->step(7), "MountainCarContinuous-v0: action 7 is not in Discrete(7)");
-  CHECK_THROWS_WITH(continuous->set_state(std::vector<double>{}), "MountainCarContinuous-v0: set_state() takes 2 values");
+  CHECK_THROWS_WITH(continuous->set_state(std::vector<double>{}),
+                    "MountainCarContinuous-v0: set_state() takes 2 values");
 
   auto pendulum = make_env("pendulum");
   CHECK(pendulum->spec().id == "Pendulum-v1");
