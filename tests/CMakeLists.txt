@@ -34,8 +34,10 @@ function(rle_test name)
     RLE_TEST_HOSTILE_PLUGIN_DIR="${RLE_HOSTILE_PLUGIN_DIR}"
     RLE_TEST_LEVEL_PLUGIN_DIR="${RLE_LEVEL_PLUGIN_DIR}"
     RLE_TEST_CONFIG_DIR="${PROJECT_SOURCE_DIR}/configs"
-    RLE_TEST_REFERENCE_DIR="${RLE_SHARED_DIR}/reference")
-  add_dependencies(${name} engine rle_cartpole rle_acrobot rle_lunar_lander rle_mlp rle_tqn rle_uniform rle_epsilon_greedy
+    RLE_TEST_REFERENCE_DIR="${RLE_SHARED_DIR}/reference"
+    RLE_TEST_OWN_REFERENCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/parity/reference")
+  add_dependencies(${name} engine rle_cartpole rle_acrobot rle_mountain_car rle_mountain_car_continuous rle_pendulum
+    rle_lunar_lander rle_mlp rle_tqn rle_uniform rle_epsilon_greedy
     ${RLE_TEST_PLUGINS} ${RLE_LEVEL_PLUGINS})
   add_test(NAME ${name} COMMAND ${name})
   set_tests_properties(${name} PROPERTIES LABELS "${T_LABEL}" TIMEOUT ${T_TIMEOUT})
@@ -49,6 +51,7 @@ rle_test(parity_classic_control LABEL parity TIMEOUT 120 SOURCES parity/test_cla
 rle_test(integration_cli LABEL integration TIMEOUT 600 SOURCES integration/test_cli.cpp)
 rle_test(integration_runs LABEL integration TIMEOUT 900 SOURCES integration/test_runs.cpp)
 rle_test(learning_cartpole LABEL learning TIMEOUT 1200 SOURCES integration/test_learning.cpp)
+rle_test(learning_mountaincar LABEL learning TIMEOUT 1200 SOURCES integration/test_learning_mountaincar.cpp)
 
 add_test(NAME integration_sdk_template
   COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/integration/sdk_template.sh" "${PROJECT_BINARY_DIR}" "${PROJECT_SOURCE_DIR}")
