@@ -4,7 +4,7 @@
 
 #include <fstream>
 
-#include "../support/plugins.hpp"
+#include "../support/networks.hpp"
 #include "../support/temp_dir.hpp"
 #include "../../plugins/network/tqn/dropout.hpp"
 #include "json.hpp"
@@ -12,6 +12,9 @@
 #include "rle/network.hpp"
 
 using namespace rle;
+using test::copy_parameters;
+using test::make_network;
+using test::matrix;
 using engine::Json;
 
 namespace {
@@ -22,29 +25,6 @@ const Json& reference() {
     return engine::parse_json(test::read_file(path), path);
   }();
   return doc;
-}
-
-std::shared_ptr<QNetwork> make_network(const std::string& name, const std::map<std::string, Value>& config = {},
-                                       std::int64_t obs = 6, std::int64_t actions = 3,
-                                       const engine::Registry& registry = test::registry()) {
-  const auto& component = registry.find(engine::Kind::network, name);
-  return engine::factory<NetworkFactory>(component).make(ConfigView("network", component.factory->keys(), config),
-                                                          NetworkContext{obs, actions});
-}
-
-// to's parameters set to from's, by name.
-void copy_parameters(const QNetwork& from, QNetwork& to) {
-  torch::NoGradGuard no_grad;
-  auto target = to.named_parameters();
-  for (const auto& p : from.named_parameters()) target[p.key()].copy_(p.value());
-}
-
-torch::Tensor matrix(const Json& rows) {
-  std::vector<float> data;
-  for (const auto& row : rows.array())
-    for (const auto& x : row.array()) data.push_back(static_cast<float>(x.number()));
-  const auto n = static_cast<std::int64_t>(rows.array().size());
-  return torch::from_blob(data.data(), {n, static_cast<std::int64_t>(data.size()) / n}, torch::kFloat32).clone();
 }
 
 void check_forward_identity(const std::string& plugin, const std::string& key) {
@@ -145,7 +125,7 @@ TEST_CASE("parameter counts: Acrobot TQN 49,155, MLP 68,355; the tuning keys cha
   CHECK(engine::parameter_count(*make_network("tqn", {{"encoder_layers", std::int64_t{1}}})) == 49155 - 3526);
   CHECK(engine::parameter_count(*make_network("tqn", {{"heads", std::int64_t{3}}})) == 49155);  // heads share in_proj
   CHECK(engine::parameter_count(*make_network("mlp", {{"hidden_sizes", IntList{64}}})) == 6 * 64 + 64 + 64 * 3 + 3);
-  CHECK_THROWS_WITH(make_network("tqn", {{"heads", std::int64_t{4}}}), "network.heads = 4 must divide the observation size 6");
+  CHECK_THROWS_WITH(make_network("tqn", {{"heads", std::int64_t{4}}}), "network.heads = 4 must divide d_model 6 (the observation size)");
 }
 
 TEST_CASE("tqn attends over the minibatch: a row's Q depends on the other rows, a single row on nothing else") {
@@ -239,22 +219,39 @@ TEST_CASE("tqn's dropout seeds are torch::randint(INT64_MAX)'s draws") {
 }
 
 TEST_CASE("tqn's fused kernels compute what LibTorch's ops do: outputs, dropout masks and gradients") {
-  struct Shape {
-    std::int64_t obs, heads, feedforward;
-    double dropout = 0.1;
+  struct Case {
+    std::int64_t obs;
+    std::map<std::string, Value> keys;
   };
   // Acrobot's size with 6, 3 and 1 heads; LunarLander's with a feed-forward width that is not a
   // multiple of the kernels' 16-float vectors, so that their scalar tails run too; every unit
-  // dropped. Batches of 57 (32 + 16 + 8 + 1) and 37 run the sums' every tail.
-  for (const auto [obs, heads, feedforward, dropout] :
-       {Shape{6, 6, 256}, Shape{6, 3, 256}, Shape{6, 1, 256}, Shape{8, 8, 37}, Shape{6, 6, 256, 1.0}})
+  // dropped; and every design switch the fused path covers (post-norm layers over the minibatch):
+  // an embedding, positional encodings, encoder-only and decoder-only stacks, shared layers.
+  // Batches of 57 (32 + 16 + 8 + 1) and 37 run the sums' every tail.
+  auto keys = [](std::int64_t heads, std::int64_t feedforward, double dropout = 0.1) {
+    return std::map<std::string, Value>{{"heads", heads}, {"dim_feedforward", feedforward}, {"dropout", dropout}};
+  };
+  const std::vector<Case> cases{
+      {6, keys(6, 256)},
+      {6, keys(3, 256)},
+      {6, keys(1, 256)},
+      {8, keys(8, 37)},
+      {6, keys(6, 256, 1.0)},
+      {6, {{"d_model", std::int64_t{12}}, {"heads", std::int64_t{4}}, {"dim_feedforward", std::int64_t{32}}}},
+      {6, {{"positional_encoding", std::string("sinusoidal")}, {"dim_feedforward", std::int64_t{32}}}},
+      {6, {{"positional_encoding", std::string("learned")}, {"d_model", std::int64_t{8}}, {"heads", std::int64_t{2}}}},
+      {6, {{"encoder_layers", std::int64_t{0}}, {"dim_feedforward", std::int64_t{32}}}},
+      {6, {{"decoder_layers", std::int64_t{0}}, {"dim_feedforward", std::int64_t{32}}}},
+      {6, {{"share_layers", true}, {"encoder_layers", std::int64_t{3}}, {"dim_feedforward", std::int64_t{32}}}},
+  };
+  for (const auto& [obs, shape] : cases)
     for (const std::int64_t batch : {128, 57, 37, 1}) {
       CAPTURE(obs);
-      CAPTURE(heads);
-      CAPTURE(feedforward);
-      CAPTURE(dropout);
+      std::string described;
+      for (const auto& [key, value] : shape) described += key + " = " + to_toml(value) + ", ";
+      CAPTURE(described);
       CAPTURE(batch);
-      const std::map<std::string, Value> shape{{"heads", heads}, {"dim_feedforward", feedforward}, {"dropout", dropout}};
+      const double dropout = shape.contains("dropout") ? std::get<double>(shape.at("dropout")) : 0.1;
       auto fused = make_network("tqn", shape, obs);
       auto with_plain = shape;
       with_plain["fused"] = false;
@@ -297,7 +294,7 @@ TEST_CASE("tqn's fused kernels compute what LibTorch's ops do: outputs, dropout 
           const double scale = std::max(1e-3, expected.abs().max().item<double>());
           worst = std::max(worst, (got - expected).abs().max().item<double>() / scale);
         }
-        MESSAGE("obs " << obs << ", heads " << heads << ", feed-forward " << feedforward << ", dropout " << dropout << ", batch " << batch << (training ? std::string(", training") : std::string(", eval")) << ": |Q diff| "
+        MESSAGE("obs " << obs << ", " << described << "batch " << batch << (training ? std::string(", training") : std::string(", eval")) << ": |Q diff| "
                          << error << ", worst relative gradient diff " << worst);
         CHECK(worst <= 1e-5);
       }

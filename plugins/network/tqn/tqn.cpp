@@ -5,19 +5,25 @@
 // d_model is the observation size (no embedding, no positional encoding), as in the paper. The
 // layers are PyTorch's nn.TransformerEncoderLayer / DecoderLayer (post-norm, ReLU, layer-norm eps
 // 1e-5) written out here, with PyTorch's parameter names (encoder.layers.0.self_attn.in_proj_weight,
-// ..., fc1.weight), so a PyTorch state_dict loads by name. Written out rather than LibTorch's own
-// modules for speed. Dropout: LibTorch 1.13 draws masks element by element from its generator
-// (about 12 of the 18 ms of a training step here); this draws one seed per mask from the same
-// generator and expands it with a counter-based hash, so runs stay reproducible and resumable
-// through the engine's checkpoint of that generator. Attention: over a minibatch of 128 with
-// head size 1 it is many small ops on [heads, 128, 128] tensors, so it is one hand-written
-// kernel with its backward pass, and so are each add & norm and the feed-forward block, and each
-// whole layer is one autograd node over them (`fused`, in kernels.hpp; the op-by-op form here
-// stays as the reference).
+// ..., fc1.weight), so a PyTorch state_dict loads by name.
+//
+// The design's switches are keys, each defaulting to the paper's choice: what the attention runs
+// over (the minibatch; each sample alone; a sample's features as tokens), an embedding of the
+// tokens, positional encodings, pre-norm layers, encoder-only or decoder-only stacks and layers
+// that share their parameters.
+//
+// Written out rather than LibTorch's own modules for speed. Dropout: LibTorch 1.13 draws masks
+// element by element from its generator; this draws one seed per mask from the same generator and
+// expands it with a counter-based hash, so runs stay reproducible and resumable through the
+// engine's checkpoint of that generator. Attention over a minibatch of 128 with head size 1 is many
+// small ops on [heads, 128, 128] tensors, so for the paper's post-norm layers over the minibatch it
+// is one hand-written kernel with its backward pass, and so are each add & norm and the
+// feed-forward block, and each whole layer is one autograd node over them (`fused`, kernels.hpp);
+// the op-by-op form here is the reference, and the path of every other combination.
+#include <torch/nn/init.h>
 #include <torch/nn/modules/container/modulelist.h>
 #include <torch/nn/modules/linear.h>
 #include <torch/nn/modules/normalization.h>
-#include <torch/nn/init.h>
 
 #include <cmath>
 #include <optional>
@@ -31,6 +37,18 @@ namespace {
 
 using rle::inference::linear_rows;
 using tqn::fast_dropout;
+
+// What a sequence is made of: the minibatch's observations (the paper), one observation alone, or
+// one observation's features.
+enum class AttendOver { batch, sample, features };
+
+struct Options {
+  std::int64_t d_model, heads, feedforward, encoder_layers, decoder_layers, max_positions;
+  double dropout;
+  AttendOver attend_over;
+  std::string positions;  // "none", "sinusoidal" or "learned"
+  bool embedding, norm_first, share_layers, fused;
+};
 
 // Dropout on a sequence of one token (the fast path): draws each mask at the point where forward()
 // draws it, when active.
@@ -49,7 +67,16 @@ struct TokenDropout {
   }
 };
 
-// nn.MultiheadAttention for one sequence [S, E], packed in_proj as in PyTorch.
+// x W^T + b for x [..., in].
+torch::Tensor affine(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias) {
+  if (x.dim() == 2) return linear_rows(x, weight, bias);
+  auto sizes = x.sizes().vec();
+  sizes.back() = weight.size(0);
+  return linear_rows(x.reshape({-1, x.size(-1)}), weight, bias).reshape(sizes);
+}
+
+// nn.MultiheadAttention (batch_first) for N sequences [N, S, E] of queries over [N, L, E], packed
+// in_proj as in PyTorch.
 class AttentionImpl : public torch::nn::Module {
  public:
   AttentionImpl(std::int64_t embed, std::int64_t heads, double dropout_p)
@@ -62,22 +89,24 @@ class AttentionImpl : public torch::nn::Module {
   }
 
   torch::Tensor forward(const torch::Tensor& query, const torch::Tensor& memory, bool self) {
-    const auto S = query.size(0), L = memory.size(0), D = embed_ / heads_;
+    const auto N = query.size(0), S = query.size(1), L = memory.size(1), D = embed_ / heads_;
     torch::Tensor q, k, v;
     if (self) {
-      auto qkv = linear_rows(query, in_proj_weight, in_proj_bias).chunk(3, -1);
+      auto qkv = affine(query, in_proj_weight, in_proj_bias).chunk(3, -1);
       q = qkv[0], k = qkv[1], v = qkv[2];
     } else {
-      q = linear_rows(query, in_proj_weight.narrow(0, 0, embed_), in_proj_bias.narrow(0, 0, embed_));
-      auto kv = linear_rows(memory, in_proj_weight.narrow(0, embed_, 2 * embed_), in_proj_bias.narrow(0, embed_, 2 * embed_))
+      q = affine(query, in_proj_weight.narrow(0, 0, embed_), in_proj_bias.narrow(0, 0, embed_));
+      auto kv = affine(memory, in_proj_weight.narrow(0, embed_, 2 * embed_), in_proj_bias.narrow(0, embed_, 2 * embed_))
                     .chunk(2, -1);
       k = kv[0], v = kv[1];
     }
-    q = q.reshape({S, heads_, D}).transpose(0, 1) / std::sqrt(static_cast<double>(D));
-    k = k.reshape({L, heads_, D}).transpose(0, 1);
-    v = v.reshape({L, heads_, D}).transpose(0, 1);
+    // [N, T, E] -> [N heads, T, D]
+    auto split = [&](const torch::Tensor& t, std::int64_t T) {
+      return t.reshape({N, T, heads_, D}).transpose(1, 2).reshape({N * heads_, T, D});
+    };
+    q = split(q, S) / std::sqrt(static_cast<double>(D)), k = split(k, L), v = split(v, L);
     auto weights = fast_dropout(torch::softmax(torch::bmm(q, k.transpose(1, 2)), -1), p_, is_training());
-    return out_proj->forward(torch::bmm(weights, v).transpose(0, 1).reshape({S, embed_}));
+    return out_proj->forward(torch::bmm(weights, v).reshape({N, heads_, S, D}).transpose(1, 2).reshape({N, S, embed_}));
   }
 
   // Attention over a single key: each head's softmax weight is exactly 1 (or, under dropout,
@@ -104,16 +133,14 @@ class AttentionImpl : public torch::nn::Module {
 };
 TORCH_MODULE(Attention);
 
-struct LayerOptions {
-  std::int64_t d_model, heads, feedforward;
-  double dropout;
-  bool fused;
-};
-
-// nn.TransformerEncoderLayer (post-norm) and nn.TransformerDecoderLayer, PyTorch's names.
+// nn.TransformerEncoderLayer and nn.TransformerDecoderLayer, post-norm or (norm_first) pre-norm,
+// PyTorch's names. Sequences are [N, S, E].
 class LayerImpl : public torch::nn::Module {
  public:
-  LayerImpl(const LayerOptions& o, bool decoder) : p_(o.dropout), fused_(o.fused) {
+  LayerImpl(const Options& o, bool decoder)
+      : p_(o.dropout), norm_first_(o.norm_first),
+        // The kernels compute the paper's post-norm layers over one sequence, the minibatch.
+        fused_(o.fused && !o.norm_first && o.attend_over == AttendOver::batch) {
     self_attn = register_module("self_attn", Attention(o.d_model, o.heads, o.dropout));
     if (decoder) multihead_attn = register_module("multihead_attn", Attention(o.d_model, o.heads, o.dropout));
     linear1 = register_module("linear1", torch::nn::Linear(o.d_model, o.feedforward));
@@ -126,21 +153,26 @@ class LayerImpl : public torch::nn::Module {
 
   torch::Tensor forward(torch::Tensor x, const torch::Tensor& memory) {
     const bool training = is_training();
-    if (fused_) return fused(x, memory, training ? p_ : 0.0);
-    // norm(x + dropout(r))
-    auto add_norm = [&](const torch::Tensor& r, torch::nn::LayerNorm& norm) {
-      return norm->forward(x + fast_dropout(r, p_, training));
+    if (fused_) return fused(x[0], memory[0], training ? p_ : 0.0).unsqueeze(0);
+    auto drop = [&](const torch::Tensor& r) { return fast_dropout(r, p_, training); };
+    auto feed_forward = [&](const torch::Tensor& h) {
+      return linear2->forward(drop(torch::relu(linear1->forward(h))));
     };
-    x = add_norm(self_attn->forward(x, x, true), norm1);
-    auto* last = &norm2;
-    if (multihead_attn) {
-      x = add_norm(multihead_attn->forward(x, memory, false), norm2);
-      last = &norm3;
+    auto& last = multihead_attn ? norm3 : norm2;
+    if (norm_first_) {  // x + block(norm(x))
+      auto h = norm1->forward(x);
+      x = x + drop(self_attn->forward(h, h, true));
+      if (multihead_attn) x = x + drop(multihead_attn->forward(norm2->forward(x), memory, false));
+      return x + drop(feed_forward(last->forward(x)));
     }
-    return add_norm(linear2->forward(fast_dropout(torch::relu(linear1->forward(x)), p_, training)), *last);
+    // norm(x + block(x))
+    x = norm1->forward(x + drop(self_attn->forward(x, x, true)));
+    if (multihead_attn) x = norm2->forward(x + drop(multihead_attn->forward(x, memory, false)));
+    return last->forward(x + drop(feed_forward(x)));
   }
 
-  // The same through tqn::Layer: one graph node, or no graph at all without autograd.
+  // The same through tqn::Layer, for one sequence [S, E]: one graph node, or no graph at all
+  // without autograd.
   torch::Tensor fused(const torch::Tensor& x, const torch::Tensor& memory, double p) {
     tqn::LayerParams params;
     auto attention = [&](Attention& a, torch::nn::LayerNorm& norm) {
@@ -161,23 +193,29 @@ class LayerImpl : public torch::nn::Module {
   std::vector<double> act(std::vector<double> x, const std::vector<double>& memory) {
     using namespace rle::inference;
     const TokenDropout dropout{is_training() ? p_ : 0.0};
-    auto add_norm = [&](std::vector<double> residual, torch::nn::LayerNorm& norm) {
-      dropout.apply(residual);
-      for (std::size_t i = 0; i < x.size(); ++i) x[i] += residual[i];
-      layer_norm(x, norm->weight, norm->bias, 1e-5);
+    // A block's output r, after dropout, added to x; then x normalized (post-norm).
+    auto add = [&](std::vector<double> r, torch::nn::LayerNorm* norm) {
+      dropout.apply(r);
+      for (std::size_t i = 0; i < x.size(); ++i) x[i] += r[i];
+      if (norm) layer_norm(x, (*norm)->weight, (*norm)->bias, 1e-5);
     };
-    add_norm(self_attn->single_key(x, dropout), norm1);
-    auto* last = &norm2;
-    if (multihead_attn) {
-      add_norm(multihead_attn->single_key(memory, dropout), norm2);
-      last = &norm3;
-    }
+    // A block's input: x, or x normalized (pre-norm).
+    auto input = [&](torch::nn::LayerNorm& norm) {
+      auto h = x;
+      if (norm_first_) layer_norm(h, norm->weight, norm->bias, 1e-5);
+      return h;
+    };
+    auto after = [&](torch::nn::LayerNorm& norm) { return norm_first_ ? nullptr : &norm; };
+    add(self_attn->single_key(input(norm1), dropout), after(norm1));
+    auto& last = multihead_attn ? norm3 : norm2;
+    // The cross-attention's single key is the memory, whatever the query.
+    if (multihead_attn) add(multihead_attn->single_key(memory, dropout), after(norm2));
     std::vector<double> hidden, ff;
-    linear(linear1->weight, linear1->bias, x, hidden);
+    linear(linear1->weight, linear1->bias, input(last), hidden);
     relu(hidden);
     dropout.apply(hidden);
     linear(linear2->weight, linear2->bias, hidden, ff);
-    add_norm(ff, *last);
+    add(ff, after(last));
     return x;
   }
 
@@ -187,17 +225,23 @@ class LayerImpl : public torch::nn::Module {
 
  private:
   double p_;
-  bool fused_;
+  bool norm_first_, fused_;
 };
 TORCH_MODULE(Layer);
 
-// nn.TransformerEncoder / nn.TransformerDecoder: `layers` deep copies of one layer (PyTorch's
-// _get_clones), no final norm.
+// nn.TransformerEncoder / nn.TransformerDecoder: `count` layers, no final norm. As PyTorch's
+// _get_clones, every layer starts as a copy of one; with share_layers, that one layer is applied
+// `count` times (the paper's text says its layers share parameters; its code does not).
 class StackImpl : public torch::nn::Module {
  public:
-  StackImpl(const LayerOptions& o, bool decoder, std::int64_t count) {
+  StackImpl(const Options& o, bool decoder, std::int64_t count) : count_(count) {
     layers = register_module("layers", torch::nn::ModuleList());
+    if (count == 0) return;
     Layer first(o, decoder);
+    if (o.share_layers) {
+      layers->push_back(first);
+      return;
+    }
     for (std::int64_t i = 0; i < count; ++i) {
       Layer layer(o, decoder);
       torch::NoGradGuard no_grad;
@@ -206,46 +250,126 @@ class StackImpl : public torch::nn::Module {
       layers->push_back(layer);
     }
   }
+  bool empty() const { return count_ == 0; }
   torch::Tensor forward(torch::Tensor x, const torch::Tensor& memory) {
-    for (const auto& layer : *layers) x = layer->as<LayerImpl>()->forward(x, memory.defined() ? memory : x);
+    for (std::int64_t i = 0; i < count_; ++i) x = layer(i).forward(x, memory.defined() ? memory : x);
     return x;
   }
   std::vector<double> act(std::vector<double> x, const std::vector<double>& memory) {
-    for (const auto& layer : *layers) x = layer->as<LayerImpl>()->act(x, memory);
+    for (std::int64_t i = 0; i < count_; ++i) x = layer(i).act(x, memory);
     return x;
   }
   torch::nn::ModuleList layers{nullptr};
+
+ private:
+  LayerImpl& layer(std::int64_t i) { return *layers[static_cast<std::size_t>(i) % layers->size()]->as<LayerImpl>(); }
+  std::int64_t count_;
 };
 TORCH_MODULE(Stack);
+
+// Positional encodings added to a sequence's tokens: the transformer paper's sinusoids
+// (PE[t, 2i] = sin(t / 10000^(2i / d)), PE[t, 2i + 1] = cos(...), as PyTorch's tutorial computes
+// them) or learned ones (`positional.weight`, nn.Embedding's initialisation), for positions
+// 0 .. max_positions - 1.
+class PositionsImpl : public torch::nn::Module {
+ public:
+  PositionsImpl(const std::string& kind, std::int64_t max_positions, std::int64_t d_model) {
+    if (kind == "learned") {
+      table_ = register_parameter("weight", torch::randn({max_positions, d_model}));
+      return;
+    }
+    const auto position = torch::arange(max_positions, torch::kFloat32).unsqueeze(1);
+    const auto rate = torch::exp(torch::arange(0, d_model, 2, torch::kFloat32) * (-std::log(10000.0) / d_model));
+    table_ = torch::zeros({max_positions, d_model});
+    table_.slice(1, 0, d_model, 2).copy_(torch::sin(position * rate));
+    table_.slice(1, 1, d_model, 2).copy_(torch::cos(position * rate.slice(0, 0, d_model / 2)));
+  }
+  // The encodings of positions 0 .. count - 1.
+  torch::Tensor first(std::int64_t count) const {
+    if (count > table_.size(0))
+      throw rle::Error("tqn: a sequence of " + std::to_string(count) + " tokens is longer than network.max_positions = " +
+                       std::to_string(table_.size(0)));
+    return table_.narrow(0, 0, count);
+  }
+
+ private:
+  torch::Tensor table_;
+};
+TORCH_MODULE(Positions);
 
 class Tqn final : public rle::QNetwork {
  public:
   static rle::Keys keys() {
     return {
-        rle::Key("encoder_layers", std::int64_t{2}, "transformer encoder layers").min(1),
-        rle::Key("decoder_layers", std::int64_t{2}, "transformer decoder layers").min(1),
-        rle::Key("heads", std::int64_t{0}, "attention heads; 0: the observation size (the paper); must divide it").min(0),
+        rle::Key("encoder_layers", std::int64_t{2}, "transformer encoder layers (0: decoder-only, over the tokens)").min(0),
+        rle::Key("decoder_layers", std::int64_t{2}, "transformer decoder layers (0: encoder-only)").min(0),
+        rle::Key("heads", std::int64_t{0}, "attention heads; 0: d_model (the paper); must divide d_model").min(0),
         rle::Key("dim_feedforward", std::int64_t{256}, "width of each transformer layer's feed-forward block").min(1),
         rle::Key("dropout", 0.1, "dropout inside the transformer layers").min(0).max(1),
         rle::Key("hidden_sizes", rle::IntList{128, 256}, "widths of the ReLU head after the decoder").min(1),
+        rle::Key("attend_over", std::string("batch"),
+                 "what a sequence is: the minibatch's observations, one token each (the paper); each observation "
+                 "alone (a per-sample network: the control for attention across samples); or one observation's "
+                 "features, one token each (embedded to d_model; the head reads their mean)")
+            .one_of({"batch", "sample", "features"}),
+        rle::Key("d_model", std::int64_t{0},
+                 "token width: 0 is the observation itself (the paper; with attend_over = \"features\" d_model "
+                 "must be set), else a linear embedding of each token to this width")
+            .min(0),
+        rle::Key("positional_encoding", std::string("none"),
+                 "added to the tokens by position in their sequence (the minibatch's rows, or the features): "
+                 "none (the paper), sinusoidal or learned")
+            .one_of({"none", "sinusoidal", "learned"}),
+        rle::Key("max_positions", std::int64_t{256}, "the longest sequence positional encodings cover").min(1),
+        rle::Key("norm_first", false, "pre-norm layers, x + block(norm(x)), instead of post-norm (the paper)"),
+        rle::Key("share_layers", false,
+                 "the encoder's layers are one layer applied encoder_layers times, and so are the decoder's (as the "
+                 "paper's text says; its code does not)"),
         rle::Key("fused", true,
                  "attention, each dropout + residual + layer norm, and the feed-forward blocks as hand-written "
                  "kernels with their backward passes rather than LibTorch's ops: the same function, equal up to "
-                 "float rounding, faster"),
+                 "float rounding, faster; for post-norm layers over the minibatch (the others run the ops)"),
     };
   }
 
   Tqn(const rle::ConfigView& config, const rle::NetworkContext& context) {
-    const std::int64_t d_model = context.observation_size;
+    const auto over = config.get_string("attend_over");
+    const AttendOver attend_over = over == "batch" ? AttendOver::batch : over == "sample" ? AttendOver::sample
+                                                                                           : AttendOver::features;
+    std::int64_t d_model = config.get_int("d_model");
+    const bool embedding = d_model > 0;
+    if (attend_over == AttendOver::features && !embedding)
+      throw rle::ConfigError("network.d_model",
+                             "network.d_model must be set (> 0) with network.attend_over = \"features\": each feature is "
+                             "a token embedded to d_model");
+    if (!embedding) d_model = context.observation_size;
     const std::int64_t heads = config.get_int("heads") == 0 ? d_model : config.get_int("heads");
     if (d_model % heads != 0)
-      throw rle::ConfigError("network.heads", "network.heads = " + std::to_string(heads) +
-                                                  " must divide the observation size " + std::to_string(d_model));
-    const LayerOptions layer{d_model, heads, config.get_int("dim_feedforward"), config.get_double("dropout"),
-                             config.get_bool("fused")};
-    dropout_ = layer.dropout;
-    encoder_ = register_module("encoder", Stack(layer, false, config.get_int("encoder_layers")));
-    decoder_ = register_module("decoder", Stack(layer, true, config.get_int("decoder_layers")));
+      throw rle::ConfigError("network.heads", "network.heads = " + std::to_string(heads) + " must divide d_model " +
+                                                  std::to_string(d_model) + (embedding ? "" : " (the observation size)"));
+    if (config.get_int("encoder_layers") + config.get_int("decoder_layers") == 0)
+      throw rle::ConfigError("network.encoder_layers",
+                             "network.encoder_layers and network.decoder_layers are both 0: the TQN needs a layer");
+    options_ = {d_model,
+                heads,
+                config.get_int("dim_feedforward"),
+                config.get_int("encoder_layers"),
+                config.get_int("decoder_layers"),
+                config.get_int("max_positions"),
+                config.get_double("dropout"),
+                attend_over,
+                config.get_string("positional_encoding"),
+                embedding,
+                config.get_bool("norm_first"),
+                config.get_bool("share_layers"),
+                config.get_bool("fused")};
+    if (embedding)
+      embedding_ = register_module(
+          "embedding", torch::nn::Linear(attend_over == AttendOver::features ? 1 : context.observation_size, d_model));
+    if (options_.positions != "none")
+      positions_ = register_module("positional", Positions(options_.positions, options_.max_positions, d_model));
+    encoder_ = register_module("encoder", Stack(options_, false, options_.encoder_layers));
+    decoder_ = register_module("decoder", Stack(options_, true, options_.decoder_layers));
     std::int64_t in = d_model;
     for (std::int64_t width : config.get_ints("hidden_sizes")) {
       head_.push_back(register_module("fc" + std::to_string(head_.size() + 1), torch::nn::Linear(in, width)));
@@ -254,30 +378,55 @@ class Tqn final : public rle::QNetwork {
     head_.push_back(register_module("fc" + std::to_string(head_.size() + 1), torch::nn::Linear(in, context.n_actions)));
   }
 
-  // Acting: a sequence of one token, where every attention has a single key. In training mode it
-  // draws forward()'s dropout masks (fused or not: both draw one seed per mask, in the same order,
-  // below p = 1, where the op-by-op form draws none).
+  // Acting: a sequence of one token (over the batch or per sample alike), where every attention
+  // has a single key. In training mode it draws forward()'s dropout masks (fused or not: both draw
+  // one seed per mask, in the same order, below p = 1, where the op-by-op form draws none).
   bool act(std::span<const float> observation, std::span<float> q_values) override {
-    if (is_training() && dropout_ >= 1) return false;
-    const std::vector<double> x(observation.begin(), observation.end());
-    rle::inference::relu_stack(head_, decoder_->act(x, encoder_->act(x, {})), q_values);
+    if (options_.attend_over == AttendOver::features || (is_training() && options_.dropout >= 1)) return false;
+    std::vector<double> x(observation.begin(), observation.end());
+    if (embedding_) rle::inference::linear(embedding_->weight, embedding_->bias, std::vector<double>(x), x);
+    if (positions_) {
+      const float* position = positions_->first(1).data_ptr<float>();
+      for (std::size_t i = 0; i < x.size(); ++i) x[i] += position[i];
+    }
+    const auto memory = encoder_->empty() ? x : encoder_->act(x, {});
+    rle::inference::relu_stack(head_, decoder_->empty() ? memory : decoder_->act(x, memory), q_values);
     return true;
   }
 
-  // [B, obs] is one sequence of B tokens.
   torch::Tensor forward(torch::Tensor x) override {
-    auto memory = encoder_->forward(x, {});
-    return rle::inference::relu_stack(head_, decoder_->forward(x, memory));
+    const auto tokens = this->tokens(x);
+    auto memory = encoder_->empty() ? tokens : encoder_->forward(tokens, {});
+    const auto y = decoder_->empty() ? memory : decoder_->forward(tokens, memory);
+    // One row per observation: [1, B, d] or [B, 1, d] as [B, d], or the mean of its features' tokens.
+    const auto rows = options_.attend_over == AttendOver::features ? y.mean(1) : y.reshape({x.size(0), options_.d_model});
+    return rle::inference::relu_stack(head_, rows);
   }
 
  private:
+  // The observations [B, obs] as sequences [N, S, d_model]: [1, B, d] (the minibatch), [B, 1, d]
+  // (each alone) or [B, obs, d] (the features).
+  torch::Tensor tokens(const torch::Tensor& x) const {
+    torch::Tensor t;
+    switch (options_.attend_over) {
+      case AttendOver::batch: t = x.unsqueeze(0); break;
+      case AttendOver::sample: t = x.unsqueeze(1); break;
+      case AttendOver::features: t = x.unsqueeze(2); break;
+    }
+    if (embedding_) t = affine(t, embedding_->weight, embedding_->bias);
+    if (positions_) t = t + positions_->first(t.size(1));
+    return t;
+  }
+
+  Options options_;
+  torch::nn::Linear embedding_{nullptr};
+  Positions positions_{nullptr};
   Stack encoder_{nullptr}, decoder_{nullptr};
   std::vector<torch::nn::Linear> head_;
-  double dropout_ = 0;
 };
 
 }  // namespace
 
-RLE_PLUGIN("tqn", "1.11.0",
-           rle::network<Tqn>("tqn", "1.11.0",
+RLE_PLUGIN("tqn", "1.12.0",
+           rle::network<Tqn>("tqn", "1.12.0",
                              "the paper's Transformer Q-Network: encoder-decoder over the minibatch, then a ReLU head"))

@@ -1,0 +1,123 @@
+// The tqn plugin's design switches (attend_over, d_model, positional_encoding, norm_first,
+// encoder-only and decoder-only stacks, share_layers) against PyTorch 1.13 models with the same
+// parameter names (tests/unit/reference/make_tqn_switches.py), and their properties.
+#include "../support/torch_doctest.hpp"
+
+#include "../support/networks.hpp"
+#include "../support/temp_dir.hpp"
+#include "json.hpp"
+#include "model_io.hpp"
+
+using namespace rle;
+using engine::Json;
+using test::make_network;
+using test::matrix;
+
+namespace {
+
+const Json& switches() {
+  static const Json doc = [] {
+    const std::string path = std::string(RLE_TEST_UNIT_REFERENCE_DIR) + "/tqn_switches.json";
+    return engine::parse_json(test::read_file(path), path);
+  }();
+  return doc;
+}
+
+// The plugin's keys of a reference case: its switches and the reference's small widths.
+std::map<std::string, Value> keys_of(const Json& case_) {
+  std::map<std::string, Value> keys{{"dim_feedforward", std::int64_t{16}}, {"hidden_sizes", IntList{8}}};
+  for (const auto& [key, value] : case_.at("keys").object()) {
+    if (std::holds_alternative<std::string>(value.value)) keys[key] = value.string();
+    else if (std::holds_alternative<bool>(value.value)) keys[key] = std::get<bool>(value.value);
+    else keys[key] = static_cast<std::int64_t>(value.number());
+  }
+  return keys;
+}
+
+double max_difference(const torch::Tensor& a, const torch::Tensor& b) { return (a - b).abs().max().item<double>(); }
+
+}  // namespace
+
+TEST_CASE("every tqn design switch reproduces its PyTorch model: parameter count and forward pass in eval mode") {
+  for (const auto& [name, case_] : switches().at("cases").object()) {
+    CAPTURE(name);
+    auto net = make_network("tqn", keys_of(case_));
+    CHECK(engine::parameter_count(*net) == static_cast<std::int64_t>(case_.at("n_parameters").number()));
+    engine::load_state_dict(*net, case_.at("state_dict"), name);
+    net->eval();
+    torch::NoGradGuard no_grad;
+    for (const std::string batch : {"16", "1"}) {
+      CAPTURE(batch);
+      const auto out = net->forward(matrix(case_.at("input_batch" + batch)));
+      const auto expected = matrix(case_.at("output_batch" + batch));
+      REQUIRE(out.sizes() == expected.sizes());
+      const double error = max_difference(out, expected);
+      MESSAGE(name << ", batch " << batch << ": max |C++ - PyTorch| = " << error);
+      CHECK(error <= 1e-5);
+    }
+  }
+}
+
+TEST_CASE("every tqn design switch's acting fast path agrees with forward(), in eval and train mode") {
+  for (const auto& [name, case_] : switches().at("cases").object()) {
+    CAPTURE(name);
+    auto keys = keys_of(case_);
+    const bool features = keys.contains("attend_over") && std::get<std::string>(keys.at("attend_over")) == "features";
+    auto net = make_network("tqn", keys);
+    engine::load_state_dict(*net, case_.at("state_dict"), name);
+    const auto row = matrix(case_.at("input_batch1"));
+    torch::NoGradGuard no_grad;
+    for (const bool training : {false, true}) {
+      CAPTURE(training);
+      net->train(training);
+      torch::manual_seed(5);
+      const auto slow = net->forward(row).contiguous();
+      const auto next_slow = torch::randint(1 << 30, {1}).item<std::int64_t>();
+      std::vector<float> fast(3);
+      torch::manual_seed(5);
+      const bool acted = net->act({row.data_ptr<float>(), 6}, fast);
+      CHECK(acted == !features);  // features: a sequence of obs tokens even for one observation
+      if (!acted) continue;
+      CHECK(torch::randint(1 << 30, {1}).item<std::int64_t>() == next_slow);  // the same masks drawn
+      const float* s = slow.data_ptr<float>();
+      for (std::size_t a = 0; a < 3; ++a) CHECK(std::abs(fast[a] - s[a]) <= 1e-6 * std::max(1.0f, std::abs(s[a])));
+    }
+  }
+}
+
+TEST_CASE("attend_over sample and features are batch-independent: a row's Q is a function of that row") {
+  for (const std::map<std::string, Value>& keys :
+       {std::map<std::string, Value>{{"attend_over", std::string("sample")}},
+        std::map<std::string, Value>{{"attend_over", std::string("features")}, {"d_model", std::int64_t{8}}},
+        std::map<std::string, Value>{{"attend_over", std::string("features")},
+                                     {"d_model", std::int64_t{8}},
+                                     {"positional_encoding", std::string("learned")},
+                                     {"norm_first", true}}}) {
+    torch::manual_seed(0);
+    auto net = make_network("tqn", keys);
+    net->eval();
+    torch::NoGradGuard no_grad;
+    const auto batch = torch::randn({16, 6});
+    auto changed = batch.clone();
+    changed[5] += 1.0;
+    const auto full = net->forward(batch), other = net->forward(changed);
+    CHECK(torch::equal(full[0], other[0]));  // row 0 does not see row 5
+    CHECK_FALSE(torch::equal(full[5], other[5]));
+    // nor, beyond rounding (one row multiplies by matrix-vector products), the batch's size
+    CHECK(max_difference(net->forward(batch.slice(0, 0, 1))[0], full[0]) <= 1e-6);
+  }
+  // The paper's attention over the minibatch couples them (tests/unit/test_networks.cpp), and so
+  // does a positional encoding of the minibatch's rows.
+}
+
+TEST_CASE("the design switches' bad combinations are one-line config errors naming the key") {
+  CHECK_THROWS_WITH(make_network("tqn", {{"attend_over", std::string("features")}}),
+                    doctest::Contains("network.d_model must be set (> 0) with network.attend_over = \"features\""));
+  CHECK_THROWS_WITH(make_network("tqn", {{"encoder_layers", std::int64_t{0}}, {"decoder_layers", std::int64_t{0}}}),
+                    doctest::Contains("network.encoder_layers and network.decoder_layers are both 0"));
+  CHECK_THROWS_WITH(make_network("tqn", {{"d_model", std::int64_t{10}}, {"heads", std::int64_t{4}}}),
+                    "network.heads = 4 must divide d_model 10");
+  CHECK_THROWS_WITH(make_network("tqn", {{"attend_over", std::string("rows")}}), doctest::Contains("network.attend_over"));
+  auto learned = make_network("tqn", {{"positional_encoding", std::string("learned")}, {"max_positions", std::int64_t{8}}});
+  CHECK_THROWS_WITH(learned->forward(torch::randn({9, 6})), doctest::Contains("longer than network.max_positions = 8"));
+}
