@@ -9,7 +9,9 @@ target_compile_options(rle_mountain_car_continuous PRIVATE -fno-tree-slp-vectori
 rle_add_plugin(NAME pendulum SOURCES env/pendulum/pendulum.cpp)
 rle_add_plugin(NAME mlp SOURCES network/mlp/mlp.cpp TORCH)
 rle_add_plugin(NAME uniform SOURCES replay/uniform/uniform.cpp)
+rle_add_plugin(NAME prioritized SOURCES replay/prioritized/prioritized.cpp)
 rle_add_plugin(NAME epsilon_greedy SOURCES explorer/epsilon_greedy/epsilon_greedy.cpp)
+rle_add_plugin(NAME boltzmann SOURCES explorer/boltzmann/boltzmann.cpp)
 rle_add_plugin(NAME tqn SOURCES network/tqn/tqn.cpp TORCH)
 # The fused attention's exp and selects vectorize only when the compiler may evaluate both sides
 # of a float select; no code here reads FP exception flags, so results are the same.

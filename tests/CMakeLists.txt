@@ -37,7 +37,7 @@ function(rle_test name)
     RLE_TEST_REFERENCE_DIR="${RLE_SHARED_DIR}/reference"
     RLE_TEST_OWN_REFERENCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/parity/reference")
   add_dependencies(${name} engine rle_cartpole rle_acrobot rle_mountain_car rle_mountain_car_continuous rle_pendulum
-    rle_lunar_lander rle_mlp rle_tqn rle_uniform rle_epsilon_greedy
+    rle_lunar_lander rle_mlp rle_tqn rle_uniform rle_prioritized rle_epsilon_greedy rle_boltzmann
     ${RLE_TEST_PLUGINS} ${RLE_LEVEL_PLUGINS})
   add_test(NAME ${name} COMMAND ${name})
   set_tests_properties(${name} PROPERTIES LABELS "${T_LABEL}" TIMEOUT ${T_TIMEOUT})
@@ -45,6 +45,7 @@ endfunction()
 
 rle_test(unit_sdk LABEL unit TIMEOUT 60 SOURCES unit/test_random.cpp unit/test_config.cpp)
 rle_test(unit_engine LABEL unit TIMEOUT 120 SOURCES unit/test_engine_config.cpp unit/test_components.cpp
+  unit/test_rainbow_components.cpp
   unit/test_stats.cpp unit/test_tensorboard.cpp)
 target_compile_definitions(unit_engine PRIVATE RLE_TEST_PAPER_DIR="${RLE_SHARED_DIR}/paper")
 rle_test(parity_classic_control LABEL parity TIMEOUT 120 SOURCES parity/test_classic_control.cpp)

@@ -205,7 +205,7 @@ struct Trainer::Impl {
     q_target->train(!hp.eval_mode);
     optimizer = std::make_unique<Adam>(q->parameters(), hp.learning_rate, hp.adam_eps);
     replay = built("replay", plan.replay, [&] {
-      return factory<ReplayFactory>(*plan.replay.component).make(plan.replay.config, ReplayContext{obs_size, hp.gamma});
+      return factory<ReplayFactory>(*plan.replay.component).make(plan.replay.config, ReplayContext{obs_size, hp.gamma, total_timesteps});
     });
     explorer = built("explorer", plan.explorer, [&] {
       return factory<ExplorerFactory>(*plan.explorer.component)

@@ -46,6 +46,9 @@ struct Batch {
 struct ReplayContext {
   std::int64_t observation_size = 0;
   double gamma = 0.99;
+  // The run's environment steps: the trainer adds one transition a step, so a buffer's count of
+  // add() calls over this is the run's progress (prioritized replay anneals beta with it).
+  std::int64_t total_timesteps = 0;
 };
 
 class ReplayBuffer {
