@@ -58,7 +58,7 @@ add_test(NAME integration_sdk_template
   COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/integration/sdk_template.sh" "${PROJECT_BINARY_DIR}" "${PROJECT_SOURCE_DIR}")
 set_tests_properties(integration_sdk_template PROPERTIES LABELS integration TIMEOUT 900)
 rle_test(unit_networks LABEL unit TIMEOUT 120 SOURCES unit/test_networks.cpp unit/test_optimizer.cpp unit/test_td_loss.cpp
-  unit/test_block_cache.cpp unit/test_kernels.cpp unit/test_tqn_switches.cpp)
+  unit/test_block_cache.cpp unit/test_kernels.cpp unit/test_network_variants.cpp)
 target_link_libraries(unit_networks PRIVATE ${TORCH_LIBRARIES})
 target_compile_definitions(unit_networks PRIVATE RLE_TEST_UNIT_REFERENCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/unit/reference")
 target_include_directories(unit_networks PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")  # unit/simd_probe.hpp, per CPU level

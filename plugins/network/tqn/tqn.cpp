@@ -31,6 +31,7 @@
 
 #include "kernels.hpp"
 #include "rle/kernels/inference.hpp"
+#include "rle/kernels/q_head.hpp"
 #include "rle/network.hpp"
 
 namespace {
@@ -300,7 +301,7 @@ TORCH_MODULE(Positions);
 class Tqn final : public rle::QNetwork {
  public:
   static rle::Keys keys() {
-    return {
+    rle::Keys keys{
         rle::Key("encoder_layers", std::int64_t{2}, "transformer encoder layers (0: decoder-only, over the tokens)").min(0),
         rle::Key("decoder_layers", std::int64_t{2}, "transformer decoder layers (0: encoder-only)").min(0),
         rle::Key("heads", std::int64_t{0}, "attention heads; 0: d_model (the paper); must divide d_model").min(0),
@@ -330,9 +331,53 @@ class Tqn final : public rle::QNetwork {
                  "kernels with their backward passes rather than LibTorch's ops: the same function, equal up to "
                  "float rounding, faster; for post-norm layers over the minibatch (the others run the ops)"),
     };
+    for (auto& key : rle::inference::HeadOptions::keys()) keys.push_back(key);
+    return keys;
   }
 
-  Tqn(const rle::ConfigView& config, const rle::NetworkContext& context) {
+  Tqn(const rle::ConfigView& config, const rle::NetworkContext& context) : options_(options(config, context)) {
+    if (options_.embedding)
+      embedding_ = register_module("embedding", torch::nn::Linear(options_.attend_over == AttendOver::features
+                                                                      ? 1
+                                                                      : context.observation_size,
+                                                                  options_.d_model));
+    if (options_.positions != "none")
+      positions_ = register_module("positional", Positions(options_.positions, options_.max_positions, options_.d_model));
+    encoder_ = register_module("encoder", Stack(options_, false, options_.encoder_layers));
+    decoder_ = register_module("decoder", Stack(options_, true, options_.decoder_layers));
+    head_.emplace(*this, options_.d_model, context.n_actions, rle::inference::HeadOptions::from(config, "hidden_sizes"));
+  }
+
+  // Acting: a sequence of one token (over the batch or per sample alike), where every attention
+  // has a single key. In training mode it draws forward()'s dropout masks (fused or not: both draw
+  // one seed per mask, in the same order, below p = 1, where the op-by-op form draws none).
+  bool act(std::span<const float> observation, std::span<float> q_values) override {
+    if (options_.attend_over == AttendOver::features || (is_training() && options_.dropout >= 1)) return false;
+    std::vector<double> x(observation.begin(), observation.end());
+    if (embedding_) rle::inference::linear(embedding_->weight, embedding_->bias, std::vector<double>(x), x);
+    if (positions_) {
+      const float* position = positions_->first(1).data_ptr<float>();
+      for (std::size_t i = 0; i < x.size(); ++i) x[i] += position[i];
+    }
+    const auto memory = encoder_->empty() ? x : encoder_->act(x, {});
+    head_->act(decoder_->empty() ? memory : decoder_->act(x, memory), q_values);
+    return true;
+  }
+
+  torch::Tensor forward(torch::Tensor x) override {
+    const auto tokens = this->tokens(x);
+    auto memory = encoder_->empty() ? tokens : encoder_->forward(tokens, {});
+    const auto y = decoder_->empty() ? memory : decoder_->forward(tokens, memory);
+    // One row per observation: [1, B, d] or [B, 1, d] as [B, d], or the mean of its features' tokens.
+    const auto rows = options_.attend_over == AttendOver::features ? y.mean(1) : y.reshape({x.size(0), options_.d_model});
+    return head_->forward(rows);
+  }
+
+  void resample_noise() override { head_->resample_noise(); }
+  void clear_noise() override { head_->clear_noise(); }
+
+ private:
+  static Options options(const rle::ConfigView& config, const rle::NetworkContext& context) {
     const auto over = config.get_string("attend_over");
     const AttendOver attend_over = over == "batch" ? AttendOver::batch : over == "sample" ? AttendOver::sample
                                                                                            : AttendOver::features;
@@ -350,60 +395,21 @@ class Tqn final : public rle::QNetwork {
     if (config.get_int("encoder_layers") + config.get_int("decoder_layers") == 0)
       throw rle::ConfigError("network.encoder_layers",
                              "network.encoder_layers and network.decoder_layers are both 0: the TQN needs a layer");
-    options_ = {d_model,
-                heads,
-                config.get_int("dim_feedforward"),
-                config.get_int("encoder_layers"),
-                config.get_int("decoder_layers"),
-                config.get_int("max_positions"),
-                config.get_double("dropout"),
-                attend_over,
-                config.get_string("positional_encoding"),
-                embedding,
-                config.get_bool("norm_first"),
-                config.get_bool("share_layers"),
-                config.get_bool("fused")};
-    if (embedding)
-      embedding_ = register_module(
-          "embedding", torch::nn::Linear(attend_over == AttendOver::features ? 1 : context.observation_size, d_model));
-    if (options_.positions != "none")
-      positions_ = register_module("positional", Positions(options_.positions, options_.max_positions, d_model));
-    encoder_ = register_module("encoder", Stack(options_, false, options_.encoder_layers));
-    decoder_ = register_module("decoder", Stack(options_, true, options_.decoder_layers));
-    std::int64_t in = d_model;
-    for (std::int64_t width : config.get_ints("hidden_sizes")) {
-      head_.push_back(register_module("fc" + std::to_string(head_.size() + 1), torch::nn::Linear(in, width)));
-      in = width;
-    }
-    head_.push_back(register_module("fc" + std::to_string(head_.size() + 1), torch::nn::Linear(in, context.n_actions)));
+    return {d_model,
+            heads,
+            config.get_int("dim_feedforward"),
+            config.get_int("encoder_layers"),
+            config.get_int("decoder_layers"),
+            config.get_int("max_positions"),
+            config.get_double("dropout"),
+            attend_over,
+            config.get_string("positional_encoding"),
+            embedding,
+            config.get_bool("norm_first"),
+            config.get_bool("share_layers"),
+            config.get_bool("fused")};
   }
 
-  // Acting: a sequence of one token (over the batch or per sample alike), where every attention
-  // has a single key. In training mode it draws forward()'s dropout masks (fused or not: both draw
-  // one seed per mask, in the same order, below p = 1, where the op-by-op form draws none).
-  bool act(std::span<const float> observation, std::span<float> q_values) override {
-    if (options_.attend_over == AttendOver::features || (is_training() && options_.dropout >= 1)) return false;
-    std::vector<double> x(observation.begin(), observation.end());
-    if (embedding_) rle::inference::linear(embedding_->weight, embedding_->bias, std::vector<double>(x), x);
-    if (positions_) {
-      const float* position = positions_->first(1).data_ptr<float>();
-      for (std::size_t i = 0; i < x.size(); ++i) x[i] += position[i];
-    }
-    const auto memory = encoder_->empty() ? x : encoder_->act(x, {});
-    rle::inference::relu_stack(head_, decoder_->empty() ? memory : decoder_->act(x, memory), q_values);
-    return true;
-  }
-
-  torch::Tensor forward(torch::Tensor x) override {
-    const auto tokens = this->tokens(x);
-    auto memory = encoder_->empty() ? tokens : encoder_->forward(tokens, {});
-    const auto y = decoder_->empty() ? memory : decoder_->forward(tokens, memory);
-    // One row per observation: [1, B, d] or [B, 1, d] as [B, d], or the mean of its features' tokens.
-    const auto rows = options_.attend_over == AttendOver::features ? y.mean(1) : y.reshape({x.size(0), options_.d_model});
-    return rle::inference::relu_stack(head_, rows);
-  }
-
- private:
   // The observations [B, obs] as sequences [N, S, d_model]: [1, B, d] (the minibatch), [B, 1, d]
   // (each alone) or [B, obs, d] (the features).
   torch::Tensor tokens(const torch::Tensor& x) const {
@@ -422,7 +428,7 @@ class Tqn final : public rle::QNetwork {
   torch::nn::Linear embedding_{nullptr};
   Positions positions_{nullptr};
   Stack encoder_{nullptr}, decoder_{nullptr};
-  std::vector<torch::nn::Linear> head_;
+  std::optional<rle::inference::QHead> head_;  // built after the stacks, as its parameters follow theirs
 };
 
 }  // namespace

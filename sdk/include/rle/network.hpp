@@ -34,6 +34,13 @@ class QNetwork : public torch::nn::Module {
   // from LibTorch's generator what forward() would (e.g. dropout masks in training mode), and
   // return false whenever it cannot; the engine then calls forward().
   virtual bool act(std::span<const float> /*observation*/, std::span<float> /*q_values*/) { return false; }
+
+  // Optional, for parameter noise (noisy nets): draw new noise from LibTorch's generator, kept
+  // until the next draw; or drop it (the mean weights). The trainer draws before each acting step
+  // and, for the online and the target network, before each gradient step; greedy evaluation
+  // drops it. Networks without noise draw nothing.
+  virtual void resample_noise() {}
+  virtual void clear_noise() {}
 };
 
 using NetworkFactory = Factory<std::shared_ptr<QNetwork>, NetworkContext>;

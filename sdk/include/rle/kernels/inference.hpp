@@ -165,20 +165,19 @@ class ReluStack : public torch::autograd::Function<ReluStack> {
   }
 };
 
-// forward() of linear layers with ReLU between them (not after the last), through linear_rows.
-inline torch::Tensor relu_stack(const std::vector<torch::nn::Linear>& layers, const torch::Tensor& x) {
-  std::vector<torch::Tensor> params;
-  for (const auto& layer : layers) params.insert(params.end(), {layer->weight, layer->bias});
+// forward() of linear layers with ReLU between them (not after the last), for their weights and
+// biases in order: one autograd node, or none without autograd.
+inline torch::Tensor relu_stack(const std::vector<torch::Tensor>& params, const torch::Tensor& x) {
   if (!torch::GradMode::is_enabled()) return ReluStack::run(x, params, nullptr);
   return ReluStack::apply(x, torch::TensorList(params));
 }
 
 // The same on one vector in double, the output written to `out` (fast paths).
-inline void relu_stack(const std::vector<torch::nn::Linear>& layers, std::vector<double> x, std::span<float> out) {
+inline void relu_stack(const std::vector<torch::Tensor>& params, std::vector<double> x, std::span<float> out) {
   std::vector<double> y;
-  for (std::size_t i = 0; i < layers.size(); ++i) {
-    linear(layers[i]->weight, layers[i]->bias, x, y);
-    if (i + 1 < layers.size()) relu(y);
+  for (std::size_t i = 0; i < params.size(); i += 2) {
+    linear(params[i], params[i + 1], x, y);
+    if (i + 2 < params.size()) relu(y);
     std::swap(x, y);
   }
   std::copy(x.begin(), x.end(), out.begin());

@@ -1,6 +1,7 @@
-// The tqn plugin's design switches (attend_over, d_model, positional_encoding, norm_first,
-// encoder-only and decoder-only stacks, share_layers) against PyTorch 1.13 models with the same
-// parameter names (tests/unit/reference/make_tqn_switches.py), and their properties.
+// The network plugins' variants, the tqn plugin's design switches (attend_over, d_model,
+// positional_encoding, norm_first, encoder-only and decoder-only stacks, share_layers) and the Q
+// heads' dueling streams and noisy layers, against PyTorch 1.13 models with the same parameter
+// names (tests/unit/reference/make_network_variants.py), and their properties.
 #include "../support/torch_doctest.hpp"
 
 #include "../support/networks.hpp"
@@ -15,9 +16,9 @@ using test::matrix;
 
 namespace {
 
-const Json& switches() {
+const Json& variants() {
   static const Json doc = [] {
-    const std::string path = std::string(RLE_TEST_UNIT_REFERENCE_DIR) + "/tqn_switches.json";
+    const std::string path = std::string(RLE_TEST_UNIT_REFERENCE_DIR) + "/network_variants.json";
     return engine::parse_json(test::read_file(path), path);
   }();
   return doc;
@@ -25,7 +26,16 @@ const Json& switches() {
 
 // The plugin's keys of a reference case: its switches and the reference's small widths.
 std::map<std::string, Value> keys_of(const Json& case_) {
-  std::map<std::string, Value> keys{{"dim_feedforward", std::int64_t{16}}, {"hidden_sizes", IntList{8}}};
+  std::map<std::string, Value> keys;
+  for (const auto& [key, value] : variants().at("widths").at(case_.at("plugin").string()).object()) {
+    if (std::holds_alternative<Json::Array>(value.value)) {
+      IntList widths;
+      for (const auto& w : value.array()) widths.push_back(static_cast<std::int64_t>(w.number()));
+      keys[key] = widths;
+    } else {
+      keys[key] = static_cast<std::int64_t>(value.number());
+    }
+  }
   for (const auto& [key, value] : case_.at("keys").object()) {
     if (std::holds_alternative<std::string>(value.value)) keys[key] = value.string();
     else if (std::holds_alternative<bool>(value.value)) keys[key] = std::get<bool>(value.value);
@@ -38,10 +48,10 @@ double max_difference(const torch::Tensor& a, const torch::Tensor& b) { return (
 
 }  // namespace
 
-TEST_CASE("every tqn design switch reproduces its PyTorch model: parameter count and forward pass in eval mode") {
-  for (const auto& [name, case_] : switches().at("cases").object()) {
+TEST_CASE("every network variant reproduces its PyTorch model: parameter count and forward pass in eval mode") {
+  for (const auto& [name, case_] : variants().at("cases").object()) {
     CAPTURE(name);
-    auto net = make_network("tqn", keys_of(case_));
+    auto net = make_network(case_.at("plugin").string(), keys_of(case_));
     CHECK(engine::parameter_count(*net) == static_cast<std::int64_t>(case_.at("n_parameters").number()));
     engine::load_state_dict(*net, case_.at("state_dict"), name);
     net->eval();
@@ -58,12 +68,12 @@ TEST_CASE("every tqn design switch reproduces its PyTorch model: parameter count
   }
 }
 
-TEST_CASE("every tqn design switch's acting fast path agrees with forward(), in eval and train mode") {
-  for (const auto& [name, case_] : switches().at("cases").object()) {
+TEST_CASE("every network variant's acting fast path agrees with forward(), in eval and train mode") {
+  for (const auto& [name, case_] : variants().at("cases").object()) {
     CAPTURE(name);
     auto keys = keys_of(case_);
     const bool features = keys.contains("attend_over") && std::get<std::string>(keys.at("attend_over")) == "features";
-    auto net = make_network("tqn", keys);
+    auto net = make_network(case_.at("plugin").string(), keys);
     engine::load_state_dict(*net, case_.at("state_dict"), name);
     const auto row = matrix(case_.at("input_batch1"));
     torch::NoGradGuard no_grad;
@@ -120,4 +130,62 @@ TEST_CASE("the design switches' bad combinations are one-line config errors nami
   CHECK_THROWS_WITH(make_network("tqn", {{"attend_over", std::string("rows")}}), doctest::Contains("network.attend_over"));
   auto learned = make_network("tqn", {{"positional_encoding", std::string("learned")}, {"max_positions", std::int64_t{8}}});
   CHECK_THROWS_WITH(learned->forward(torch::randn({9, 6})), doctest::Contains("longer than network.max_positions = 8"));
+}
+
+TEST_CASE("dueling heads: the mean over actions of Q is the value stream, Q = V + A - mean(A)") {
+  for (const std::string plugin : {"mlp", "tqn"}) {
+    CAPTURE(plugin);
+    torch::manual_seed(2);
+    auto net = make_network(plugin, {{"dueling", true}, {"hidden_sizes", IntList{32}}});
+    net->eval();
+    torch::NoGradGuard no_grad;
+    auto params = net->named_parameters();
+    CHECK(params["value.weight"].sizes() == std::vector<std::int64_t>{1, 32});
+    CHECK(params["advantage.weight"].sizes() == std::vector<std::int64_t>{3, 32});
+    CHECK_FALSE(params.contains("fc2.weight"));
+    if (plugin != "mlp") continue;  // the MLP's trunk is fc1 alone: recompute V from it
+    const auto x = torch::randn({20, 6});
+    const auto h = torch::relu(torch::addmm(params["fc1.bias"], x, params["fc1.weight"].t()));
+    const auto value = torch::addmm(params["value.bias"], h, params["value.weight"].t()).squeeze(1);
+    CHECK(max_difference(net->forward(x).mean(1), value) <= 1e-6);
+  }
+}
+
+TEST_CASE("noisy layers: factorised noise of mean 0 and variance 2 / pi, drawn only when asked, dropped by clear_noise") {
+  torch::manual_seed(3);
+  auto net = make_network("mlp", {{"noisy", true}});
+  auto buffers = net->named_buffers();
+  const auto& epsilon = buffers["fc2.weight_epsilon"];  // [256, 256]
+  CHECK(torch::count_nonzero(epsilon).item<std::int64_t>() == 0);  // no noise before the first draw
+  torch::NoGradGuard no_grad;
+  const auto x = torch::randn({16, 6});
+  const auto mean_only = net->forward(x);
+  net->resample_noise();
+  // f(e) = sign(e) sqrt(|e|), e ~ N(0, 1): mean 0, E f(e)^2 = E|e| = sqrt(2 / pi); the product of
+  // two independent ones has variance 2 / pi.
+  CHECK(std::abs(epsilon.mean().item<double>()) < 0.02);
+  CHECK(epsilon.var().item<double>() == doctest::Approx(2 / M_PI).epsilon(0.03));
+  const auto noisy = net->forward(x);
+  CHECK_FALSE(torch::equal(noisy, mean_only));
+  CHECK(torch::equal(net->forward(x), noisy));  // the same noise until the next draw
+  net->train(), net->eval();
+  CHECK(torch::equal(net->forward(x), noisy));  // train() and eval() leave it alone
+  // Drawn from LibTorch's generator: the same seed, the same noise.
+  const auto first = epsilon.clone();
+  torch::manual_seed(8);
+  net->resample_noise();
+  const auto a = epsilon.clone();
+  torch::manual_seed(8);
+  net->resample_noise();
+  CHECK(torch::equal(epsilon, a));
+  CHECK_FALSE(torch::equal(epsilon, first));
+  net->clear_noise();
+  CHECK(torch::equal(net->forward(x), mean_only));
+  // The plain networks draw nothing.
+  auto plain = make_network("mlp");
+  torch::manual_seed(9);
+  plain->resample_noise();
+  const auto after = torch::randint(1 << 30, {1}).item<std::int64_t>();
+  torch::manual_seed(9);
+  CHECK(torch::randint(1 << 30, {1}).item<std::int64_t>() == after);
 }

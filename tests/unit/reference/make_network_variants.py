@@ -1,12 +1,13 @@
 #!/usr/bin/python3
-"""PyTorch references for the tqn plugin's design switches (attend_over, d_model, positional_encoding,
-norm_first, encoder_layers / decoder_layers = 0, share_layers): for each case, a PyTorch model with the
+"""PyTorch references for the network plugins' variants: the tqn plugin's design switches (attend_over,
+d_model, positional_encoding, norm_first, encoder_layers / decoder_layers = 0, share_layers) and the
+Q heads' (dueling streams, noisy layers) of mlp and tqn. For each case, a PyTorch model with the
 plugin's parameter names, its state dict, its parameter count and its outputs in eval mode on a
 batch of 16 and of 1. Small widths (dim_feedforward 16, head [8]) keep the file small.
 
 Run with Debian's python3-torch (1.13, the version LibTorch 1.13 matches), from any directory:
-    /usr/bin/python3 tests/unit/reference/make_tqn_switches.py
-It rewrites tqn_switches.json beside itself, the same bytes every time."""
+    /usr/bin/python3 tests/unit/reference/make_network_variants.py
+It rewrites network_variants.json beside itself, the same bytes every time."""
 import json
 import math
 import os
@@ -17,9 +18,66 @@ from torch import nn
 OBS, ACTIONS, FEEDFORWARD, HIDDEN = 6, 3, 16, [8]
 
 
+class NoisyLinear(nn.Module):
+    """Factorised Gaussian noise (Fortunato et al. 2018) with the plugins' names; its noise is a
+    buffer, here drawn once and kept (the plugins draw it when the trainer asks)."""
+
+    def __init__(self, n_in, n_out, sigma0=0.5):
+        super().__init__()
+        bound, sigma = n_in ** -0.5, sigma0 * n_in ** -0.5
+        self.weight_mu = nn.Parameter(torch.empty(n_out, n_in).uniform_(-bound, bound))
+        self.weight_sigma = nn.Parameter(torch.full((n_out, n_in), sigma))
+        self.bias_mu = nn.Parameter(torch.empty(n_out).uniform_(-bound, bound))
+        self.bias_sigma = nn.Parameter(torch.full((n_out,), sigma))
+        f = lambda e: e.sign() * e.abs().sqrt()
+        e_in, e_out = f(torch.randn(n_in)), f(torch.randn(n_out))
+        self.register_buffer("weight_epsilon", torch.outer(e_out, e_in))
+        self.register_buffer("bias_epsilon", e_out.clone())
+
+    def forward(self, x):
+        return nn.functional.linear(x, self.weight_mu + self.weight_sigma * self.weight_epsilon,
+                                    self.bias_mu + self.bias_sigma * self.bias_epsilon)
+
+
+class Head(nn.Module):
+    """ReLU layers fc1..fcN, then fc{N+1}, or the dueling streams value and advantage."""
+
+    def __init__(self, owner, n_in, hidden, dueling=False, noisy=False):
+        super().__init__()
+        make = NoisyLinear if noisy else nn.Linear
+        self.layers = []
+        for width in hidden:
+            self.layers.append(f"fc{len(self.layers) + 1}")
+            setattr(owner, self.layers[-1], make(n_in, width))
+            n_in = width
+        self.dueling = dueling
+        if dueling:
+            owner.value, owner.advantage = make(n_in, 1), make(n_in, ACTIONS)
+        else:
+            self.out = f"fc{len(self.layers) + 1}"
+            setattr(owner, self.out, make(n_in, ACTIONS))
+
+    def __call__(self, owner, x):
+        for name in self.layers:
+            x = torch.relu(getattr(owner, name)(x))
+        if not self.dueling:
+            return getattr(owner, self.out)(x)
+        value, advantage = owner.value(x), owner.advantage(x)
+        return value + advantage - advantage.mean(1, keepdim=True)
+
+
+class Mlp(nn.Module):
+    def __init__(self, hidden_sizes=(16, 8), dueling=False, noisy=False):
+        super().__init__()
+        self.head = Head(self, OBS, list(hidden_sizes), dueling, noisy).__call__
+
+    def forward(self, x):
+        return self.head(self, x)
+
+
 class Tqn(nn.Module):
     def __init__(self, attend_over="batch", d_model=0, heads=0, positional_encoding="none", max_positions=256,
-                 norm_first=False, encoder_layers=2, decoder_layers=2, share_layers=False):
+                 norm_first=False, encoder_layers=2, decoder_layers=2, share_layers=False, dueling=False, noisy=False):
         super().__init__()
         self.attend_over, self.share = attend_over, share_layers
         self.d = d_model or OBS
@@ -46,10 +104,7 @@ class Tqn(nn.Module):
                                                           [layer] + [type(layer)(**options) for _ in range(count - 1)])})
         self.encoder = stack(nn.TransformerEncoderLayer(**options), encoder_layers) if encoder_layers else None
         self.decoder = stack(nn.TransformerDecoderLayer(**options), decoder_layers) if decoder_layers else None
-        widths = [self.d] + HIDDEN + [ACTIONS]
-        for i in range(len(widths) - 1):
-            setattr(self, f"fc{i + 1}", nn.Linear(widths[i], widths[i + 1]))
-        self.n_linear = len(widths) - 1
+        self.head = Head(self, self.d, HIDDEN, dueling, noisy).__call__
 
     def run(self, stack, count, x, memory=None):
         for i in range(count):
@@ -66,14 +121,14 @@ class Tqn(nn.Module):
         memory = self.run(self.encoder, self.counts[0], t) if self.encoder is not None else t
         y = self.run(self.decoder, self.counts[1], t, memory) if self.decoder is not None else memory
         rows = y.mean(1) if self.attend_over == "features" else y.reshape(x.shape[0], self.d)
-        for i in range(self.n_linear):
-            rows = getattr(self, f"fc{i + 1}")(rows)
-            if i + 1 < self.n_linear:
-                rows = torch.relu(rows)
-        return rows
+        return self.head(self, rows)
 
 
 CASES = {
+    "mlp_dueling": ("mlp", dict(dueling=True)),
+    "mlp_noisy": ("mlp", dict(noisy=True)),
+    "mlp_dueling_noisy": ("mlp", dict(dueling=True, noisy=True)),
+    "tqn_dueling_noisy": ("tqn", dict(dueling=True, noisy=True)),
     "sample": dict(attend_over="sample"),
     "features": dict(attend_over="features", d_model=8, heads=2),
     "features_sinusoidal_norm_first": dict(attend_over="features", d_model=8, heads=4,
@@ -96,19 +151,21 @@ def rows(t):
 def main():
     torch.manual_seed(20261218)
     out = {"torch_version": torch.__version__, "obs_size": OBS, "n_actions": ACTIONS,
-           "network": {"dim_feedforward": FEEDFORWARD, "hidden_sizes": HIDDEN}, "cases": {}}
-    for name, keys in CASES.items():
-        net = Tqn(**keys)
+           "widths": {"tqn": {"dim_feedforward": FEEDFORWARD, "hidden_sizes": HIDDEN},
+                      "mlp": {"hidden_sizes": [16, 8]}}, "cases": {}}
+    for name, case in CASES.items():
+        plugin, keys = case if isinstance(case, tuple) else ("tqn", case)
+        net = (Mlp if plugin == "mlp" else Tqn)(**keys)
         net.eval()
         x16, x1 = 3 * torch.randn(16, OBS), 3 * torch.randn(1, OBS)
         with torch.no_grad():
             y16, y1 = net(x16), net(x1)
         state = {k: {"shape": list(v.shape), "values": [float(x) for x in v.flatten().tolist()]}
                  for k, v in net.state_dict().items()}
-        out["cases"][name] = {"keys": keys, "n_parameters": sum(p.numel() for p in net.parameters()),
+        out["cases"][name] = {"plugin": plugin, "keys": keys, "n_parameters": sum(p.numel() for p in net.parameters()),
                               "state_dict": state, "input_batch16": rows(x16), "output_batch16": rows(y16),
                               "input_batch1": rows(x1), "output_batch1": rows(y1)}
-    path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "tqn_switches.json")
+    path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "network_variants.json")
     with open(path, "w") as f:
         json.dump(out, f, separators=(",", ":"))
         f.write("\n")
