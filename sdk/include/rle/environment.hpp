@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "rle/canvas.hpp"
 #include "rle/config.hpp"
 #include "rle/error.hpp"
 #include "rle/plugin.hpp"
@@ -37,6 +38,9 @@ struct EnvSpec {
   Discrete action;
   std::optional<double> reward_threshold;  // Gymnasium's "solved" return, if it has one
   std::int64_t max_episode_steps = 0;      // Gymnasium's TimeLimit default
+  // The native frame of render() in pixels (Gymnasium's default screen size); 0 x 0: the
+  // environment does not render.
+  int frame_width = 0, frame_height = 0;
 };
 
 struct Step {
@@ -58,10 +62,21 @@ class Environment {
   // environment does not expose one. set_state() returns the observation of the new state.
   virtual std::vector<double> state() const { return {}; }
   virtual std::span<const float> set_state(std::span<const double> state);
+
+  // Optional: draws the current state on `canvas`, in the coordinates of the native frame
+  // (spec().frame_width x frame_height), as Gymnasium's render() draws it. Rendering never
+  // changes what reset() and step() return. It may switch on decorations that only frames show,
+  // from the next step on (LunarLander's engine particles: render the reset state to see them
+  // all); an environment that renders sets the frame size in its spec.
+  virtual void render(Canvas& canvas) const;
 };
 
 inline std::span<const float> Environment::set_state(std::span<const double>) {
   throw EnvironmentError(spec().id + " does not support set_state()");
+}
+
+inline void Environment::render(Canvas&) const {
+  throw EnvironmentError(spec().id + " does not render");
 }
 
 using EnvironmentFactory = Factory<std::unique_ptr<Environment>>;
