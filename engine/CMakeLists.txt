@@ -37,6 +37,14 @@ endif()
 target_include_directories(rle_engine BEFORE PRIVATE "${toml_copy}")
 set_source_files_properties(src/config.cpp PROPERTIES COMPILE_DEFINITIONS TOML_HEADER_ONLY=1)
 
+# render/: an environment's frames drawn with Cairo (antialiased 2D shapes, PNG) and animated GIFs
+# with giflib; a library of its own, so that only what writes frames links them.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(cairo REQUIRED IMPORTED_TARGET cairo)
+find_package(GIF 5 REQUIRED)
+add_library(rle_render STATIC src/render/cairo_image.cpp src/render/frame.cpp src/render/gif.cpp)
+target_link_libraries(rle_render PUBLIC rle_engine PkgConfig::cairo PRIVATE GIF::GIF)
+
 add_executable(engine src/main.cpp)
 target_link_libraries(engine PRIVATE rle_engine fmt::fmt)
 set_target_properties(engine PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
