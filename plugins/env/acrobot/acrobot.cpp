@@ -16,13 +16,15 @@ class Acrobot final : public rle::Environment {
   static constexpr double dt = 0.2;
   static constexpr double m1 = 1.0, m2 = 1.0, l1 = 1.0, lc1 = 0.5, lc2 = 0.5, I1 = 1.0, I2 = 1.0, g = 9.8;
   static constexpr double pi = M_PI, max_vel_1 = 4 * pi, max_vel_2 = 9 * pi;
+  static constexpr double l2 = 1.0;  // LINK_LENGTH_2: only render() needs it
+  static constexpr int screen_dim = 500;
   static constexpr std::array<double, 3> avail_torque{-1.0, 0.0, +1.0};
 
   static rle::Keys keys() { return {}; }
 
   explicit Acrobot(const rle::ConfigView&) {
     const float v1 = max_vel_1, v2 = max_vel_2;
-    spec_ = {"Acrobot-v1", {{6}, {-1, -1, -1, -1, -v1, -v2}, {1, 1, 1, 1, v1, v2}}, {3}, -100.0, 500};
+    spec_ = {"Acrobot-v1", {{6}, {-1, -1, -1, -1, -v1, -v2}, {1, 1, 1, 1, v1, v2}}, {3}, -100.0, 500, screen_dim, screen_dim};
   }
 
   const rle::EnvSpec& spec() const override { return spec_; }
@@ -50,6 +52,28 @@ class Acrobot final : public rle::Environment {
     if (state.size() != state_.size()) throw rle::EnvironmentError("Acrobot-v1: set_state() takes 4 values");
     std::copy(state.begin(), state.end(), state_.begin());
     return observe();
+  }
+
+  // Gymnasium's render(): the bar's target line, then each link with the joint it hangs from, all
+  // through pygame calls that take whole pixels.
+  void render(rle::Canvas& canvas) const override {
+    constexpr double bound = l1 + l2 + 0.2, scale = screen_dim / (bound * 2), offset = screen_dim / 2.0;
+    const auto at = [](double x, double y) { return rle::from_y_up_truncated(x, y, screen_dim); };
+    const auto& s = state_;
+    // The two joints (the tip gets no circle); Gymnasium's p1 holds (y, x), swapped before drawing.
+    const std::array<std::array<double, 2>, 2> joints{{{0, 0}, {l1 * std::sin(s[0]) * scale, -l1 * std::cos(s[0]) * scale}}};
+    const std::array<double, 2> thetas{s[0] - pi / 2, s[0] + s[1] - pi / 2}, lengths{l1 * scale, l2 * scale};
+    canvas.fill({255, 255, 255});
+    canvas.line(at(-2.2 * scale + offset, 1 * scale + offset), at(2.2 * scale + offset, 1 * scale + offset), {0, 0, 0});
+    for (std::size_t i = 0; i < joints.size(); ++i) {
+      const double x = joints[i][0] + offset, y = joints[i][1] + offset;
+      const double l = 0, r = lengths[i], t = 0.1 * scale, b = -0.1 * scale;
+      const double c = std::cos(thetas[i]), sn = std::sin(thetas[i]);
+      const auto turned = [&](double px, double py) { return at(px * c - py * sn + x, px * sn + py * c + y); };
+      const rle::Point link[] = {turned(l, b), turned(l, t), turned(r, t), turned(r, b)};
+      canvas.polygon(link, {0, 204, 204}, rle::Edge::smooth);
+      canvas.circle(at(x, y), std::trunc(0.1 * scale), {204, 204, 0}, rle::Edge::smooth);
+    }
   }
 
  private:

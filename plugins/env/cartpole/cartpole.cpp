@@ -18,13 +18,14 @@ class CartPole final : public rle::Environment {
   static constexpr double polemass_length = masspole * length;
   static constexpr double force_mag = 10.0, tau = 0.02;  // seconds between state updates
   static constexpr double theta_threshold_radians = 12 * 2 * M_PI / 360, x_threshold = 2.4;
+  static constexpr int screen_width = 600, screen_height = 400;
 
   static rle::Keys keys() { return {}; }
 
   explicit CartPole(const rle::ConfigView&) {
     constexpr float inf = std::numeric_limits<float>::max();
     const float x = x_threshold * 2, theta = theta_threshold_radians * 2;
-    spec_ = {"CartPole-v1", {{4}, {-x, -inf, -theta, -inf}, {x, inf, theta, inf}}, {2}, 475.0, 500};
+    spec_ = {"CartPole-v1", {{4}, {-x, -inf, -theta, -inf}, {x, inf, theta, inf}}, {2}, 475.0, 500, screen_width, screen_height};
   }
 
   const rle::EnvSpec& spec() const override { return spec_; }
@@ -62,6 +63,31 @@ class CartPole final : public rle::Environment {
     if (state.size() != state_.size()) throw rle::EnvironmentError("CartPole-v1: set_state() takes 4 values");
     std::copy(state.begin(), state.end(), state_.begin());
     return observe();
+  }
+
+  // Gymnasium's render(), all of it through pygame.gfxdraw, which takes whole pixels.
+  void render(rle::Canvas& canvas) const override {
+    constexpr double scale = screen_width / (x_threshold * 2);
+    constexpr double polewidth = 10.0, polelen = scale * (2 * length), cartwidth = 50.0, cartheight = 30.0;
+    constexpr double axleoffset = cartheight / 4.0, carty = 100;  // the top of the cart
+    const auto at = [](double x, double y) { return rle::from_y_up_truncated(x, y, screen_height); };
+    const double cartx = state_[0] * scale + screen_width / 2.0;  // the middle of the cart
+    canvas.fill({255, 255, 255});
+
+    const double l = -cartwidth / 2, r = cartwidth / 2, t = cartheight / 2, b = -cartheight / 2;
+    const rle::Point cart[] = {at(cartx + l, carty + b), at(cartx + l, carty + t), at(cartx + r, carty + t),
+                               at(cartx + r, carty + b)};
+    canvas.polygon(cart, {0, 0, 0}, rle::Edge::smooth);
+
+    // The pole's corners turned by -theta (pygame's Vector2.rotate_rad), from the axle.
+    const double pl = -polewidth / 2, pr = polewidth / 2, pt = polelen - polewidth / 2, pb = -polewidth / 2;
+    const double c = std::cos(-state_[2]), s = std::sin(-state_[2]);
+    const auto turned = [&](double x, double y) { return at(x * c - y * s + cartx, x * s + y * c + carty + axleoffset); };
+    const rle::Point pole[] = {turned(pl, pb), turned(pl, pt), turned(pr, pt), turned(pr, pb)};
+    canvas.polygon(pole, {202, 152, 101}, rle::Edge::smooth);
+
+    canvas.circle(at(cartx, carty + axleoffset), std::trunc(polewidth / 2), {129, 132, 203}, rle::Edge::smooth);
+    canvas.line(at(0, carty), at(screen_width - 1, carty), {0, 0, 0});  // the track
   }
 
  private:
