@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cmath>
+#include <deque>
 #include <memory>
 #include <random>
 
@@ -24,6 +25,76 @@ constexpr std::array<std::array<double, 2>, 6> LANDER_POLY{{{-14, +17}, {-17, 0}
 
 b2Vec2 vec(double x, double y) { return {static_cast<float>(x), static_cast<float>(y)}; }
 
+// A point of the world in the frame: Gymnasium draws metres times SCALE with y upwards, then flips;
+// pygame.draw.aalines keeps fractions of a pixel, its other calls here take whole pixels.
+rle::Point exact_pixel(double x, double y) { return rle::from_y_up(x * SCALE, y * SCALE, static_cast<int>(VIEWPORT_H)); }
+rle::Point pixel(double x, double y) {
+  return rle::from_y_up_truncated(x * SCALE, y * SCALE, static_cast<int>(VIEWPORT_H));
+}
+
+// Gymnasium's engine particles: Box2D bodies that fly off the engines, fade and vanish, made only
+// when the environment renders ("a decoration, with no impact on the physics"). They collide with
+// the terrain alone (category 0x100, mask 0x001), so they live in a world of their own holding a
+// copy of the terrain, and the lander's world stays the same whether or not frames are drawn.
+class Particles {
+ public:
+  explicit Particles(std::unique_ptr<b2World> terrain) : world_(std::move(terrain)) {}
+
+  // Gymnasium's _create_particle() and the impulse it gives the particle.
+  void emit(double mass, double x, double y, double ttl, double impulse_x, double impulse_y) {
+    b2BodyDef def;
+    def.type = b2_dynamicBody;
+    def.position = vec(x, y);
+    def.angle = 0.0f;
+    b2Body* body = world_->CreateBody(&def);
+    b2CircleShape shape;
+    shape.m_radius = static_cast<float>(2 / SCALE);
+    b2FixtureDef fixture;
+    fixture.shape = &shape;
+    fixture.density = static_cast<float>(mass);
+    fixture.friction = 0.1f;
+    fixture.filter.categoryBits = 0x0100;
+    fixture.filter.maskBits = 0x001;
+    fixture.restitution = 0.3f;
+    body->CreateFixture(&fixture);
+    body->ApplyLinearImpulse(vec(impulse_x, impulse_y), vec(x, y), true);
+    live_.push_back({body, ttl});
+  }
+
+  // One step of their world, then what Gymnasium's render() does to them before drawing: every
+  // ttl drops by 0.15 and the expired ones at the front go. Gymnasium does this per render() call;
+  // here per step, the same when a frame is drawn after every step, as a video recorder does.
+  void step() {
+    world_->Step(static_cast<float>(1.0 / FPS), 6 * 30, 2 * 30);
+    for (Particle& p : live_) p.ttl -= 0.15;
+    while (!live_.empty() && live_.front().ttl < 0) {
+      world_->DestroyBody(live_.front().body);
+      live_.pop_front();
+    }
+  }
+
+  // Drawn as pygame.draw.circle draws them; returns how many.
+  int draw(rle::Canvas& canvas) const {
+    const auto shade = [](double v) { return static_cast<std::uint8_t>(std::max(0.2, v) * 255); };
+    for (const Particle& p : live_) {
+      const b2Vec2 c = p.body->GetPosition();
+      // pygame.draw.circle's disc of radius r spans the 2r pixels from its whole centre less r.
+      const rle::Point whole = pixel(c.x, c.y), centre{whole.x - 0.5, whole.y + 0.5};
+      canvas.circle(centre, std::trunc(p.body->GetFixtureList()->GetShape()->m_radius * SCALE),
+                    {shade(0.15 + p.ttl), shade(0.5 * p.ttl), shade(0.5 * p.ttl)}, rle::Edge::hard);
+    }
+    return static_cast<int>(live_.size());
+  }
+
+ private:
+  struct Particle {
+    b2Body* body;
+    double ttl;
+  };
+  std::unique_ptr<b2World> world_;
+  std::deque<Particle> live_;  // oldest first
+};
+
 class LunarLander final : public rle::Environment {
  public:
   static rle::Keys keys() {
@@ -39,13 +110,14 @@ class LunarLander final : public rle::Environment {
       : rebuild_world_(config.get_int("version") == 3), gravity_(config.get_double("gravity")) {
     constexpr float pi = static_cast<float>(M_PI);
     spec_ = {"LunarLander-v2", {{8}, {-1.5f, -1.5f, -5, -5, -pi, -5, -0.0f, -0.0f}, {1.5f, 1.5f, 5, 5, pi, 5, 1, 1}}, {4},
-             200.0, 1000};
+             200.0, 1000, static_cast<int>(VIEWPORT_W), static_cast<int>(VIEWPORT_H)};
   }
 
   const rle::EnvSpec& spec() const override { return spec_; }
 
   std::span<const float> reset(std::optional<std::uint64_t> seed) override {
     if (seed || !rng_) rng_.emplace(seed ? *seed : std::random_device{}());
+    particles_.reset();  // as Gymnasium's _destroy()
     if (!world_ || rebuild_world_) {
       world_.reset();  // v3 (or the first reset): a fresh world
       world_ = std::make_unique<b2World>(vec(0, gravity_));
@@ -61,29 +133,13 @@ class LunarLander final : public rle::Environment {
     // Terrain: 11 chunks; the helipad's five heights are set after drawing all twelve.
     std::array<double, CHUNKS + 1> height;
     for (double& h : height) h = rng_->uniform(0, H / 2);
-    std::array<double, CHUNKS> chunk_x, smooth_y;
-    for (int i = 0; i < CHUNKS; ++i) chunk_x[i] = W / (CHUNKS - 1) * i;
     helipad_y_ = H / 4;
     for (int i = CHUNKS / 2 - 2; i <= CHUNKS / 2 + 2; ++i) height[i] = helipad_y_;
-    for (int i = 0; i < CHUNKS; ++i)
-      smooth_y[i] = 0.33 * (height[i == 0 ? CHUNKS : i - 1] + height[i] + height[i + 1]);  // h[-1] is h[11]
-
-    b2BodyDef moon_def;
-    moon_ = world_->CreateBody(&moon_def);
-    b2EdgeShape bottom;
-    bottom.SetTwoSided(vec(0, 0), vec(W, 0));
-    b2FixtureDef bottom_fixture;  // default friction 0.2, as pybox2d's shapes= argument
-    bottom_fixture.shape = &bottom;
-    moon_->CreateFixture(&bottom_fixture);
-    for (int i = 0; i < CHUNKS - 1; ++i) {
-      b2EdgeShape edge;
-      edge.SetTwoSided(vec(chunk_x[i], smooth_y[i]), vec(chunk_x[i + 1], smooth_y[i + 1]));
-      b2FixtureDef fixture;
-      fixture.shape = &edge;
-      fixture.density = 0;
-      fixture.friction = 0.1f;
-      moon_->CreateFixture(&fixture);
+    for (int i = 0; i < CHUNKS; ++i) {
+      terrain_[i][0] = W / (CHUNKS - 1) * i;
+      terrain_[i][1] = 0.33 * (height[i == 0 ? CHUNKS : i - 1] + height[i] + height[i + 1]);  // h[-1] is h[11]
     }
+    moon_ = create_moon(*world_);
 
     const double initial_x = VIEWPORT_W / SCALE / 2, initial_y = VIEWPORT_H / SCALE;
     b2BodyDef lander_def;
@@ -159,6 +215,9 @@ class LunarLander final : public rle::Environment {
       const double ox = tip[0] * (MAIN_ENGINE_Y_LOCATION / SCALE + 2 * dispersion[0]) + side[0] * dispersion[1];
       const double oy = -tip[1] * (MAIN_ENGINE_Y_LOCATION / SCALE + 2 * dispersion[0]) - side[1] * dispersion[1];
       const b2Vec2 pos = lander_->GetPosition();
+      if (rendering_)
+        particles().emit(3.5, pos.x + ox, pos.y + oy, m_power, ox * MAIN_ENGINE_POWER * m_power,
+                         oy * MAIN_ENGINE_POWER * m_power);
       lander_->ApplyLinearImpulse(vec(-ox * MAIN_ENGINE_POWER * m_power, -oy * MAIN_ENGINE_POWER * m_power),
                                   vec(pos.x + ox, pos.y + oy), true);
     }
@@ -170,11 +229,15 @@ class LunarLander final : public rle::Environment {
       const double oy = -tip[1] * dispersion[0] - side[1] * (3 * dispersion[1] + direction * SIDE_ENGINE_AWAY / SCALE);
       const b2Vec2 pos = lander_->GetPosition();
       // Gymnasium's 17 (not SIDE_ENGINE_HEIGHT) makes the thrust point depend on the orientation.
+      if (rendering_)
+        particles().emit(0.7, pos.x + ox - tip[0] * 17 / SCALE, pos.y + oy + tip[1] * SIDE_ENGINE_HEIGHT / SCALE, s_power,
+                         ox * SIDE_ENGINE_POWER * s_power, oy * SIDE_ENGINE_POWER * s_power);
       lander_->ApplyLinearImpulse(vec(-ox * SIDE_ENGINE_POWER * s_power, -oy * SIDE_ENGINE_POWER * s_power),
                                   vec(pos.x + ox - tip[0] * 17 / SCALE, pos.y + oy + tip[1] * SIDE_ENGINE_HEIGHT / SCALE),
                                   true);
     }
     world_->Step(static_cast<float>(1.0 / FPS), 6 * 30, 2 * 30);
+    if (particles_) particles_->step();
 
     const b2Vec2 pos = lander_->GetPosition(), vel = lander_->GetLinearVelocity();
     const std::array<double, 8> state = {
@@ -210,7 +273,79 @@ class LunarLander final : public rle::Environment {
             legs_[1]->GetAngle(), lander_->IsAwake() ? 1.0 : 0.0, game_over_ ? 1.0 : 0.0};
   }
 
+  // Gymnasium's render(): the sky above the terrain, the particles, the lander and its legs, and the
+  // helipad's flags, which Gymnasium draws again after each body it draws (their antialiased edges
+  // darken with each pass).
+  void render(rle::Canvas& canvas) const override {
+    if (!lander_) throw rle::EnvironmentError("LunarLander-v2: render() before reset()");
+    rendering_ = true;
+    canvas.fill({255, 255, 255});
+    for (int i = 0; i < CHUNKS - 1; ++i) {
+      const auto [x1, y1] = terrain_[i];
+      const auto [x2, y2] = terrain_[i + 1];
+      const rle::Point sky[] = {pixel(x1, y1), pixel(x2, y2), pixel(x2, H), pixel(x1, H)};
+      canvas.polygon(sky, {0, 0, 0}, rle::Edge::smooth);
+    }
+    int drawn = particles_ ? particles_->draw(canvas) : 0;
+    for (const b2Body* body : {lander_, legs_[0], legs_[1]}) {
+      for (const b2Fixture* f = body->GetFixtureList(); f; f = f->GetNext(), ++drawn) {
+        const auto& shape = *static_cast<const b2PolygonShape*>(f->GetShape());
+        std::vector<rle::Point> polygon, outline;
+        for (int k = 0; k < shape.m_count; ++k) {
+          const b2Vec2 v = body->GetWorldPoint(shape.m_vertices[k]);
+          polygon.push_back(pixel(v.x, v.y));
+          outline.push_back(exact_pixel(v.x, v.y));
+        }
+        canvas.polygon(polygon, {128, 102, 230}, rle::Edge::smooth);
+        canvas.path(outline, true, {77, 77, 128}, rle::Edge::smooth, 1);
+      }
+    }
+    for (int pass = 0; pass < drawn; ++pass) draw_flags(canvas);
+  }
+
  private:
+  void draw_flags(rle::Canvas& canvas) const {
+    const auto at = [](double x, double y) { return rle::from_y_up_truncated(x, y, static_cast<int>(VIEWPORT_H)); };
+    for (const double x : {terrain_[CHUNKS / 2 - 1][0], terrain_[CHUNKS / 2 + 1][0]}) {  // helipad_x1, x2
+      const double px = x * SCALE, flagy1 = helipad_y_ * SCALE, flagy2 = flagy1 + 50;
+      canvas.line(at(px, flagy1), at(px, flagy2), {255, 255, 255});
+      const rle::Point flag[] = {at(px, flagy2), at(px, flagy2 - 10), at(px + 25, flagy2 - 5)};
+      canvas.polygon(flag, {204, 204, 0}, rle::Edge::smooth);
+    }
+  }
+
+  // The terrain as a static body of `world`: the bottom edge, then one edge per chunk.
+  b2Body* create_moon(b2World& world) const {
+    b2BodyDef moon_def;
+    b2Body* moon = world.CreateBody(&moon_def);
+    b2EdgeShape bottom;
+    bottom.SetTwoSided(vec(0, 0), vec(W, 0));
+    b2FixtureDef bottom_fixture;  // default friction 0.2, as pybox2d's shapes= argument
+    bottom_fixture.shape = &bottom;
+    moon->CreateFixture(&bottom_fixture);
+    for (int i = 0; i < CHUNKS - 1; ++i) {
+      b2EdgeShape edge;
+      edge.SetTwoSided(vec(terrain_[i][0], terrain_[i][1]), vec(terrain_[i + 1][0], terrain_[i + 1][1]));
+      b2FixtureDef fixture;
+      fixture.shape = &edge;
+      fixture.density = 0;
+      fixture.friction = 0.1f;
+      moon->CreateFixture(&fixture);
+    }
+    return moon;
+  }
+
+  // This episode's particles, in a world made at the first emission: the gravity and a copy of
+  // the terrain.
+  Particles& particles() {
+    if (!particles_) {
+      auto world = std::make_unique<b2World>(vec(0, gravity_));
+      create_moon(*world);
+      particles_.emplace(std::move(world));
+    }
+    return *particles_;
+  }
+
   // Gymnasium's ContactDetector: the lander body touching anything ends the game; legs report contact.
   struct Contacts final : b2ContactListener {
     LunarLander* env = nullptr;
@@ -237,6 +372,11 @@ class LunarLander final : public rle::Environment {
   std::array<bool, 2> ground_contact_{};
   bool game_over_ = false;
   double helipad_y_ = 0;
+  std::array<std::array<double, 2>, CHUNKS> terrain_{};  // the chunks' (x, smoothed y), in metres
+  std::optional<Particles> particles_;
+  // Set by the first render(): from then on, steps make particles (Gymnasium makes them only
+  // when it renders).
+  mutable bool rendering_ = false;
   std::optional<double> prev_shaping_;
   std::array<float, 8> obs_{};
 };
