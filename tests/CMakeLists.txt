@@ -61,6 +61,11 @@ rle_test(unit_networks LABEL unit TIMEOUT 120 SOURCES unit/test_networks.cpp uni
 target_link_libraries(unit_networks PRIVATE ${TORCH_LIBRARIES})
 target_include_directories(unit_networks PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")  # unit/simd_probe.hpp, per CPU level
 target_compile_options(unit_networks PRIVATE -Wno-psabi)  # rle/kernels/simd.hpp's vectors, as in the plugins
+# Frames against Gymnasium's own (tests/render/reference, recorded by its record.py), PNG and GIF.
+find_package(GIF 5 REQUIRED)  # the test reads the GIFs back
+rle_test(unit_render LABEL unit TIMEOUT 120 SOURCES render/test_render.cpp)
+target_link_libraries(unit_render PRIVATE rle_render GIF::GIF)
+target_compile_definitions(unit_render PRIVATE RLE_TEST_RENDER_REFERENCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/render/reference")
 rle_test(parity_lunar_lander LABEL parity TIMEOUT 300 SOURCES parity/test_lunar_lander.cpp)
 rle_test(integration_paper_configs LABEL integration TIMEOUT 600 SOURCES integration/test_paper_configs.cpp)
 rle_test(integration_reliability LABEL integration TIMEOUT 900 SOURCES integration/test_reliability.cpp)
