@@ -39,27 +39,33 @@ struct Gif {
   int width = 0, height = 0;
   std::vector<Frame> frames;
   std::vector<int> delays;  // hundredths of a second
+  std::vector<int> areas;   // pixels each image stores
 };
 
-// Every image of a GIF as a whole frame (the writer's images cover the whole screen).
+// Every frame of a GIF, each image drawn over the frame before (the writer's disposal), and the
+// area of each image.
 Gif read_gif(const std::filesystem::path& path) {
   int error = 0;
   GifFileType* file = DGifOpenFileName(path.c_str(), &error);
   REQUIRE_MESSAGE(file, GifErrorString(error));
   REQUIRE(DGifSlurp(file) == GIF_OK);
-  Gif gif{file->SWidth, file->SHeight, {}, {}};
+  Gif gif{file->SWidth, file->SHeight, {}, {}, {}};
+  Frame screen{gif.width, gif.height, std::vector<std::uint8_t>(3 * std::size_t(gif.width) * gif.height)};
   for (int i = 0; i < file->ImageCount; ++i) {
     const SavedImage& image = file->SavedImages[i];
-    REQUIRE(image.ImageDesc.Width == gif.width);
-    REQUIRE(image.ImageDesc.Height == gif.height);
-    const ColorMapObject* map = image.ImageDesc.ColorMap ? image.ImageDesc.ColorMap : file->SColorMap;
+    const GifImageDesc& d = image.ImageDesc;
+    REQUIRE(d.Left + d.Width <= gif.width);
+    REQUIRE(d.Top + d.Height <= gif.height);
+    const ColorMapObject* map = d.ColorMap ? d.ColorMap : file->SColorMap;
     REQUIRE(map);
-    Frame frame{gif.width, gif.height, {}};
-    for (int p = 0; p < gif.width * gif.height; ++p) {
-      const GifColorType c = map->Colors[image.RasterBits[p]];
-      frame.rgb.insert(frame.rgb.end(), {c.Red, c.Green, c.Blue});
-    }
-    gif.frames.push_back(std::move(frame));
+    for (int y = 0; y < d.Height; ++y)
+      for (int x = 0; x < d.Width; ++x) {
+        const GifColorType c = map->Colors[image.RasterBits[y * d.Width + x]];
+        std::uint8_t* p = &screen.rgb[3 * (std::size_t(d.Top + y) * gif.width + d.Left + x)];
+        p[0] = c.Red, p[1] = c.Green, p[2] = c.Blue;
+      }
+    gif.frames.push_back(screen);
+    gif.areas.push_back(d.Width * d.Height);
     GraphicsControlBlock control;
     REQUIRE(DGifSavedExtensionToGCB(file, i, &control) == GIF_OK);
     gif.delays.push_back(control.DelayTime);
@@ -379,10 +385,23 @@ TEST_CASE("a GIF file holds every frame, its size and the frame rate") {
   CHECK(gif.height == 200);
   REQUIRE(gif.frames.size() == 7);
   for (std::size_t i = 0; i < frames.size(); ++i) CHECK(gif.frames[i] == frames[i]);  // few colours: exact
+  // After the first, each image is the rectangle that changed: the cart and pole, a fifth of it.
+  CHECK(gif.areas[0] == 300 * 200);
+  for (std::size_t i = 1; i < frames.size(); ++i) CHECK(gif.areas[i] < 300 * 200 / 5);
   // 30 frames per second: frame k starts at round(100 k / 30) hundredths of a second.
   CHECK(gif.delays == std::vector<int>{3, 4, 3, 3, 4, 3, 3});
   CHECK_FALSE(std::filesystem::exists(dir / "episode.gif.tmp"));
 
+  SUBCASE("a frame like the one before stores one pixel") {
+    rle::engine::GifWriter still(dir / "still.gif", 300, 200, 10);
+    still.add(frames[0]);
+    still.add(frames[0]);
+    still.finish();
+    const Gif read = read_gif(dir / "still.gif");
+    REQUIRE(read.frames.size() == 2);
+    CHECK(read.frames[1] == frames[0]);
+    CHECK(read.areas[1] == 1);
+  }
   SUBCASE("a writer not finished writes nothing") {
     { rle::engine::GifWriter unfinished(dir / "unfinished.gif", 300, 200, 50); unfinished.add(frames[0]); }
     CHECK_FALSE(std::filesystem::exists(dir / "unfinished.gif"));

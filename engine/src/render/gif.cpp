@@ -16,6 +16,7 @@ namespace rle::engine {
 struct GifWriter::Encoder {
   std::string bytes;
   GifFileType* gif = nullptr;
+  std::vector<std::uint8_t> previous;  // the last frame's pixels
   ~Encoder() {
     if (gif) EGifCloseFile(gif, nullptr);
   }
@@ -74,6 +75,37 @@ Indexed index_colours(const Frame& frame) {
   return out;
 }
 
+struct Rect {
+  int x = 0, y = 0, width = 0, height = 0;
+};
+
+// The smallest rectangle holding every pixel that differs from `previous` (the whole frame when
+// there is none; one pixel when nothing changed, as each frame needs an image to carry its delay).
+Rect changed(const Frame& frame, const std::vector<std::uint8_t>& previous) {
+  if (previous.empty()) return {0, 0, frame.width, frame.height};
+  int x0 = frame.width, x1 = -1, y0 = frame.height, y1 = -1;
+  const std::size_t row = 3 * static_cast<std::size_t>(frame.width);
+  for (int y = 0; y < frame.height; ++y) {
+    const std::uint8_t *a = &frame.rgb[y * row], *b = &previous[y * row];
+    if (std::equal(a, a + row, b)) continue;
+    y0 = std::min(y0, y), y1 = y;
+    for (int x = 0; x < frame.width; ++x)
+      if (!std::equal(a + 3 * x, a + 3 * x + 3, b + 3 * x)) x0 = std::min(x0, x), x1 = std::max(x1, x);
+  }
+  if (y1 < 0) return {0, 0, 1, 1};
+  return {x0, y0, x1 - x0 + 1, y1 - y0 + 1};
+}
+
+Frame crop(const Frame& frame, const Rect& r) {
+  Frame out{r.width, r.height, {}};
+  out.rgb.reserve(3 * static_cast<std::size_t>(r.width) * r.height);
+  for (int y = r.y; y < r.y + r.height; ++y) {
+    const auto begin = frame.rgb.begin() + 3 * (static_cast<std::ptrdiff_t>(y) * frame.width + r.x);
+    out.rgb.insert(out.rgb.end(), begin, begin + 3 * r.width);
+  }
+  return out;
+}
+
 // A GIF colour table has 2^k entries, k >= 1.
 std::unique_ptr<ColorMapObject, void (*)(ColorMapObject*)> colour_map(std::vector<GifColorType> colours) {
   colours.resize(std::size_t{1} << GifBitSize(static_cast<int>(std::max<std::size_t>(colours.size(), 2))));
@@ -113,20 +145,23 @@ void GifWriter::add(const Frame& frame) {
   if (frame.width != width_ || frame.height != height_)
     throw std::invalid_argument("a frame of " + std::to_string(frame.width) + " x " + std::to_string(frame.height) +
                                 " pixels in a GIF of " + std::to_string(width_) + " x " + std::to_string(height_));
-  Indexed image = index_colours(frame);
+  const Rect rect = changed(frame, encoder_->previous);
+  Indexed image = index_colours(crop(frame, rect));
   const auto map = colour_map(std::move(image.colours));
   // Frame k starts at round(100 k / fps) hundredths of a second.
   const auto start = [this](long k) { return (200 * k + fps_) / (2 * fps_); };
+  // DISPOSE_DO_NOT: the next frame's rectangle is drawn over this one.
   const GraphicsControlBlock control{DISPOSE_DO_NOT, false, static_cast<int>(start(frames_ + 1) - start(frames_)),
                                      NO_TRANSPARENT_COLOR};
   GifByteType extension[4];
   EGifGCBToExtension(&control, extension);
   GifFileType* gif = encoder_->gif;
   bool ok = EGifPutExtension(gif, GRAPHICS_EXT_FUNC_CODE, sizeof extension, extension) != GIF_ERROR &&
-            EGifPutImageDesc(gif, 0, 0, width_, height_, false, map.get()) != GIF_ERROR;
-  for (int y = 0; ok && y < height_; ++y)
-    ok = EGifPutLine(gif, &image.pixels[static_cast<std::size_t>(y) * width_], width_) != GIF_ERROR;
+            EGifPutImageDesc(gif, rect.x, rect.y, rect.width, rect.height, false, map.get()) != GIF_ERROR;
+  for (int y = 0; ok && y < rect.height; ++y)
+    ok = EGifPutLine(gif, &image.pixels[static_cast<std::size_t>(y) * rect.width], rect.width) != GIF_ERROR;
   if (!ok) throw Error("cannot encode " + path_.string() + " as GIF: " + GifErrorString(gif->Error));
+  encoder_->previous = frame.rgb;
   ++frames_;
 }
 

@@ -13,8 +13,10 @@ namespace rle::engine {
 // nearest of those. The environments' frames are a few flat colours and the blends of their
 // antialiased edges (CartPole 30 to 200 colours, LunarLander 350 to 500): the flat colours and
 // all but the rarest blends stay exact, which a fixed palette or a median cut would not keep.
-// A GIF counts time in hundredths of a second: frame k starts at round(100 k / fps), and
-// browsers slow down delays below 2/100 s, so fps is 1 to 50.
+// After the first frame, each frame stores only the rectangle in which it differs from the one
+// before (an episode's frames change where the agent moves). A GIF counts time in hundredths of a
+// second: frame k starts at round(100 k / fps), and browsers slow down delays below 2/100 s, so
+// fps is 1 to 50.
 // The file is encoded in memory and written by finish() through a temporary file and a rename; a
 // writer destroyed before finish() writes nothing.
 class GifWriter {
