@@ -156,7 +156,8 @@ class Shapes final : public rle::Environment {
 
 TEST_CASE("the canvas: hard edges are black or white, smooth ones blend, at any size") {
   const Shapes shapes;
-  for (const auto& [w, h] : {std::pair{100, 50}, {250, 125}, {100, 100}}) {
+  for (const auto& size : {std::pair{100, 50}, {250, 125}, {100, 100}}) {
+    const int w = size.first, h = size.second;  // named, not bound: lambdas capture them
     CAPTURE(w);
     CAPTURE(h);
     const Frame f = render_frame(shapes, w, h);
@@ -309,8 +310,10 @@ TEST_CASE("drawing frames does not change a trajectory") {
   const auto same = [](std::span<const float> a, std::span<const float> b) {
     return std::equal(a.begin(), a.end(), b.begin(), b.end());
   };
-  for (const auto& [name, config] : std::vector<std::pair<std::string, Config>>{
+  for (const auto& env : std::vector<std::pair<std::string, Config>>{
            {"cartpole", {}}, {"acrobot", {}}, {"lunar_lander", {}}, {"lunar_lander", {{"version", std::int64_t{3}}}}}) {
+    const std::string& name = env.first;  // named, not bound: CAPTURE's lambda captures them
+    const Config& config = env.second;
     CAPTURE(name);
     CAPTURE(config.size());
     auto drawn = make_env(name, config), plain = make_env(name, config);
