@@ -40,8 +40,9 @@ class CairoCanvas final : public Canvas {
     cairo_stroke(cr_);
   }
 
-  // SDL_gfx's filled_circle of radius r lights the pixels whose centres lie within r; its
-  // aacircle adds an antialiased ring on that radius.
+  // A hard disc: the pixels whose centres it holds (gfxdraw.filled_circle's, at a whole centre and
+  // radius). A smooth one as gfxdraw's aacircle over filled_circle: its antialiased ring on the
+  // radius reaches half a pixel beyond it.
   void circle(Point centre, double radius, Rgb colour, Edge edge) override {
     cairo_new_path(cr_);
     cairo_arc(cr_, centre.x, centre.y, edge == Edge::smooth ? radius + 0.5 : radius, 0, 2 * M_PI);
