@@ -42,10 +42,15 @@ add_subdirectory(sdk)
 add_subdirectory(engine)
 add_subdirectory(plugins)
 # Every plugin of this tree as one target: `cmake --build build --target engine plugins` (tools/run)
-# builds what a run needs and no test.
+# builds what a run needs and no test (nor the per-CPU-level builds, which are not built by default).
 get_directory_property(rle_plugin_targets DIRECTORY plugins BUILDSYSTEM_TARGETS)
 add_custom_target(plugins)
-add_dependencies(plugins ${rle_plugin_targets})
+foreach(target IN LISTS rle_plugin_targets)
+  get_target_property(excluded ${target} EXCLUDE_FROM_ALL)
+  if(NOT excluded)
+    add_dependencies(plugins ${target})
+  endif()
+endforeach()
 
 option(RLE_BUILD_TESTS "build the tests" ON)
 if(RLE_BUILD_TESTS)

@@ -23,19 +23,6 @@ target_link_libraries(rle_hostile PRIVATE rle::sdk ${TORCH_LIBRARIES})
 set_target_properties(rle_hostile PROPERTIES PREFIX "" LIBRARY_OUTPUT_DIRECTORY "${RLE_HOSTILE_PLUGIN_DIR}")
 list(APPEND RLE_TEST_PLUGINS rle_hostile)
 
-# The TQN built for the x86-64 baseline alone, without CPU clones (its kernels' default clone),
-# with the real plugin's options: unit_networks checks that the clone this CPU runs gives the same
-# numbers bit for bit.
-set(RLE_BASELINE_PLUGIN_DIR "${CMAKE_CURRENT_BINARY_DIR}/baseline_plugins")
-add_library(rle_tqn_baseline MODULE ../plugins/network/tqn/tqn.cpp)
-target_link_libraries(rle_tqn_baseline PRIVATE rle::sdk ${TORCH_LIBRARIES})
-target_compile_features(rle_tqn_baseline PRIVATE cxx_std_20)
-target_compile_options(rle_tqn_baseline PRIVATE $<TARGET_PROPERTY:rle_tqn,COMPILE_OPTIONS>)
-target_compile_definitions(rle_tqn_baseline PRIVATE RLE_NO_CPU_CLONES)
-set_target_properties(rle_tqn_baseline PROPERTIES PREFIX "" OUTPUT_NAME rle_tqn LIBRARY_OUTPUT_DIRECTORY
-  "${RLE_BASELINE_PLUGIN_DIR}" CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
-list(APPEND RLE_TEST_PLUGINS rle_tqn_baseline)
-
 # LIBRARIES: what the test links instead of the whole engine library.
 function(rle_test name)
   cmake_parse_arguments(T "" "LABEL;TIMEOUT" "SOURCES;LIBRARIES" ${ARGN})
@@ -49,17 +36,18 @@ function(rle_test name)
     RLE_TEST_PLUGIN_DIR="${RLE_PLUGIN_OUTPUT_DIR}"
     RLE_TEST_BAD_PLUGIN_DIR="${RLE_BAD_PLUGIN_DIR}"
     RLE_TEST_HOSTILE_PLUGIN_DIR="${RLE_HOSTILE_PLUGIN_DIR}"
-    RLE_TEST_BASELINE_PLUGIN_DIR="${RLE_BASELINE_PLUGIN_DIR}"
+    RLE_TEST_LEVEL_PLUGIN_DIR="${RLE_LEVEL_PLUGIN_DIR}"
     RLE_TEST_CONFIG_DIR="${PROJECT_SOURCE_DIR}/configs"
-    RLE_TEST_REFERENCE_DIR="${RLE_SHARED_DIR}/reference")
-  add_dependencies(${name} engine plugins ${RLE_TEST_PLUGINS})
+    RLE_TEST_REFERENCE_DIR="${RLE_SHARED_DIR}/reference"
+    RLE_TEST_OWN_REFERENCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/parity/reference")
+  add_dependencies(${name} engine plugins ${RLE_TEST_PLUGINS} ${RLE_LEVEL_PLUGINS})
   add_test(NAME ${name} COMMAND ${name})
   set_tests_properties(${name} PROPERTIES LABELS "${T_LABEL}" TIMEOUT ${T_TIMEOUT})
 endfunction()
 
 rle_test(unit_sdk LABEL unit TIMEOUT 60 SOURCES unit/test_random.cpp unit/test_config.cpp)
 rle_test(unit_engine LABEL unit TIMEOUT 120 SOURCES unit/test_engine_config.cpp unit/test_components.cpp
-  unit/test_tensorboard.cpp unit/test_io.cpp)
+  unit/test_rainbow_components.cpp unit/test_tensorboard.cpp unit/test_io.cpp)
 # The statistics linked alone: that they build without LibTorch is part of the test.
 rle_test(unit_statistics LABEL unit TIMEOUT 60 SOURCES unit/test_stats.cpp LIBRARIES rle_statistics)
 target_compile_definitions(unit_statistics PRIVATE RLE_TEST_PAPER_DIR="${RLE_SHARED_DIR}/paper")
@@ -67,6 +55,7 @@ rle_test(parity_classic_control LABEL parity TIMEOUT 120 SOURCES parity/test_cla
 rle_test(integration_cli LABEL integration TIMEOUT 600 SOURCES integration/test_cli.cpp)
 rle_test(integration_runs LABEL integration TIMEOUT 900 SOURCES integration/test_runs.cpp)
 rle_test(learning_cartpole LABEL learning TIMEOUT 1200 SOURCES integration/test_learning.cpp)
+rle_test(learning_mountaincar LABEL learning TIMEOUT 1200 SOURCES integration/test_learning_mountaincar.cpp)
 
 add_test(NAME integration_sdk_template
   COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/integration/sdk_template.sh" "${PROJECT_BINARY_DIR}" "${PROJECT_SOURCE_DIR}")
@@ -78,9 +67,16 @@ add_test(NAME integration_tools_run
   COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/integration/tools_run.sh" "${PROJECT_BINARY_DIR}" "${PROJECT_SOURCE_DIR}")
 set_tests_properties(integration_tools_run PROPERTIES LABELS integration TIMEOUT 300)
 rle_test(unit_networks LABEL unit TIMEOUT 120 SOURCES unit/test_networks.cpp unit/test_optimizer.cpp unit/test_td_loss.cpp
-  unit/test_block_cache.cpp)
+  unit/test_block_cache.cpp unit/test_kernels.cpp unit/test_network_variants.cpp)
 target_link_libraries(unit_networks PRIVATE ${TORCH_LIBRARIES})
-target_compile_options(unit_networks PRIVATE -Wno-psabi)  # tqn/kernels.hpp, for its dropout seeds
+target_compile_definitions(unit_networks PRIVATE RLE_TEST_UNIT_REFERENCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/unit/reference")
+target_include_directories(unit_networks PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")  # unit/simd_probe.hpp, per CPU level
+target_compile_options(unit_networks PRIVATE -Wno-psabi)  # rle/kernels/simd.hpp's vectors, as in the plugins
+# Frames against Gymnasium's own (tests/render/reference, recorded by its record.py), PNG and GIF.
+find_package(GIF 5 REQUIRED)  # the test reads the GIFs back
+rle_test(unit_render LABEL unit TIMEOUT 120 SOURCES render/test_render.cpp)
+target_link_libraries(unit_render PRIVATE rle_render GIF::GIF)
+target_compile_definitions(unit_render PRIVATE RLE_TEST_RENDER_REFERENCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/render/reference")
 rle_test(parity_lunar_lander LABEL parity TIMEOUT 300 SOURCES parity/test_lunar_lander.cpp)
 rle_test(integration_paper_configs LABEL integration TIMEOUT 600 SOURCES integration/test_paper_configs.cpp)
 rle_test(integration_reliability LABEL integration TIMEOUT 900 SOURCES integration/test_reliability.cpp)

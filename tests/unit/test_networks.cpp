@@ -6,14 +6,17 @@
 
 #include <nlohmann/json.hpp>
 
-#include "../support/plugins.hpp"
+#include "../support/networks.hpp"
 #include "../support/temp_dir.hpp"
-#include "../../plugins/network/tqn/kernels.hpp"
+#include "../../plugins/network/tqn/dropout.hpp"
 #include "io/json.hpp"
 #include "train/model_io.hpp"
 #include "rle/network.hpp"
 
 using namespace rle;
+using test::copy_parameters;
+using test::make_network;
+using test::matrix;
 using engine::Json;
 
 namespace {
@@ -24,29 +27,6 @@ const Json& reference() {
     return engine::parse_json(test::read_file(path), path);
   }();
   return doc;
-}
-
-std::shared_ptr<QNetwork> make_network(const std::string& name, const std::map<std::string, Value>& config = {},
-                                       std::int64_t obs = 6, std::int64_t actions = 3,
-                                       const engine::Registry& registry = test::registry()) {
-  const auto& component = registry.find(engine::Kind::network, name);
-  return engine::factory<NetworkFactory>(component).make(ConfigView("network", component.factory->keys(), config),
-                                                          NetworkContext{obs, actions});
-}
-
-// to's parameters set to from's, by name.
-void copy_parameters(const QNetwork& from, QNetwork& to) {
-  torch::NoGradGuard no_grad;
-  auto target = to.named_parameters();
-  for (const auto& p : from.named_parameters()) target[p.key()].copy_(p.value());
-}
-
-torch::Tensor matrix(const Json& rows) {
-  std::vector<float> data;
-  for (const auto& row : rows)
-    for (const auto& x : row) data.push_back(static_cast<float>(x.get<double>()));
-  const auto n = static_cast<std::int64_t>(rows.size());
-  return torch::from_blob(data.data(), {n, static_cast<std::int64_t>(data.size()) / n}, torch::kFloat32).clone();
 }
 
 void check_forward_identity(const std::string& plugin, const std::string& key) {
@@ -147,7 +127,7 @@ TEST_CASE("parameter counts: Acrobot TQN 49,155, MLP 68,355; the tuning keys cha
   CHECK(engine::parameter_count(*make_network("tqn", {{"encoder_layers", std::int64_t{1}}})) == 49155 - 3526);
   CHECK(engine::parameter_count(*make_network("tqn", {{"heads", std::int64_t{3}}})) == 49155);  // heads share in_proj
   CHECK(engine::parameter_count(*make_network("mlp", {{"hidden_sizes", IntList{64}}})) == 6 * 64 + 64 + 64 * 3 + 3);
-  CHECK_THROWS_WITH(make_network("tqn", {{"heads", std::int64_t{4}}}), "network.heads = 4 must divide the observation size 6");
+  CHECK_THROWS_WITH(make_network("tqn", {{"heads", std::int64_t{4}}}), "network.heads = 4 must divide d_model 6 (the observation size)");
 }
 
 TEST_CASE("tqn attends over the minibatch: a row's Q depends on the other rows, a single row on nothing else") {
@@ -241,22 +221,39 @@ TEST_CASE("tqn's dropout seeds are torch::randint(INT64_MAX)'s draws") {
 }
 
 TEST_CASE("tqn's fused kernels compute what LibTorch's ops do: outputs, dropout masks and gradients") {
-  struct Shape {
-    std::int64_t obs, heads, feedforward;
-    double dropout = 0.1;
+  struct Case {
+    std::int64_t obs;
+    std::map<std::string, Value> keys;
   };
   // Acrobot's size with 6, 3 and 1 heads; LunarLander's with a feed-forward width that is not a
   // multiple of the kernels' 16-float vectors, so that their scalar tails run too; every unit
-  // dropped. Batches of 57 (32 + 16 + 8 + 1) and 37 run the sums' every tail.
-  for (const auto [obs, heads, feedforward, dropout] :
-       {Shape{6, 6, 256}, Shape{6, 3, 256}, Shape{6, 1, 256}, Shape{8, 8, 37}, Shape{6, 6, 256, 1.0}})
+  // dropped; and every design switch the fused path covers (post-norm layers over the minibatch):
+  // an embedding, positional encodings, encoder-only and decoder-only stacks, shared layers.
+  // Batches of 57 (32 + 16 + 8 + 1) and 37 run the sums' every tail.
+  auto keys = [](std::int64_t heads, std::int64_t feedforward, double dropout = 0.1) {
+    return std::map<std::string, Value>{{"heads", heads}, {"dim_feedforward", feedforward}, {"dropout", dropout}};
+  };
+  const std::vector<Case> cases{
+      {6, keys(6, 256)},
+      {6, keys(3, 256)},
+      {6, keys(1, 256)},
+      {8, keys(8, 37)},
+      {6, keys(6, 256, 1.0)},
+      {6, {{"d_model", std::int64_t{12}}, {"heads", std::int64_t{4}}, {"dim_feedforward", std::int64_t{32}}}},
+      {6, {{"positional_encoding", std::string("sinusoidal")}, {"dim_feedforward", std::int64_t{32}}}},
+      {6, {{"positional_encoding", std::string("learned")}, {"d_model", std::int64_t{8}}, {"heads", std::int64_t{2}}}},
+      {6, {{"encoder_layers", std::int64_t{0}}, {"dim_feedforward", std::int64_t{32}}}},
+      {6, {{"decoder_layers", std::int64_t{0}}, {"dim_feedforward", std::int64_t{32}}}},
+      {6, {{"share_layers", true}, {"encoder_layers", std::int64_t{3}}, {"dim_feedforward", std::int64_t{32}}}},
+  };
+  for (const auto& [obs, shape] : cases)
     for (const std::int64_t batch : {128, 57, 37, 1}) {
       CAPTURE(obs);
-      CAPTURE(heads);
-      CAPTURE(feedforward);
-      CAPTURE(dropout);
+      std::string described;
+      for (const auto& [key, value] : shape) described += key + " = " + to_toml(value) + ", ";
+      CAPTURE(described);
       CAPTURE(batch);
-      const std::map<std::string, Value> shape{{"heads", heads}, {"dim_feedforward", feedforward}, {"dropout", dropout}};
+      const double dropout = shape.contains("dropout") ? std::get<double>(shape.at("dropout")) : 0.1;
       auto fused = make_network("tqn", shape, obs);
       auto with_plain = shape;
       with_plain["fused"] = false;
@@ -299,61 +296,74 @@ TEST_CASE("tqn's fused kernels compute what LibTorch's ops do: outputs, dropout 
           const double scale = std::max(1e-3, expected.abs().max().item<double>());
           worst = std::max(worst, (got - expected).abs().max().item<double>() / scale);
         }
-        MESSAGE("obs " << obs << ", heads " << heads << ", feed-forward " << feedforward << ", dropout " << dropout << ", batch " << batch << (training ? std::string(", training") : std::string(", eval")) << ": |Q diff| "
+        MESSAGE("obs " << obs << ", " << described << "batch " << batch << (training ? std::string(", training") : std::string(", eval")) << ": |Q diff| "
                          << error << ", worst relative gradient diff " << worst);
         CHECK(worst <= 1e-5);
       }
     }
 }
 
-TEST_CASE("the TQN's kernels give the x86-64 baseline's numbers bit for bit in the clone this CPU runs") {
-  // tests/CMakeLists.txt builds the plugin a second time for the baseline alone (no CPU clones).
-  const engine::Registry baseline({RLE_TEST_BASELINE_PLUGIN_DIR});
-  REQUIRE(baseline.find(engine::Kind::network, "tqn").file != test::registry().find(engine::Kind::network, "tqn").file);
-  struct Shape {
-    std::int64_t obs, heads;
+TEST_CASE("the TQN and the MLP built for one CPU level alone give the numbers of the level this CPU runs, bit for bit") {
+  // plugins/CMakeLists.txt builds both for x86-64-v3 alone and for the x86-64 baseline alone.
+  struct Case {
+    std::string plugin;
+    std::map<std::string, Value> config;
+    std::int64_t obs;
   };
-  for (const auto [obs, heads] : {Shape{6, 6}, Shape{6, 3}, Shape{8, 8}})
-    for (const std::int64_t batch : {128, 57, 1}) {
-      CAPTURE(obs);
-      CAPTURE(heads);
-      CAPTURE(batch);
-      const std::map<std::string, Value> shape{{"heads", heads}};
-      auto native = make_network("tqn", shape, obs), base = make_network("tqn", shape, obs, 3, baseline);
-      copy_parameters(*native, *base);
-      torch::manual_seed(batch);
-      const auto x = 3 * torch::randn({batch, obs});
-      const auto weights = torch::randn({batch, 3});
-      for (const bool training : {true, false}) {
-        CAPTURE(training);
-        native->train(training), base->train(training);
-        auto forward = [&](QNetwork& net) {
-          torch::manual_seed(11);
-          return net.forward(x);
-        };
-        const auto out_native = forward(*native), out_base = forward(*base);
-        CHECK(torch::equal(out_native, out_base));
-        {
-          torch::NoGradGuard no_grad;  // the target network's path
-          CHECK(torch::equal(forward(*native), forward(*base)));
-        }
-        native->zero_grad(), base->zero_grad();
-        (out_native * weights).sum().backward();
-        (out_base * weights).sum().backward();
-        auto gb = base->named_parameters();
-        int differing = 0;
-        for (const auto& p : native->named_parameters()) differing += !torch::equal(p.value().grad(), gb[p.key()].grad());
-        CHECK(differing == 0);
-        std::vector<float> q_native(3), q_base(3);
-        const auto row = x.slice(0, 0, 1).contiguous();
-        const std::span<const float> observation(row.data_ptr<float>(), static_cast<std::size_t>(obs));
-        torch::manual_seed(12);
-        REQUIRE(native->act(observation, q_native));
-        torch::manual_seed(12);
-        REQUIRE(base->act(observation, q_base));
-        CHECK(q_native == q_base);
-      }
+  const std::vector<Case> cases{{"tqn", {{"heads", std::int64_t{6}}}, 6},
+                                {"tqn", {{"heads", std::int64_t{3}}}, 6},
+                                {"tqn", {{"heads", std::int64_t{8}}}, 8},
+                                {"mlp", {}, 6},
+                                {"mlp", {{"hidden_sizes", IntList{37}}}, 4}};
+  for (const std::string level : {"x86-64-v3", "x86-64"}) {
+    CAPTURE(level);
+    if (level == "x86-64-v3" && !__builtin_cpu_supports("x86-64-v3")) {
+      MESSAGE("this CPU cannot run the x86-64-v3 build");
+      continue;
     }
+    const engine::Registry single({std::string(RLE_TEST_LEVEL_PLUGIN_DIR) + "/" + level});
+    for (const auto& [plugin, config, obs] : cases)
+      for (const std::int64_t batch : {128, 57, 1}) {
+        CAPTURE(plugin);
+        CAPTURE(obs);
+        CAPTURE(batch);
+        REQUIRE(single.find(engine::Kind::network, plugin).file != test::registry().find(engine::Kind::network, plugin).file);
+        auto native = make_network(plugin, config, obs), other = make_network(plugin, config, obs, 3, single);
+        copy_parameters(*native, *other);
+        torch::manual_seed(batch);
+        const auto x = 3 * torch::randn({batch, obs});
+        const auto weights = torch::randn({batch, 3});
+        for (const bool training : {true, false}) {
+          CAPTURE(training);
+          native->train(training), other->train(training);
+          auto forward = [&](QNetwork& net) {
+            torch::manual_seed(11);
+            return net.forward(x);
+          };
+          const auto out_native = forward(*native), out_other = forward(*other);
+          CHECK(torch::equal(out_native, out_other));
+          {
+            torch::NoGradGuard no_grad;  // the target network's path
+            CHECK(torch::equal(forward(*native), forward(*other)));
+          }
+          native->zero_grad(), other->zero_grad();
+          (out_native * weights).sum().backward();
+          (out_other * weights).sum().backward();
+          auto grads = other->named_parameters();
+          int differing = 0;
+          for (const auto& p : native->named_parameters()) differing += !torch::equal(p.value().grad(), grads[p.key()].grad());
+          CHECK(differing == 0);
+          std::vector<float> q_native(3), q_other(3);
+          const auto row = x.slice(0, 0, 1).contiguous();
+          const std::span<const float> observation(row.data_ptr<float>(), static_cast<std::size_t>(obs));
+          torch::manual_seed(12);
+          REQUIRE(native->act(observation, q_native));
+          torch::manual_seed(12);
+          REQUIRE(other->act(observation, q_other));
+          CHECK(q_native == q_other);
+        }
+      }
+  }
 }
 
 TEST_CASE("relu_stack's node, narrow layers included, computes what LibTorch's ops and autograd do") {

@@ -118,7 +118,7 @@ class Trainer::Impl {
     optimizer_ = std::make_unique<Adam>(q_->parameters(), agent_.learning_rate, agent_.adam_eps);
     replay_ = built("replay", plan_.replay, [&] {
       return factory<ReplayFactory>(*plan_.replay.component)
-          .make(plan_.replay.config, ReplayContext{obs_size_, agent_.gamma});
+          .make(plan_.replay.config, ReplayContext{obs_size_, agent_.gamma, experiment_.total_timesteps});
     });
     explorer_ = built("explorer", plan_.explorer, [&] {
       return factory<ExplorerFactory>(*plan_.explorer.component)
