@@ -73,7 +73,7 @@ TEST_CASE("engine plugins lists components and rejected files; --describe shows 
 
   const auto d = run_engine({"plugins", "--describe", "uniform"});
   CHECK(d.code == 0);
-  CHECK(d.out.find("replay plugin 'uniform' 1.0.0") == 0);
+  CHECK(d.out.find("replay plugin 'uniform' 1.1.0") == 0);
   CHECK(d.out.find("buffer_size = 1000000") != std::string::npos);
   CHECK(d.out.find("(>= 1)") != std::string::npos);
   check_bad_input({"plugins", "--describe", "mpl"}, "unknown plugin 'mpl' (did you mean 'mlp'?)");

@@ -42,16 +42,23 @@ inline int cpu_level() {
 #if defined(__x86_64__) && defined(__GNUC__)
   static const int level = [] {
     __builtin_cpu_init();
-    return __builtin_cpu_supports("x86-64-v4") ? 4 : __builtin_cpu_supports("x86-64-v3") ? 3 : 1;
+#if defined(__clang__)
+    // Clang (14, which builds the fuzz tree) knows features, not level names: the ones it can test.
+    const bool v3 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") &&
+                    __builtin_cpu_supports("bmi") && __builtin_cpu_supports("bmi2");
+    const bool v4 = v3 && __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
+                    __builtin_cpu_supports("avx512cd") && __builtin_cpu_supports("avx512dq") &&
+                    __builtin_cpu_supports("avx512vl");
+#else
+    const bool v3 = __builtin_cpu_supports("x86-64-v3"), v4 = __builtin_cpu_supports("x86-64-v4");
+#endif
+    return v4 ? 4 : v3 ? 3 : 1;
   }();
   return level;
 #else
   return 1;
 #endif
 }
-
-// The level a build compiled the kernels for: this CPU's, or the one target of a single-level build.
-inline int kernel_level() { return RLE_SIMD_LEVELS ? cpu_level() : RLE_SIMD_NATIVE_LEVEL; }
 
 inline const char* level_name(int level) {
   return level == 4 ? "x86-64-v4 (AVX-512)" : level == 3 ? "x86-64-v3 (AVX2, FMA)" : "x86-64 baseline (SSE2)";
