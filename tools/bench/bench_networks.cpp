@@ -87,7 +87,8 @@ std::string figure(const Figure& f, int width = 10) {
 }
 
 void latencies(const Registry& registry) {
-  std::printf("%-8s %28s %28s %34s\n", "network", "act, forward() (us)", "act, fast path (us)", "update, batch 128 (us)");
+  std::printf("%-8s %28s %28s %34s\n", "network", "act, forward() (us)", "act, fast path (us)",
+              "update, batch 128 (us)");
   for (const auto& component : registry.components()) {
     if (component.kind != Kind::network) continue;
     auto online = make(component);
@@ -106,9 +107,10 @@ void latencies(const Registry& registry) {
     // The acting targets, for the fastest path each network has.
     const double goal = component.name == "mlp" ? 10 : component.name == "tqn" ? 30 : 0;
     const double best = has_fast ? std::min(fast.median, act.median) : act.median;
-    const std::string verdict = goal == 0 ? ""
-                                : best <= goal ? fmt::format("  (acting target {:.0f} us: met)", goal)
-                                               : fmt::format("  (acting target {:.0f} us: missed by {:.1f} us)", goal, best - goal);
+    const std::string verdict =
+        goal == 0      ? ""
+        : best <= goal ? fmt::format("  (acting target {:.0f} us: met)", goal)
+                       : fmt::format("  (acting target {:.0f} us: missed by {:.1f} us)", goal, best - goal);
     std::printf("%-8s %s %28s %s%s\n", component.name.c_str(), figure(act).c_str(), fast_text.c_str(),
                 figure(step, 14).c_str(), verdict.c_str());
   }
@@ -116,8 +118,8 @@ void latencies(const Registry& registry) {
 
 // The update and the acting fast path of `plugin` in the default build and in each single-level
 // build, round by round.
-void levels(const std::string& plugin, const Registry& registry, const std::vector<std::pair<std::string, Registry>>& builds,
-            int rounds) {
+void levels(const std::string& plugin, const Registry& registry,
+            const std::vector<std::pair<std::string, Registry>>& builds, int rounds) {
   struct Run {
     std::string build;
     Update update;
@@ -147,8 +149,8 @@ void levels(const std::string& plugin, const Registry& registry, const std::vect
     std::string verdict;
     if (plugin == "tqn" && run.build.starts_with("x86-64-v3"))
       verdict = ratio <= 1.6 ? "  (target 1.6x: met)" : fmt::format("  (target 1.6x: missed by {:.2f}x)", ratio - 1.6);
-    std::printf("%-8s %-32s %s us %5.2fx   act %s us%s\n", plugin.c_str(), run.build.c_str(), figure(update).c_str(), ratio,
-                figure(act, 6).c_str(), verdict.c_str());
+    std::printf("%-8s %-32s %s us %5.2fx   act %s us%s\n", plugin.c_str(), run.build.c_str(), figure(update).c_str(),
+                ratio, figure(act, 6).c_str(), verdict.c_str());
   }
 }
 
@@ -161,12 +163,14 @@ int main() {
   latencies(registry);
 
   std::vector<std::pair<std::string, Registry>> builds;
-  const auto levels_dir = std::filesystem::read_symlink("/proc/self/exe").parent_path() / ".." / "lib" / "rle" / "levels";
+  const auto levels_dir =
+      std::filesystem::read_symlink("/proc/self/exe").parent_path() / ".." / "lib" / "rle" / "levels";
   for (const std::string level : {"x86-64-v3", "x86-64"}) {
     if (level == "x86-64-v3" && rle::simd::cpu_level() < 3) continue;  // this CPU cannot run it
     builds.emplace_back(level, Registry(std::vector<std::filesystem::path>{levels_dir / level}));
   }
-  std::printf("== update (batch 128) and act (fast path) of each CPU level's build alone beside the default build "
-              "(median [min, max] of 7 alternating rounds)\n");
+  std::printf(
+      "== update (batch 128) and act (fast path) of each CPU level's build alone beside the default build "
+      "(median [min, max] of 7 alternating rounds)\n");
   for (const std::string plugin : {"tqn", "mlp"}) levels(plugin, registry, builds, 7);
 }

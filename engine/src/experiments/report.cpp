@@ -29,9 +29,12 @@ constexpr const char* kMetricNames[] = {"median", "iqm", "mean", "optimality_gap
 
 // The default targets tau: the paper's, and Gymnasium's reward thresholds for the other
 // environments; Pendulum-v1 has none, so about what rl-baselines3-zoo's best agents score (README).
-const std::map<std::string, double> kDefaultTau = {
-    {"CartPole-v1", 500}, {"Acrobot-v1", -100}, {"LunarLander-v2", 200},
-    {"MountainCar-v0", -110}, {"MountainCarContinuous-v0", 90}, {"Pendulum-v1", -150}};
+const std::map<std::string, double> kDefaultTau = {{"CartPole-v1", 500},
+                                                   {"Acrobot-v1", -100},
+                                                   {"LunarLander-v2", 200},
+                                                   {"MountainCar-v0", -110},
+                                                   {"MountainCarContinuous-v0", 90},
+                                                   {"Pendulum-v1", -150}};
 
 // One seed of one algorithm on one environment.
 struct RunData {

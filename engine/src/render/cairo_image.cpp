@@ -10,12 +10,14 @@ namespace {
 
 // An RGB24 pixel is one native-endian 32-bit word, 0x00RRGGBB.
 std::uint32_t* row(cairo_surface_t* surface, int y) {
-  return reinterpret_cast<std::uint32_t*>(cairo_image_surface_get_data(surface) + y * cairo_image_surface_get_stride(surface));
+  return reinterpret_cast<std::uint32_t*>(cairo_image_surface_get_data(surface) +
+                                          y * cairo_image_surface_get_stride(surface));
 }
 
 }  // namespace
 
-CairoImage::CairoImage(int width, int height) : CairoImage(cairo_image_surface_create(CAIRO_FORMAT_RGB24, width, height)) {}
+CairoImage::CairoImage(int width, int height)
+    : CairoImage(cairo_image_surface_create(CAIRO_FORMAT_RGB24, width, height)) {}
 
 CairoImage::CairoImage(cairo_surface_t* surface) : surface_(surface) {
   if (const cairo_status_t status = cairo_surface_status(surface); status != CAIRO_STATUS_SUCCESS) {

@@ -9,7 +9,7 @@ namespace rle::engine {
 
 class CairoImage {
  public:
-  CairoImage(int width, int height);   // black
+  CairoImage(int width, int height);  // black
   explicit CairoImage(const Frame& frame);
   // Takes ownership of `surface` (e.g. cairo_image_surface_create_from_png()'s); rle::Error if
   // Cairo reports it in error, as it does for a file it cannot read, or it is not 32-bit RGB
