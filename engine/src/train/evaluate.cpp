@@ -38,6 +38,7 @@ std::vector<EvalEpisode> evaluate_greedy(QNetwork& network, Environment& env, co
   std::vector<float> obs;
   ActingQValues q_values(env.spec().action.n);
   network.eval();
+  network.clear_noise();  // greedy with the mean weights
   for (std::int64_t e = 0; e < episodes; ++e) {
     auto first = env.reset(e == 0 ? std::optional<std::uint64_t>(seed) : std::nullopt);
     check_observation(first, obs_size, env_name, 0);

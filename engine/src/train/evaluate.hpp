@@ -21,7 +21,8 @@ struct EvalEpisode {
 };
 
 // The first episode resets with `seed`, the others continue the environment's stream; the
-// network runs in eval mode. Throws RunFailure if the environment breaks its contract.
+// network runs in eval mode, without parameter noise. Throws RunFailure if the environment breaks
+// its contract.
 std::vector<EvalEpisode> evaluate_greedy(QNetwork& network, Environment& env, const std::string& env_name,
                                          std::int64_t episodes, std::uint64_t seed, std::int64_t max_episode_steps,
                                          bool fast_act = true);

@@ -245,9 +245,11 @@ class Trainer::Impl {
           "' did not replay to the checkpointed state: it is not deterministic given its seed and actions");
   }
 
-  // The explorer's action, from the online network's Q-values if it asks for them.
+  // The explorer's action, from the online network's Q-values if it asks for them; a network with
+  // parameter noise acts with new noise at every step.
   std::int64_t act() {
     const auto timed = profile_.time(Profile::acting);
+    q_->resample_noise();
     const QValues q_of_obs = [&] { return q_values(counters_.obs); };
     const std::int64_t action = explorer_->act(q_of_obs, counters_.t, streams_.explore);
     if (action < 0 || action >= n_actions_)
@@ -333,9 +335,11 @@ class Trainer::Impl {
   }
 
   // One gradient step on a sampled batch: y = r + discount * Q_target(s', a*), with
-  // a* = argmax_a Q_online(s', a) (double DQN) or argmax_a Q_target(s', a).
+  // a* = argmax_a Q_online(s', a) (double DQN) or argmax_a Q_target(s', a). Networks with parameter
+  // noise draw new noise for the step, the online and the target network each their own.
   UpdateStats gradient_step() {
     FlushDenormals ftz;
+    q_->resample_noise(), q_target_->resample_noise();
     const BatchTensors b = sample_batch();
     const torch::Tensor td_target = td_targets(b);
     const Loss loss = forward_loss(b, td_target);
