@@ -20,7 +20,7 @@ namespace {
 const std::string kConfigs = RLE_TEST_CONFIG_DIR;
 const std::string kHostile = RLE_TEST_HOSTILE_PLUGIN_DIR;
 
-// A CartPole run long enough to interrupt: training every 4 steps from step 100.
+// A run long enough to interrupt (`config` relative to configs/): training every 4 steps from step 100.
 std::vector<std::string> run_args(const std::string& config, const fs::path& out, std::int64_t steps) {
   return {"run", kConfigs + "/" + config + ".toml", "--out", out.string(), "--set",
           "experiment.total_timesteps=" + std::to_string(steps), "--set", "agent.learning_starts=100", "--set",
@@ -66,7 +66,7 @@ void interrupted_twice(const std::string& config, std::int64_t steps, double fir
   CAPTURE(signal);
   TempDir straight, interrupted;
   REQUIRE(run_engine(run_args(config, straight.path(), steps)).code == 0);
-  const fs::path a = straight / config / "seed_1693526400", b = interrupted / config / "seed_1693526400";
+  const fs::path run = fs::path(config).filename() / "seed_1693526400", a = straight / run, b = interrupted / run;
 
   const Result r1 = run_engine(run_args(config, interrupted.path(), steps), "", {signal, first, b / "checkpoint.rle"});
   CAPTURE(r1.err);
@@ -84,6 +84,13 @@ void interrupted_twice(const std::string& config, std::int64_t steps, double fir
 TEST_CASE("SIGINT and SIGTERM checkpoint and exit 130/143; --resume is byte-identical (MLP and TQN)") {
   interrupted_twice("dqn_cartpole", 12000, 0.7, 0.3, SIGINT, 130);
   interrupted_twice("tqn_cartpole", 3000, 0.5, 0.2, SIGTERM, 143);
+}
+
+TEST_CASE("--resume is byte-identical with the DQN family's plugins in use") {
+  // prioritized 3-step replay, a dueling head of noisy layers, the greedy explorer, double DQN
+  interrupted_twice("ablations/rainbow_dqn_acrobot_all", 3000, 0.3, 0.2, SIGINT, 130);
+  interrupted_twice("ablations/rainbow_tqn_acrobot_all", 1500, 0.3, 0.2, SIGINT, 130);
+  interrupted_twice("ablations/dqn_acrobot_boltzmann", 3000, 0.3, 0.2, SIGINT, 130);
 }
 
 TEST_CASE("kill -9 loses at most checkpoint_interval steps; --resume is byte-identical") {
