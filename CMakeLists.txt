@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.25)
-project(rle VERSION 0.1.0 DESCRIPTION "a plugin-architecture reinforcement-learning engine" LANGUAGES CXX)
+project(rle VERSION 0.2.0 DESCRIPTION "a plugin-architecture reinforcement-learning engine" LANGUAGES CXX)
 
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "build type" FORCE)

@@ -99,12 +99,14 @@ std::vector<std::string> command_names(const CLI::App* app) {
   return names;
 }
 
-std::string version() {
-  return "rle " RLE_SDK_VERSION " (plugin ABI " + std::to_string(RLE_ABI_VERSION) + ", " RLE_BUILD_FINGERPRINT ")\n" +
-         "BLAS: " + blas_description() + "\n";
-}
+std::string version() { return versions() + " (" RLE_BUILD_FINGERPRINT ")\nBLAS: " + blas_description() + "\n"; }
 
 }  // namespace
+
+// The engine is built from the SDK it ships, so the two share the project's version.
+std::string versions() {
+  return "rle " RLE_SDK_VERSION ", SDK " RLE_SDK_VERSION ", plugin ABI " + std::to_string(RLE_ABI_VERSION);
+}
 
 CommandLine::CommandLine() : app_(kDescription, "engine") {
   app_.formatter(std::make_shared<Formatter>());

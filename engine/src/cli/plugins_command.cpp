@@ -1,9 +1,11 @@
 // engine plugins: what the plugin search path holds.
+#include <algorithm>
 #include <iostream>
 #include <memory>
 
 #include <fmt/format.h>
 
+#include "cli/command_line.hpp"
 #include "cli/commands.hpp"
 #include "errors.hpp"
 #include "setup/registry.hpp"
@@ -44,9 +46,14 @@ int plugins(const PluginsOptions& o) {
     describe(registry, *o.describe);
     return 0;
   }
-  std::cout << fmt::format("{:<12} {:<16} {:<9} {}\n", "KIND", "NAME", "VERSION", "FILE");
-  for (const auto& c : registry.components())
-    std::cout << fmt::format("{:<12} {:<16} {:<9} {}\n", kind_name(c.kind), c.name, c.version, c.file.string());
+  std::size_t name_width = 16;
+  for (const auto& c : registry.components()) name_width = std::max(name_width, c.name.size() + 1);
+  auto row = [&](std::string_view kind, std::string_view name, std::string_view version, std::string_view file) {
+    std::cout << fmt::format("{:<12} {:<{}} {:<9} {}\n", kind, name, name_width, version, file);
+  };
+  std::cout << versions() << "\n\n";
+  row("KIND", "NAME", "VERSION", "FILE");
+  for (const auto& c : registry.components()) row(kind_name(c.kind), c.name, c.version, c.file.string());
   if (!registry.rejected().empty()) {
     std::cout << "\nrejected:\n";
     for (const auto& r : registry.rejected()) std::cout << "  " << r.file.string() << ": " << r.reason << "\n";

@@ -126,5 +126,5 @@ class Acrobot final : public rle::Environment {
 
 }  // namespace
 
-RLE_PLUGIN("acrobot", "1.0.0",
-           rle::environment<Acrobot>("acrobot", "1.0.0", "Acrobot-v1: swing a two-link pendulum up (Gymnasium, bit-exact)"))
+RLE_PLUGIN("acrobot", "1.1.0",
+           rle::environment<Acrobot>("acrobot", "1.1.0", "Acrobot-v1: swing a two-link pendulum up (Gymnasium, bit-exact)"))

@@ -103,5 +103,5 @@ class CartPole final : public rle::Environment {
 
 }  // namespace
 
-RLE_PLUGIN("cartpole", "1.0.0",
-           rle::environment<CartPole>("cartpole", "1.0.0", "CartPole-v1: balance a pole on a cart (Gymnasium, bit-exact)"))
+RLE_PLUGIN("cartpole", "1.1.0",
+           rle::environment<CartPole>("cartpole", "1.1.0", "CartPole-v1: balance a pole on a cart (Gymnasium, bit-exact)"))

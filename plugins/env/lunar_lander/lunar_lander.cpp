@@ -382,6 +382,6 @@ class LunarLander final : public rle::Environment {
 
 }  // namespace
 
-RLE_PLUGIN("lunar_lander", "1.0.0",
-           rle::environment<LunarLander>("lunar_lander", "1.0.0",
+RLE_PLUGIN("lunar_lander", "1.1.0",
+           rle::environment<LunarLander>("lunar_lander", "1.1.0",
                                          "LunarLander-v2, discrete: land on the pad (Gymnasium on Box2D 2.4.1)"))
