@@ -56,11 +56,11 @@ set_source_files_properties(src/setup/config.cpp PROPERTIES COMPILE_DEFINITIONS 
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(cairo REQUIRED IMPORTED_TARGET cairo)
 find_package(GIF 5 REQUIRED)
-add_library(rle_render STATIC src/render/cairo_image.cpp src/render/frame.cpp src/render/gif.cpp)
+add_library(rle_render STATIC src/render/cairo_image.cpp src/render/frame.cpp src/render/gif.cpp src/render/recorder.cpp)
 target_link_libraries(rle_render PUBLIC rle_engine PkgConfig::cairo PRIVATE GIF::GIF)
 
 add_executable(engine src/cli/main.cpp src/cli/command_line.cpp src/cli/run_commands.cpp src/cli/plugins_command.cpp
   src/cli/experiment_commands.cpp src/cli/model_commands.cpp)
-target_link_libraries(engine PRIVATE rle_engine fmt::fmt CLI11::CLI11)
+target_link_libraries(engine PRIVATE rle_engine rle_render fmt::fmt CLI11::CLI11)
 set_target_properties(engine PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 install(TARGETS engine RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

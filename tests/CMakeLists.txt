@@ -77,6 +77,8 @@ find_package(GIF 5 REQUIRED)  # the test reads the GIFs back
 rle_test(unit_render LABEL unit TIMEOUT 120 SOURCES render/test_render.cpp)
 target_link_libraries(unit_render PRIVATE rle_render GIF::GIF)
 target_compile_definitions(unit_render PRIVATE RLE_TEST_RENDER_REFERENCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/render/reference")
+rle_test(integration_render LABEL integration TIMEOUT 300 SOURCES render/test_render_commands.cpp)
+target_link_libraries(integration_render PRIVATE rle_render GIF::GIF)
 rle_test(parity_lunar_lander LABEL parity TIMEOUT 300 SOURCES parity/test_lunar_lander.cpp)
 rle_test(integration_paper_configs LABEL integration TIMEOUT 600 SOURCES integration/test_paper_configs.cpp)
 rle_test(integration_reliability LABEL integration TIMEOUT 900 SOURCES integration/test_reliability.cpp)

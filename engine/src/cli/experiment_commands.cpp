@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <optional>
 
 #include <fmt/format.h>
 
@@ -11,6 +12,7 @@
 #include "experiments/report.hpp"
 #include "experiments/run_eval.hpp"
 #include "experiments/sweep.hpp"
+#include "render/recorder.hpp"
 #include "runtime/threads.hpp"
 
 namespace fs = std::filesystem;
@@ -25,6 +27,7 @@ struct EvalOptions {
   std::string model = "best";
   std::int64_t episodes = 20;
   std::optional<std::int64_t> seed;
+  RecordOptions record;
   std::vector<fs::path> plugin_paths;
 };
 
@@ -33,12 +36,18 @@ int eval(const EvalOptions& o) {
   configure_torch(1);
   std::optional<std::uint64_t> seed;
   if (o.seed) seed = static_cast<std::uint64_t>(*o.seed);
-  const auto result = evaluate_run(o.run_dir[0], o.model, o.episodes, seed, o.plugin_paths);
+  std::optional<FrameRecorder> recorder;
+  if (o.record.any()) recorder.emplace(o.record);
+  const auto result =
+      evaluate_run(o.run_dir[0], o.model, o.episodes, seed, o.plugin_paths, recorder ? &*recorder : nullptr);
   double sum = 0, best = -INFINITY;
   for (const auto& e : result.episodes) sum += e.episode_return, best = std::max(best, e.episode_return);
   std::cout << fmt::format("{} model_{}.pt on {}: {} greedy episodes, mean return {:.2f}, best {:.2f} -> {}\n",
                            o.run_dir[0], o.model, result.env_id, result.episodes.size(), sum / result.episodes.size(),
                            best, (fs::path(o.run_dir[0]) / ("eval_" + o.model + ".csv")).string());
+  if (o.record.frames_dir)
+    std::cout << fmt::format("{} frames -> {}\n", recorder->frames_written(), o.record.frames_dir->string());
+  if (o.record.video) std::cout << fmt::format("video -> {}\n", o.record.video->string());
   return 0;
 }
 
@@ -121,7 +130,11 @@ void add_eval(CommandLine& cli) {
       cli.add("eval", "greedy episodes of a run's model, with a per-step Q-value trace",
               R"(Plays greedy episodes (argmax Q, network in eval mode) with a model of the run, on the run's
 environment and time limit. Writes RUN_DIR/eval_MODEL.csv (episode,return,length) and
-RUN_DIR/eval_MODEL_trace.csv (episode,t,max_q,reward) and prints the mean and best return.)",
+RUN_DIR/eval_MODEL_trace.csv (episode,t,max_q,reward) and prints the mean and best return.
+With --frames, also the frames of the episodes as DIR/episode_EEE_step_TTTT.png (step 0: after
+the reset; step t: after t steps; t as in the trace); with --video, every episode one after the
+other in one animated GIF. --every K keeps every K-th frame of each episode for both. Both need an
+environment that renders.)",
               o, eval);
   add_positionals(command, o->run_dir, "RUN_DIR");
   command.add_option("--model", o->model, "best, final, or any model_NAME.pt of the run")
@@ -129,6 +142,14 @@ RUN_DIR/eval_MODEL_trace.csv (episode,t,max_q,reward) and prints the mean and be
       ->capture_default_str();
   add_count(command, "--episodes", o->episodes, 1, "N", "episodes to play");
   add_count(command, "--seed", o->seed, 0, "S", "seed of the first reset (default: the run's evaluation stream)");
+  command.add_option("--frames", o->record.frames_dir, "write each episode's frames as PNG files in DIR")
+      ->type_name("DIR");
+  command.add_option("--video", o->record.video, "write the episodes as one animated GIF")->type_name("FILE.gif");
+  add_count(command, "--every", o->record.every, 1, "K", "keep every K-th frame (for --frames and --video)");
+  command.add_option("--fps", o->record.fps, "the GIF's frames per second")
+      ->type_name("N")
+      ->check(CLI::Range(1, GifWriter::max_fps))
+      ->capture_default_str();
   add_plugin_path(command, o->plugin_paths);
 }
 
@@ -137,7 +158,7 @@ void add_table(CommandLine& cli) {
   CLI::App& command =
       cli.add("table", "the paper's Table 2: every run's best model, 20 greedy episodes each",
               R"(The paper's Table 2 as it computed it: every finished run below SWEEP_DIR plays greedy episodes
-with its best model (model_best.pt); per environment and network, R_mean is the mean return
+with its best model (model_best.pt); per environment and experiment, R_mean is the mean return
 over all those episodes and R_best the best one, printed beside the paper's values. Runs that
 already have eval_best.csv with the right number of episodes are not played again.)",
               o, table);
@@ -159,8 +180,12 @@ improvement, sample-efficiency curves and performance profiles. Two protocols, b
             resampled to the network's longest episode count, normalised (x - min) / (tau - min)
             with that network's own minimum; rliable's runs are episodes, its tasks seeds.
   standard  one score per run (mean greedy return of its final model, or --score best), runs =
-            seeds, tasks = environments, one minimum per environment shared by all algorithms.
-Writes OUT/report.json and CSVs for every figure (tools/plot draws them).)",
+            seeds, tasks = environments, one minimum per environment shared by all experiments;
+            per environment, and over all of them for the experiments run on every one.
+Runs are grouped by experiment: experiment.label, else the run name (a sweep's grid point
+included); the paper's configs are labelled DQN and TQN. --compare A,B,... limits P(X > Y) to
+the pairs of those experiments. Writes OUT/report.json and CSVs for every figure (tools/plot
+draws them).)",
               o, run_report);
   add_positionals(command, options.inputs, "DIR...");
   std::string taus;
@@ -172,6 +197,9 @@ Writes OUT/report.json and CSVs for every figure (tools/plot draws them).)",
       ->type_name("final|best")
       ->check(one_of_final_best())
       ->capture_default_str();
+  command.add_option("--compare", options.compare, "the experiments to compare pairwise (default: all)")
+      ->type_name("A,B,...")
+      ->delimiter(',');
   command.add_option("--out", options.out, "where to write")->type_name("DIR")->capture_default_str();
   add_plugin_path(command, options.plugin_paths);
 }

@@ -7,6 +7,8 @@
 
 #include "cli/commands.hpp"
 #include "errors.hpp"
+#include "render/frame.hpp"
+#include "rle/environment.hpp"
 #include "runtime/threads.hpp"
 #include "setup/load.hpp"
 #include "train/trainer.hpp"
@@ -113,6 +115,28 @@ int validate(const ValidateOptions& o) {
   return 0;
 }
 
+struct RenderOptions {
+  ConfigInput input;  // input.config: CONFIG or RUN_DIR
+  std::string out;
+};
+
+// The environment of a config or a run after its reset with the seed, drawn as a PNG file.
+int render(const RenderOptions& o) {
+  const ConfigInput& in = o.input;
+  const bool run_dir = in.config.size() == 1 && fs::is_directory(in.config[0]);
+  if (run_dir && !in.sets.empty()) throw BadInput("engine render: --set applies to a CONFIG, not to a RUN_DIR");
+  const Setup setup = run_dir ? load_run_setup(in.config[0], in.plugin_paths) : in.load("render");
+  const Plan& plan = setup.plan;
+  auto env = factory<EnvironmentFactory>(*plan.env.component).make(plan.env.config);
+  if (!renders(env->spec()))
+    throw BadInput("environment plugin '" + plan.env.component->name + "' (" + env->spec().id + ") does not render");
+  const std::uint64_t seed = in.seed ? static_cast<std::uint64_t>(*in.seed) : plan.seed();
+  env->reset(seed);
+  write_png(render_frame(*env), o.out);
+  std::cout << fmt::format("{} after reset(seed={}) -> {}\n", env->spec().id, seed, o.out);
+  return 0;
+}
+
 }  // namespace
 
 void add_run_commands(CommandLine& cli) {
@@ -144,6 +168,17 @@ the status line goes to stderr.)",
   add_config_input(validate_command, v->input);
   validate_command.add_flag("--print", v->print, "print the resolved config on stdout");
   add_plugin_path(validate_command, v->input.plugin_paths);
+
+  auto d = std::make_shared<RenderOptions>();
+  CLI::App& render_command =
+      cli.add("render", "draw an environment's reset state as a PNG file",
+              R"(Builds the environment of CONFIG (or of the run in RUN_DIR), resets it with the seed (--seed, or
+the config's experiment.seed) and writes what it draws, at its native size, to FILE.png: the
+paper's Fig. 5. The environment must render.)",
+              d, render);
+  add_config_input(render_command, d->input);
+  render_command.add_option("--out", d->out, "the PNG file to write")->type_name("FILE.png")->required();
+  add_plugin_path(render_command, d->input.plugin_paths);
 }
 
 }  // namespace rle::engine::cli

@@ -25,13 +25,13 @@ namespace {
 // The paper's Table 2 (greedy play of each seed's best model, 20 episodes x 20 seeds).
 struct PaperRow {
   const char* env;
-  const char* network;
+  const char* experiment;  // as the paper's configs are labelled
   double mean, best;
 };
 constexpr PaperRow kPaperTable[] = {
-    {"Acrobot-v1", "mlp", -91.99, -61},        {"CartPole-v1", "mlp", 77.54, 281.00},
-    {"LunarLander-v2", "mlp", 151.88, 317.45}, {"Acrobot-v1", "tqn", -490.26, -72},
-    {"CartPole-v1", "tqn", 38.03, 500},        {"LunarLander-v2", "tqn", 46.3, 322.74},
+    {"Acrobot-v1", "DQN", -91.99, -61},        {"CartPole-v1", "DQN", 77.54, 281.00},
+    {"LunarLander-v2", "DQN", 151.88, 317.45}, {"Acrobot-v1", "TQN", -490.26, -72},
+    {"CartPole-v1", "TQN", 38.03, 500},        {"LunarLander-v2", "TQN", 46.3, 322.74},
 };
 
 // eval_best.csv of a run, if it holds `episodes` episodes.
@@ -53,7 +53,8 @@ std::optional<std::vector<double>> cached_returns(const fs::path& file, std::int
 }  // namespace
 
 RunEvaluation evaluate_run(const fs::path& run_dir, const std::string& model, std::int64_t episodes,
-                           std::optional<std::uint64_t> seed, const std::vector<fs::path>& plugin_paths) {
+                           std::optional<std::uint64_t> seed, const std::vector<fs::path>& plugin_paths,
+                           EvalObserver* observer) {
   const auto [registry, plan] = load_run_setup(run_dir, plugin_paths);
   auto env = factory<EnvironmentFactory>(*plan.env.component).make(plan.env.config);
   auto network = make_network(plan, env->spec());
@@ -61,10 +62,16 @@ RunEvaluation evaluate_run(const fs::path& run_dir, const std::string& model, st
   const auto max_steps = plan.time_limit(env->spec());
   RunEvaluation result{env->spec().id, plan.network.component->name,
                        evaluate_greedy(*network, *env, plan.env.component->name, episodes,
-                                       seed.value_or(eval_seed(plan.seed())), max_steps)};
+                                       seed.value_or(eval_seed(plan.seed())), max_steps, /*fast_act=*/true, observer)};
   write_eval_csv(run_dir / ("eval_" + model + ".csv"), result.episodes);
   write_trace_csv(run_dir / ("eval_" + model + "_trace.csv"), result.episodes);
   return result;
+}
+
+std::string experiment_label(const Json& summary) {
+  if (summary.contains("label")) return summary.at("label").get<std::string>();
+  const auto network = summary.at("plugins").at("network").at("name").get<std::string>();
+  return network == "mlp" ? "DQN" : network == "tqn" ? "TQN" : network;
 }
 
 void print_table(const fs::path& sweep_dir, std::int64_t episodes, const std::vector<fs::path>& plugin_paths) {
@@ -84,9 +91,7 @@ void print_table(const fs::path& sweep_dir, std::int64_t episodes, const std::ve
     const std::string file = (dir / "summary.json").string();
     const Json summary = parse_json(read_file(file), file);
     std::pair<std::string, std::string> key;
-    read_json(file, [&] {
-      key = {summary.at("env").get<std::string>(), summary.at("plugins").at("network").at("name").get<std::string>()};
-    });
+    read_json(file, [&] { key = {summary.at("env").get<std::string>(), experiment_label(summary)}; });
     auto returns = cached_returns(dir / "eval_best.csv", episodes);
     if (!returns) {
       returns.emplace();
@@ -99,17 +104,20 @@ void print_table(const fs::path& sweep_dir, std::int64_t episodes, const std::ve
   }
   std::printf("Table 2: greedy play of each run's best model, %lld episodes per run\n",
               static_cast<long long>(episodes));
-  std::printf("%-16s %-8s %5s %10s %10s   %12s %12s\n", "ENV", "NETWORK", "RUNS", "R_mean", "R_best", "paper R_mean",
-              "paper R_best");
+  std::size_t width = 10;  // "EXPERIMENT"
+  for (const auto& [key, group] : groups) width = std::max(width, key.second.size());
+  std::printf("%-16s %-*s %5s %10s %10s   %12s %12s\n", "ENV", static_cast<int>(width), "EXPERIMENT", "RUNS", "R_mean",
+              "R_best", "paper R_mean", "paper R_best");
   for (const auto& [key, group] : groups) {
     double sum = 0, best = -INFINITY;
     for (double r : group.returns) sum += r, best = std::max(best, r);
     std::string paper_mean = "-", paper_best = "-";
     for (const auto& row : kPaperTable)
-      if (key.first == row.env && key.second == row.network)
+      if (key.first == row.env && key.second == row.experiment)
         paper_mean = fmt::format("{:.2f}", row.mean), paper_best = fmt::format("{:.2f}", row.best);
-    std::printf("%-16s %-8s %5d %10.2f %10.2f   %12s %12s\n", key.first.c_str(), key.second.c_str(), group.runs,
-                sum / group.returns.size(), best, paper_mean.c_str(), paper_best.c_str());
+    std::printf("%-16s %-*s %5d %10.2f %10.2f   %12s %12s\n", key.first.c_str(), static_cast<int>(width),
+                key.second.c_str(), group.runs, sum / group.returns.size(), best, paper_mean.c_str(),
+                paper_best.c_str());
   }
 }
 

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "io/json.hpp"
 #include "train/evaluate.hpp"
 
 namespace rle::engine {
@@ -18,9 +19,14 @@ struct RunEvaluation {
 
 // Greedy episodes of RUN_DIR/model_MODEL.pt on the run's own environment and time limit. The
 // first reset takes `seed` (default: the run's evaluation stream). Writes
-// RUN_DIR/eval_MODEL.csv and RUN_DIR/eval_MODEL_trace.csv.
+// RUN_DIR/eval_MODEL.csv and RUN_DIR/eval_MODEL_trace.csv. `observer`, if any, watches the episodes.
 RunEvaluation evaluate_run(const std::filesystem::path& run_dir, const std::string& model, std::int64_t episodes,
-                           std::optional<std::uint64_t> seed, const std::vector<std::filesystem::path>& plugin_paths);
+                           std::optional<std::uint64_t> seed, const std::vector<std::filesystem::path>& plugin_paths,
+                           EvalObserver* observer = nullptr);
+
+// The experiment a run belongs to, from its summary.json: its "label"; for runs of engines before
+// labels, the network as the paper names it (DQN for mlp, TQN for tqn).
+std::string experiment_label(const Json& summary);
 
 // Table 2 as the paper computed it: every run under `sweep_dir` plays `episodes` greedy
 // episodes with its best model; per (environment, network): R_mean over all episodes and

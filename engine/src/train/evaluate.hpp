@@ -20,15 +20,29 @@ struct EvalEpisode {
   std::vector<double> rewards;  // the reward of each step
 };
 
+// What watches greedy episodes as they are played (render/recorder.hpp writes their frames).
+class EvalObserver {
+ public:
+  virtual ~EvalObserver() = default;
+  // Before the first episode; may refuse the environment (BadInput naming `env_plugin`).
+  virtual void begin(const Environment& env, const std::string& env_plugin) = 0;
+  // After each reset (step 0) and after each step of episode `episode` (from 0).
+  virtual void observe(const Environment& env, std::int64_t episode, std::int64_t step) = 0;
+  // After the last episode.
+  virtual void end() = 0;
+};
+
 // The first episode resets with `seed`, the others continue the environment's stream; the
 // network runs in eval mode, without parameter noise. Throws RunFailure if the environment breaks
 // its contract.
 std::vector<EvalEpisode> evaluate_greedy(QNetwork& network, Environment& env, const std::string& env_name,
                                          std::int64_t episodes, std::uint64_t seed, std::int64_t max_episode_steps,
-                                         bool fast_act = true);
+                                         bool fast_act = true, EvalObserver* observer = nullptr);
 
 // The default evaluation seed of a run: an engine stream of its seed, apart from training's.
 std::uint64_t eval_seed(std::uint64_t run_seed);
+// The first reset's seed of evaluation k (from 0) during training: a stream of its own.
+std::uint64_t training_eval_seed(std::uint64_t run_seed, std::int64_t k);
 
 // episode,return,length
 void write_eval_csv(const std::filesystem::path& path, const std::vector<EvalEpisode>& episodes);
