@@ -21,10 +21,14 @@ const std::string kConfigs = RLE_TEST_CONFIG_DIR;
 const std::string kHostile = RLE_TEST_HOSTILE_PLUGIN_DIR;
 
 // A run long enough to interrupt (`config` relative to configs/): training every 4 steps from step 100.
-std::vector<std::string> run_args(const std::string& config, const fs::path& out, std::int64_t steps) {
-  return {"run", kConfigs + "/" + config + ".toml", "--out", out.string(), "--set",
-          "experiment.total_timesteps=" + std::to_string(steps), "--set", "agent.learning_starts=100", "--set",
-          "agent.train_freq=4", "--set", "experiment.eval_episodes=3", "--set", "experiment.checkpoint_interval=500"};
+std::vector<std::string> run_args(const std::string& config, const fs::path& out, std::int64_t steps,
+                                  const std::vector<std::string>& extra = {}) {
+  std::vector<std::string> args = {"run", kConfigs + "/" + config + ".toml", "--out", out.string(), "--set",
+                                   "experiment.total_timesteps=" + std::to_string(steps), "--set",
+                                   "agent.learning_starts=100", "--set", "agent.train_freq=4", "--set",
+                                   "experiment.eval_episodes=3", "--set", "experiment.checkpoint_interval=500"};
+  args.insert(args.end(), extra.begin(), extra.end());
+  return args;
 }
 
 // The summary without its "timing" object, the one part that depends on the machine and the clock.
@@ -38,6 +42,8 @@ void check_identical(const fs::path& a, const fs::path& b) {
     CAPTURE(f);
     CHECK(read_file(a / f) == read_file(b / f));
   }
+  CHECK(fs::exists(a / "evals.csv") == fs::exists(b / "evals.csv"));
+  if (fs::exists(a / "evals.csv")) CHECK(read_file(a / "evals.csv") == read_file(b / "evals.csv"));
   CHECK(summary_without_timing(a / "summary.json") == summary_without_timing(b / "summary.json"));
   CHECK_FALSE(fs::exists(b / "checkpoint.rle"));  // spent once the run completes
   // One TensorBoard file, cut back to each checkpoint and continued: the same scalars (wall times
@@ -61,14 +67,15 @@ void check_identical(const fs::path& a, const fs::path& b) {
 // Interrupts a run twice and resumes it: `first` seconds after its first periodic checkpoint, then
 // `second` seconds after the resumed run's first checkpoint.
 void interrupted_twice(const std::string& config, std::int64_t steps, double first, double second, int signal,
-                       int expected_code) {
+                       int expected_code, const std::vector<std::string>& extra = {}) {
   CAPTURE(config);
   CAPTURE(signal);
   TempDir straight, interrupted;
-  REQUIRE(run_engine(run_args(config, straight.path(), steps)).code == 0);
+  REQUIRE(run_engine(run_args(config, straight.path(), steps, extra)).code == 0);
   const fs::path run = fs::path(config).filename() / "seed_1693526400", a = straight / run, b = interrupted / run;
 
-  const Result r1 = run_engine(run_args(config, interrupted.path(), steps), "", {signal, first, b / "checkpoint.rle"});
+  const Result r1 =
+      run_engine(run_args(config, interrupted.path(), steps, extra), "", {signal, first, b / "checkpoint.rle"});
   CAPTURE(r1.err);
   REQUIRE(r1.code == expected_code);
   REQUIRE(fs::exists(b / "checkpoint.rle"));
@@ -91,6 +98,13 @@ TEST_CASE("--resume is byte-identical with the DQN family's plugins in use") {
   interrupted_twice("ablations/rainbow_dqn_acrobot_all", 3000, 0.3, 0.2, SIGINT, 130);
   interrupted_twice("ablations/rainbow_tqn_acrobot_all", 1500, 0.3, 0.2, SIGINT, 130);
   interrupted_twice("ablations/dqn_acrobot_boltzmann", 3000, 0.3, 0.2, SIGINT, 130);
+}
+
+TEST_CASE("--resume is byte-identical with greedy evaluations before and after the checkpoints") {
+  // Every 700 steps: evaluations fall between the checkpoints (every 500) and on neither.
+  interrupted_twice("dqn_cartpole", 12000, 0.7, 0.3, SIGINT, 130,
+                    {"--set", "experiment.eval_freq=700", "--set", "experiment.eval_freq_episodes=2", "--set",
+                     "agent.best_model=\"eval\""});
 }
 
 TEST_CASE("kill -9 loses at most checkpoint_interval steps; --resume is byte-identical") {

@@ -15,13 +15,22 @@ using rle::test::TempDir;
 
 namespace {
 
+// A row of aggregates.csv; `env` "" matches any environment (the paper's CartPole logs have one).
 double point(const Csv& csv, const std::string& protocol, const std::string& algorithm, const std::string& metric,
-             const char* column = "point") {
+             const char* column = "point", const std::string& env = "") {
   for (std::size_t i = 0; i < csv.size(); ++i)
-    if (csv.at(i, "protocol") == protocol && csv.at(i, "algorithm") == algorithm && csv.at(i, "metric") == metric)
+    if (csv.at(i, "protocol") == protocol && csv.at(i, "algorithm") == algorithm && csv.at(i, "metric") == metric &&
+        (env.empty() || csv.at(i, "env") == env))
       return csv.number(i, column);
-  FAIL("no " << protocol << " " << algorithm << " " << metric);
+  FAIL("no " << protocol << " " << env << " " << algorithm << " " << metric);
   return 0;
+}
+
+// Whether aggregates.csv has a row of the experiment in that protocol and scope.
+bool has(const Csv& csv, const std::string& protocol, const std::string& env, const std::string& algorithm) {
+  for (std::size_t i = 0; i < csv.size(); ++i)
+    if (csv.at(i, "protocol") == protocol && csv.at(i, "env") == env && csv.at(i, "algorithm") == algorithm) return true;
+  return false;
 }
 
 }  // namespace
@@ -70,7 +79,7 @@ TEST_CASE("the standard protocol on a sweep: one score per run, both protocols r
   CHECK(r.out.find("Protocol: paper") != std::string::npos);
   CHECK(r.out.find("Protocol: standard") != std::string::npos);
   const Csv aggregates((out / "report" / "aggregates.csv").string());
-  const double iqm = point(aggregates, "standard", "DQN", "iqm");
+  const double iqm = point(aggregates, "standard", "DQN", "iqm", "point", "all");
   CHECK(iqm >= 0);
   CHECK(iqm <= 1.0 + 1e-12);  // normalised with the shared per-environment minimum
   CHECK(r.out.find("runs 3; Acrobot-v1 min") != std::string::npos);
@@ -101,6 +110,66 @@ TEST_CASE("default targets for the environments beyond the paper's") {
   REQUIRE(r.code == 0);
   for (const char* target : {"MountainCar-v0 min -200 tau -110", "MountainCarContinuous-v0 min", "Pendulum-v1 min"})
     CHECK(r.out.find(target) != std::string::npos);
-  CHECK(r.out.find(" tau 90;") != std::string::npos);
+  CHECK(r.out.find("MountainCarContinuous-v0 min ") != std::string::npos);
+  CHECK(r.out.find(" tau 90\n") != std::string::npos);
   CHECK(r.out.find(" tau -150") != std::string::npos);
+}
+
+TEST_CASE("runs are grouped by experiment: grid points and variants apart, per environment and over all") {
+  TempDir out;
+  const std::string configs = RLE_TEST_CONFIG_DIR, sweep = (out / "sweep").string();
+  const std::vector<std::string> brief = {"--seeds", "2", "--jobs", "2", "--out", sweep, "--set",
+                                          "experiment.total_timesteps=800", "--set", "experiment.eval_episodes=1"};
+  auto run_sweep = [&](std::vector<std::string> args) {
+    args.insert(args.begin(), "sweep");
+    args.insert(args.end(), brief.begin(), brief.end());
+    const Result r = run_engine(args);
+    CAPTURE(r.err);
+    REQUIRE(r.code == 0);
+  };
+  // The paper's DQN on two environments, a TQN grid of two values, a DQN variant on Acrobot only.
+  run_sweep({configs + "/dqn_cartpole.toml", configs + "/dqn_acrobot.toml"});
+  run_sweep({configs + "/tqn_cartpole.toml", "--grid", "network.heads=1,2"});
+  run_sweep({configs + "/ablations/dqn_acrobot_boltzmann.toml"});
+  const Result r = run_engine({"report", sweep, "--reps", "100", "--out", (out / "report").string()});
+  CAPTURE(r.err);
+  REQUIRE(r.code == 0);
+  const Csv aggregates((out / "report" / "aggregates.csv").string());
+  for (const char* env : {"CartPole-v1", "Acrobot-v1", "all"}) CHECK(has(aggregates, "standard", env, "DQN"));
+  CHECK(has(aggregates, "standard", "CartPole-v1", "TQN heads=1"));
+  CHECK(has(aggregates, "standard", "CartPole-v1", "TQN heads=2"));
+  CHECK_FALSE(has(aggregates, "standard", "CartPole-v1", "TQN"));
+  CHECK(has(aggregates, "standard", "Acrobot-v1", "DQN boltzmann"));
+  CHECK_FALSE(has(aggregates, "standard", "all", "DQN boltzmann"));
+  CHECK_FALSE(has(aggregates, "standard", "all", "TQN heads=1"));
+  CHECK(r.err.find("leaves out 'DQN boltzmann', run on Acrobot-v1 only") != std::string::npos);
+  CHECK(r.err.find("leaves out 'TQN heads=1', run on CartPole-v1 only") != std::string::npos);
+  const Csv all_pairs((out / "report" / "probability_of_improvement.csv").string());
+  std::size_t standard_cartpole = 0;
+  for (std::size_t i = 0; i < all_pairs.size(); ++i)
+    standard_cartpole += all_pairs.at(i, "protocol") == "standard" && all_pairs.at(i, "env") == "CartPole-v1";
+  CHECK(standard_cartpole == 6);  // every ordered pair of DQN, TQN heads=1, TQN heads=2
+
+  // --compare: the pairs of the experiments named, in every scope where both ran.
+  const Result c = run_engine({"report", sweep, "--reps", "100", "--compare", "TQN heads=1,TQN heads=2", "--out",
+                               (out / "compared").string()});
+  CAPTURE(c.err);
+  REQUIRE(c.code == 0);
+  const Csv pairs((out / "compared" / "probability_of_improvement.csv").string());
+  REQUIRE(pairs.size() == 4);  // both orders, in the paper and the standard protocol on CartPole
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
+    CHECK(pairs.at(i, "env") == "CartPole-v1");
+    CHECK(pairs.at(i, "x").rfind("TQN heads=", 0) == 0);
+  }
+  const Result unknown = run_engine({"report", sweep, "--compare", "DQN,TQN"});
+  CHECK(unknown.code == 2);
+  CHECK(unknown.err.find("no experiment 'TQN' among the runs") != std::string::npos);
+
+  // engine table groups the same way.
+  const Result t = run_engine({"table", sweep, "--episodes", "1"});
+  CAPTURE(t.err);
+  REQUIRE(t.code == 0);
+  for (const char* row : {"CartPole-v1      DQN ", "CartPole-v1      TQN heads=1 ", "CartPole-v1      TQN heads=2 ",
+                          "Acrobot-v1       DQN boltzmann "})
+    CHECK(t.out.find(row) != std::string::npos);
 }

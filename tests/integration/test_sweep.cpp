@@ -151,7 +151,8 @@ TEST_CASE("engine eval is deterministic for a seed and writes returns and a Q-va
     for (std::size_t i = 0; i < e.size(); ++i) sum += e.number(i, "return"), best = std::max(best, e.number(i, "return"));
   }
   char row[128];
-  std::snprintf(row, sizeof row, "CartPole-v1      mlp          2 %10.2f %10.2f          77.54       281.00", sum / 40, best);
+  std::snprintf(row, sizeof row, "%-16s %-10s %5d %10.2f %10.2f   %12s %12s", "CartPole-v1", "DQN", 2, sum / 40, best,
+                "77.54", "281.00");  // the paper's configs are labelled DQN and TQN
   CHECK(table.out.find(row) != std::string::npos);
   const Result missing = run_engine({"eval", (out / "nowhere").string()});
   CHECK(missing.code == 2);

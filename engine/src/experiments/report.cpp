@@ -36,14 +36,15 @@ const std::map<std::string, double> kDefaultTau = {{"CartPole-v1", 500},
                                                    {"MountainCarContinuous-v0", 90},
                                                    {"Pendulum-v1", -150}};
 
-// One seed of one algorithm on one environment.
+// One seed of one experiment on one environment.
 struct RunData {
   std::vector<double> episode_returns;                  // training episodes, in order
   std::vector<std::pair<double, double>> step_returns;  // (fraction of training at the episode's end, return)
+  std::vector<std::pair<double, double>> eval_returns;  // (fraction of training, mean greedy return): evals.csv
   std::optional<double> score;                          // standard protocol: mean greedy return
 };
 
-using Key = std::pair<std::string, std::string>;  // environment, algorithm
+using Key = std::pair<std::string, std::string>;  // environment, experiment
 
 // Rows of a headed CSV as maps, CRLF tolerated.
 std::vector<std::map<std::string, std::string>> read_csv(const fs::path& path) {
@@ -72,21 +73,13 @@ std::vector<std::map<std::string, std::string>> read_csv(const fs::path& path) {
 
 double mean_of(const std::vector<double>& v) { return std::accumulate(v.begin(), v.end(), 0.0) / v.size(); }
 
-// The paper's names for the two networks.
-std::string algorithm_name(const std::string& network) {
-  if (network == "mlp") return "DQN";
-  if (network == "tqn") return "TQN";
-  return network;
-}
-
 void load_run(const fs::path& dir, const ReportOptions& options, std::map<Key, std::vector<RunData>>& data) {
   const std::string file = (dir / "summary.json").string();
   const Json summary = parse_json(read_file(file), file);
   Key key;
   double total = 0;
   read_json(file, [&] {
-    key = {summary.at("env").get<std::string>(),
-           algorithm_name(summary.at("plugins").at("network").at("name").get<std::string>())};
+    key = {summary.at("env").get<std::string>(), experiment_label(summary)};
     total = summary.at("total_timesteps").get<double>();
   });
   RunData run;
@@ -95,6 +88,9 @@ void load_run(const fs::path& dir, const ReportOptions& options, std::map<Key, s
     run.episode_returns.push_back(ret);
     run.step_returns.emplace_back(std::stod(row.at("step")) / total, ret);
   }
+  if (fs::exists(dir / "evals.csv"))
+    for (const auto& row : read_csv(dir / "evals.csv"))
+      run.eval_returns.emplace_back(std::stod(row.at("step")) / total, std::stod(row.at("mean_return")));
   std::vector<double> eval;
   if (options.score == "best") {
     for (const auto& e : evaluate_run(dir, "best", 20, std::nullopt, options.plugin_paths).episodes)
@@ -120,18 +116,20 @@ void load_paper_logs(const fs::path& file, std::map<Key, std::vector<RunData>>& 
 struct Writer {
   std::string aggregates = "protocol,env,algorithm,metric,point,lower,upper\n";
   std::string improvement = "protocol,env,x,y,point,lower,upper\n";
-  std::string efficiency = "protocol,env,algorithm,point,fraction,iqm,lower,upper\n";
+  std::string efficiency = "protocol,env,algorithm,point,fraction,iqm,lower,upper,returns\n";
   std::string profiles = "protocol,env,algorithm,tau,fraction,lower,upper\n";
   std::string curves = "env,algorithm,episode,mean_score,rolling_mean\n";
   JsonWriter json;
+  std::size_t label_width = 6;  // of the printed experiment column
 };
 
 std::string ci(const IntervalEstimate& e) { return fmt::format("{:.4f} [{:.4f}, {:.4f}]", e.point, e.lower, e.upper); }
 
 void print_aggregates(const std::string& protocol, const std::string& env, const std::string& algorithm,
                       const std::vector<IntervalEstimate>& estimates, Writer& w, const std::string& extra) {
-  std::printf("  %-16s %-6s %-34s %-34s %-34s %-34s %s\n", env.c_str(), algorithm.c_str(), ci(estimates[0]).c_str(),
-              ci(estimates[1]).c_str(), ci(estimates[2]).c_str(), ci(estimates[3]).c_str(), extra.c_str());
+  std::printf("  %-16s %-*s %-34s %-34s %-34s %-34s %s\n", env.c_str(), static_cast<int>(w.label_width),
+              algorithm.c_str(), ci(estimates[0]).c_str(), ci(estimates[1]).c_str(), ci(estimates[2]).c_str(),
+              ci(estimates[3]).c_str(), extra.c_str());
   w.json.begin_object().field("env", env).field("algorithm", algorithm);
   for (std::size_t m = 0; m < estimates.size(); ++m) {
     w.aggregates += fmt::format("{},{},{},{},{},{},{}\n", protocol, env, algorithm, kMetricNames[m], estimates[m].point,
@@ -154,28 +152,36 @@ void write_profile(const std::string& protocol, const std::string& env, const st
                               profile[i].lower, profile[i].upper);
 }
 
-// One P(X > Y): its printed line, its CSV row and its report.json entry (which names the
-// environment in the paper protocol only: the standard one pools them).
+// One P(X > Y): its printed line, its CSV row and its report.json entry.
 void write_improvement(const std::string& protocol, const std::string& env, const std::string& x, const std::string& y,
                        const IntervalEstimate& e, Writer& w) {
   std::printf("  %-16s P(%s > %s) = %s\n", env.c_str(), x.c_str(), y.c_str(), ci(e).c_str());
   w.improvement += fmt::format("{},{},{},{},{},{},{}\n", protocol, env, x, y, e.point, e.lower, e.upper);
-  w.json.begin_object();
-  if (protocol == "paper") w.json.field("env", env);
+  w.json.begin_object().field("env", env);
   w.json.field("x", x).field("y", y).field("point", e.point).field("lower", e.lower).field("upper", e.upper);
   w.json.end_object();
 }
 
-std::string header() {
-  return fmt::format("  {:<16} {:<6} {:<34} {:<34} {:<34} {:<34}", "ENV", "ALGO", "median [95% CI]", "IQM", "mean",
-                     "optimality gap");
+std::string header(const Writer& w) {
+  return fmt::format("  {:<16} {:<{}} {:<34} {:<34} {:<34} {:<34}", "ENV", "EXPERIMENT", w.label_width,
+                     "median [95% CI]", "IQM", "mean", "optimality gap");
+}
+
+// Whether P(x > y) is asked for: every pair, or the pairs of --compare's experiments.
+bool compared(const ReportOptions& options, const std::string& x, const std::string& y) {
+  if (x == y) return false;
+  if (options.compare.empty()) return true;
+  auto listed = [&](const std::string& a) {
+    return std::find(options.compare.begin(), options.compare.end(), a) != options.compare.end();
+  };
+  return listed(x) && listed(y);
 }
 
 void paper_protocol(const std::map<Key, std::vector<RunData>>& data, const ReportOptions& options, Writer& w) {
   std::printf(
       "Protocol: paper (each seed's training scores resampled to the network's longest episode count, "
       "normalised by that network's own minimum; rliable's runs = episodes, tasks = seeds)\n%s\n",
-      header().c_str());
+      header(w).c_str());
   const stats::BootstrapOptions boot{options.reps, 0.95, options.seed};
   w.json.begin_array("paper");
   std::map<std::string, std::map<std::string, ScoreMatrix>> by_env;
@@ -197,7 +203,7 @@ void paper_protocol(const std::map<Key, std::vector<RunData>>& data, const Repor
     const auto points = stats::paper::sample_efficiency_points(seeds, tau, 11);
     const auto curve = stats::sample_efficiency_curve(points, boot);
     for (std::size_t i = 0; i < curve.size(); ++i)
-      w.efficiency += fmt::format("paper,{},{},{},{},{},{},{}\n", env, algorithm, i, i / 10.0, curve[i].point,
+      w.efficiency += fmt::format("paper,{},{},{},{},{},{},{},training\n", env, algorithm, i, i / 10.0, curve[i].point,
                                   curve[i].lower, curve[i].upper);
     write_profile("paper", env, algorithm, network.scores,
                   {std::min<std::size_t>(options.reps, 2000), 0.95, options.seed}, w);
@@ -220,17 +226,22 @@ void paper_protocol(const std::map<Key, std::vector<RunData>>& data, const Repor
   w.json.begin_array("paper_probability_of_improvement");
   for (const auto& [env, algorithms] : by_env)
     for (const auto& [x, sx] : algorithms)
-      for (const auto& [y, sy] : algorithms) {
-        if (x == y) continue;
-        write_improvement("paper", env, x, y, stats::probability_of_improvement_interval(sx, sy, boot), w);
-      }
+      for (const auto& [y, sy] : algorithms)
+        if (compared(options, x, y))
+          write_improvement("paper", env, x, y, stats::probability_of_improvement_interval(sx, sy, boot), w);
   w.json.end_array();
 }
 
+// One scope of the standard protocol: an environment alone, or "all" of them as tasks.
+struct Scope {
+  std::string name;               // the environment, or "all"
+  std::vector<std::string> envs;  // its tasks
+};
+
 void standard_protocol(const std::map<Key, std::vector<RunData>>& data, const ReportOptions& options, Writer& w) {
-  // Per environment: the shared normalisation minimum over every algorithm's run scores.
+  // Per environment: the shared normalisation minimum over every experiment's run scores.
   std::map<std::string, double> env_min;
-  std::map<std::string, std::map<std::string, std::vector<double>>> scores;  // algorithm -> env -> run scores
+  std::map<std::string, std::map<std::string, std::vector<double>>> scores;  // experiment -> env -> run scores
   std::map<std::string, std::map<std::string, const std::vector<RunData>*>> runs_of;
   for (const auto& [key, runs] : data)
     for (const auto& r : runs)
@@ -242,63 +253,81 @@ void standard_protocol(const std::map<Key, std::vector<RunData>>& data, const Re
   if (scores.empty()) return;
   std::printf(
       "\nProtocol: standard (one score per run: mean greedy return of its %s model; runs = seeds, tasks = "
-      "environments; per-environment minimum shared by all algorithms)\n%s\n",
-      options.score.c_str(), header().c_str());
+      "environments; per-environment minimum shared by all experiments)\n%s\n",
+      options.score.c_str(), header(w).c_str());
   const stats::BootstrapOptions boot{options.reps, 0.95, options.seed};
-  std::set<std::string> envs;
-  for (const auto& [env, m] : env_min) envs.insert(env);
-  std::map<std::string, ScoreMatrix> matrices;
-  w.json.begin_array("standard");
-  for (const auto& [algorithm, per_env] : scores) {
-    if (per_env.size() != envs.size()) continue;  // an algorithm must have run on every environment
-    std::size_t n = SIZE_MAX;
-    for (const auto& [env, v] : per_env) n = std::min(n, v.size());
-    ScoreMatrix m(n, envs.size());
-    std::size_t task = 0;
-    std::string normalisation;
-    for (const auto& env : envs) {
-      const double tau = options.tau.at(env);
-      for (std::size_t r = 0; r < n; ++r) m.at(r, task) = stats::normalize_score(per_env.at(env)[r], env_min[env], tau);
-      normalisation += fmt::format("{}{} min {} tau {}", task ? "; " : "", env, env_min[env], tau);
-      ++task;
+  std::vector<Scope> scopes;
+  std::vector<std::string> all;
+  for (const auto& [env, m] : env_min) scopes.push_back({env, {env}}), all.push_back(env);
+  if (all.size() > 1) scopes.push_back({"all", all});
+  for (const auto& [experiment, per_env] : scores)
+    if (all.size() > 1 && per_env.size() != all.size()) {
+      std::string ran;
+      for (const auto& [env, v] : per_env) ran += (ran.empty() ? "" : ", ") + env;
+      std::fprintf(stderr,
+                   "engine report: warning: the standard protocol over all environments leaves out '%s', "
+                   "run on %s only (it is reported per environment)\n",
+                   experiment.c_str(), ran.c_str());
     }
-    const auto estimates = stats::interval_estimates(m, kMetrics, boot);
-    print_aggregates("standard", "all", algorithm, estimates, w, fmt::format("runs {}; {}", n, normalisation));
-    w.json.field("runs", static_cast<std::int64_t>(n)).field("normalisation", normalisation).end_object();
-    matrices[algorithm] = m;
-    write_profile("standard", "all", algorithm, m, {std::min<std::size_t>(options.reps, 2000), 0.95, options.seed}, w);
 
-    // Sample efficiency: at 10%, 20%, ..., 100% of training, each run's mean training return over
-    // the episodes that ended in the preceding tenth, normalised as above.
-    std::vector<ScoreMatrix> points;
-    for (int p = 1; p <= 10; ++p) {
-      ScoreMatrix point(n, envs.size());
-      std::size_t t = 0;
-      for (const auto& env : envs) {
-        const auto& runs = *runs_of[algorithm][env];
-        for (std::size_t r = 0; r < n; ++r) {
-          std::vector<double> window;
-          for (const auto& [fraction, ret] : runs[r].step_returns)
-            if (fraction > (p - 1) / 10.0 && fraction <= p / 10.0 + 1e-12) window.push_back(ret);
-          const double v = window.empty() ? env_min[env] : mean_of(window);
-          point.at(r, t) = stats::normalize_score(v, env_min[env], options.tau.at(env));
-        }
-        ++t;
+  w.json.begin_array("standard");
+  std::map<std::string, std::map<std::string, ScoreMatrix>> matrices;  // scope -> experiment -> scores
+  for (const Scope& scope : scopes)
+    for (const auto& [experiment, per_env] : scores) {
+      if (!std::all_of(scope.envs.begin(), scope.envs.end(), [&](const std::string& e) { return per_env.count(e); }))
+        continue;
+      std::size_t n = SIZE_MAX;
+      for (const auto& env : scope.envs) n = std::min(n, per_env.at(env).size());
+      ScoreMatrix m(n, scope.envs.size());
+      std::string normalisation;
+      for (std::size_t task = 0; task < scope.envs.size(); ++task) {
+        const std::string& env = scope.envs[task];
+        const double tau = options.tau.at(env);
+        for (std::size_t r = 0; r < n; ++r)
+          m.at(r, task) = stats::normalize_score(per_env.at(env)[r], env_min[env], tau);
+        normalisation += fmt::format("{}{} min {} tau {}", task ? "; " : "", env, env_min[env], tau);
       }
-      points.push_back(std::move(point));
+      const auto estimates = stats::interval_estimates(m, kMetrics, boot);
+      print_aggregates("standard", scope.name, experiment, estimates, w, fmt::format("runs {}; {}", n, normalisation));
+      w.json.field("runs", static_cast<std::int64_t>(n)).field("normalisation", normalisation).end_object();
+      write_profile("standard", scope.name, experiment, m,
+                    {std::min<std::size_t>(options.reps, 2000), 0.95, options.seed}, w);
+
+      // Sample efficiency: at 10%, 20%, ..., 100% of training, each run's mean return over the
+      // preceding tenth, normalised as above: of its greedy evaluations during training if every
+      // run of the scope has them (evals.csv), else of its training episodes.
+      bool greedy = true;
+      for (const auto& env : scope.envs)
+        for (std::size_t r = 0; r < n; ++r) greedy = greedy && !(*runs_of[experiment][env])[r].eval_returns.empty();
+      std::vector<ScoreMatrix> points;
+      for (int p = 1; p <= 10; ++p) {
+        ScoreMatrix point(n, scope.envs.size());
+        for (std::size_t t = 0; t < scope.envs.size(); ++t) {
+          const std::string& env = scope.envs[t];
+          const auto& runs = *runs_of[experiment][env];
+          for (std::size_t r = 0; r < n; ++r) {
+            std::vector<double> window;
+            for (const auto& [fraction, ret] : greedy ? runs[r].eval_returns : runs[r].step_returns)
+              if (fraction > (p - 1) / 10.0 && fraction <= p / 10.0 + 1e-12) window.push_back(ret);
+            const double v = window.empty() ? env_min[env] : mean_of(window);
+            point.at(r, t) = stats::normalize_score(v, env_min[env], options.tau.at(env));
+          }
+        }
+        points.push_back(std::move(point));
+      }
+      const auto curve = stats::sample_efficiency_curve(points, boot);
+      for (std::size_t i = 0; i < curve.size(); ++i)
+        w.efficiency += fmt::format("standard,{},{},{},{},{},{},{},{}\n", scope.name, experiment, i, (i + 1) / 10.0,
+                                    curve[i].point, curve[i].lower, curve[i].upper, greedy ? "greedy" : "training");
+      matrices[scope.name].emplace(experiment, std::move(m));
     }
-    const auto curve = stats::sample_efficiency_curve(points, boot);
-    for (std::size_t i = 0; i < curve.size(); ++i)
-      w.efficiency += fmt::format("standard,all,{},{},{},{},{},{}\n", algorithm, i, (i + 1) / 10.0, curve[i].point,
-                                  curve[i].lower, curve[i].upper);
-  }
   w.json.end_array();
   w.json.begin_array("standard_probability_of_improvement");
-  for (const auto& [x, sx] : matrices)
-    for (const auto& [y, sy] : matrices) {
-      if (x == y) continue;
-      write_improvement("standard", "all", x, y, stats::probability_of_improvement_interval(sx, sy, boot), w);
-    }
+  for (const Scope& scope : scopes)
+    for (const auto& [x, sx] : matrices[scope.name])
+      for (const auto& [y, sy] : matrices[scope.name])
+        if (compared(options, x, y))
+          write_improvement("standard", scope.name, x, y, stats::probability_of_improvement_interval(sx, sy, boot), w);
   w.json.end_array();
 }
 
@@ -339,6 +368,16 @@ void report(const ReportOptions& given) {
     }
 
   Writer w;
+  for (const auto& [key, runs] : data) w.label_width = std::max(w.label_width, key.second.size());
+  w.label_width = std::max<std::size_t>(w.label_width, 10);  // "EXPERIMENT"
+  for (const auto& name : options.compare)
+    if (std::none_of(data.begin(), data.end(), [&](const auto& d) { return d.first.second == name; })) {
+      std::string known;
+      for (const auto& [key, runs] : data)
+        if (known.find("'" + key.second + "'") == std::string::npos)
+          known += (known.empty() ? "'" : ", '") + key.second + "'";
+      throw BadInput("engine report --compare: no experiment '" + name + "' among the runs (they are " + known + ")");
+    }
   w.json.begin_object()
       .field("reps", static_cast<std::int64_t>(options.reps))
       .field("seed", static_cast<std::int64_t>(options.seed));

@@ -4,7 +4,10 @@
 //             with that network's own minimum, episodes as rliable's runs and seeds as its tasks.
 //   standard: one score per run (the mean greedy return of its final or best model), runs = seeds,
 //             environments = tasks, one normalisation minimum per environment shared by all
-//             algorithms.
+//             experiments; per environment, and over all environments for the experiments run on
+//             every one (a warning names the others).
+// Runs are grouped by experiment: the label their summary.json records (experiment.label, else
+// the run name, a sweep's grid point included).
 #pragma once
 
 #include <cstdint>
@@ -21,7 +24,8 @@ struct ReportOptions {
   std::size_t reps = 50'000;
   std::uint64_t seed = 0;
   std::filesystem::path out = "report";
-  std::string score = "final";  // standard protocol: the eval of model_final (eval.csv) or model_best
+  std::string score = "final";       // standard protocol: the eval of model_final (eval.csv) or model_best
+  std::vector<std::string> compare;  // the experiments whose pairs get P(X > Y); empty: every pair
   std::vector<std::filesystem::path> plugin_paths;
 };
 

@@ -35,7 +35,8 @@ namespace {
 
 struct RunSpec {
   fs::path config;
-  std::string name;  // experiment name, grid point included
+  std::string name;   // experiment name, grid point included: NAME__TABLE.KEY=V...
+  std::string label;  // the experiment's label, grid point included: LABEL KEY=V...
   std::uint64_t seed;
   std::vector<std::string> sets;  // the sweep's --set, then the grid point's
   fs::path dir;
@@ -89,7 +90,8 @@ std::vector<std::string> run_command(const RunSpec& run, const SweepOptions& opt
     argv.insert(argv.end(), {run.config.string(), "--seed", std::to_string(run.seed), "--out", options.out.string(),
                              "--overwrite"});
     for (const auto& s : run.sets) argv.insert(argv.end(), {"--set", s});
-    argv.insert(argv.end(), {"--set", "experiment.name=\"" + run.name + "\""});
+    argv.insert(argv.end(), {"--set", "experiment.name=" + to_toml(Value(run.name))});
+    argv.insert(argv.end(), {"--set", "experiment.label=" + to_toml(Value(run.label))});
   }
   argv.insert(argv.end(), {"--threads", std::to_string(threads)});
   for (const auto& p : options.plugin_paths) argv.insert(argv.end(), {"--plugin-path", p.string()});
@@ -292,6 +294,14 @@ std::string summary_field(const fs::path& summary, const std::vector<std::string
   }
 }
 
+// A grid point's part of an experiment label: what differs, "heads=1" for "network.heads=1"; a
+// plugin keeps its table, "env.plugin=acrobot".
+std::string grid_label(const std::string& point) {
+  const auto dot = point.find('.'), eq = point.find('=');
+  if (dot >= eq || point.compare(dot + 1, eq - dot - 1, "plugin") == 0) return point;
+  return point.substr(dot + 1);
+}
+
 // Every run of the sweep, expanded and validated before any starts, and the plugins it can use.
 struct Expansion {
   std::vector<RunSpec> runs;
@@ -310,12 +320,12 @@ Expansion expand(const SweepOptions& options, const std::vector<std::vector<std:
         for (const auto& c : registry.components())
           out.plugin_hashes.push_back(c.name + " " + c.version + " " +
                                       fs::absolute(c.file).lexically_normal().string() + " " + sha256_file(c.file));
-      std::string name = plan.name();
-      for (const auto& p : point) name += "__" + p;
+      std::string name = plan.name(), label = plan.label();
+      for (const auto& p : point) name += "__" + p, label += " " + grid_label(p);
       for (const auto seed : seeds.empty() ? std::vector<std::uint64_t>{plan.seed()} : seeds) {
         const fs::path dir = options.out / name / ("seed_" + std::to_string(seed));
-        out.runs.push_back(
-            {config, name, seed, sets, dir, options.out / "logs" / (name + "_seed_" + std::to_string(seed) + ".log")});
+        out.runs.push_back({config, name, label, seed, sets, dir,
+                            options.out / "logs" / (name + "_seed_" + std::to_string(seed) + ".log")});
       }
     }
   }

@@ -196,6 +196,11 @@ std::string Plan::name() const {
   return n.empty() ? config_file.stem().string() : n;
 }
 
+std::string Plan::label() const {
+  const std::string l = experiment_config().label;
+  return l.empty() ? name() : l;
+}
+
 std::uint64_t Plan::seed() const { return static_cast<std::uint64_t>(experiment_config().seed); }
 
 std::int64_t Plan::time_limit(const EnvSpec& spec) const {

@@ -54,6 +54,8 @@ struct Plan {
   ExperimentConfig experiment_config() const;
   AgentConfig agent_config() const;
   std::string name() const;
+  // The experiment the run belongs to when runs are compared: experiment.label, else the name.
+  std::string label() const;
   std::uint64_t seed() const;
   // The episode step limit: env.max_episode_steps, or the environment's own default when it is 0.
   std::int64_t time_limit(const EnvSpec& spec) const;

@@ -7,9 +7,16 @@ const KeyTable<ExperimentConfig>& experiment_table() {
     KeyTable<ExperimentConfig> t;
     using E = ExperimentConfig;
     t.add("name", &E::name, "", "run name; the run directory is OUT/NAME/seed_SEED (default: the config file's stem)");
+    t.add("label", &E::label, "",
+          "the experiment the run belongs to in engine report, table and tools/plot, across environments "
+          "(default: the run name)");
     t.add("seed", &E::seed, 0, "seeds the first env reset, exploration, replay sampling and network init").min(0);
     t.add("total_timesteps", &E::total_timesteps, 100'000, "environment steps to train for").min(1);
     t.add("eval_episodes", &E::eval_episodes, 20, "greedy episodes of the final model at the end of the run").min(0);
+    t.add("eval_freq", &E::eval_freq, 0,
+          "environment steps between greedy evaluations during training, logged in evals.csv (0: none)")
+        .min(0);
+    t.add("eval_freq_episodes", &E::eval_freq_episodes, 5, "greedy episodes of each evaluation during training").min(1);
     t.add("progress_interval", &E::progress_interval, 10.0,
           "seconds between progress lines when stderr is not a terminal")
         .greater_than(0);
@@ -53,6 +60,10 @@ const KeyTable<AgentConfig>& agent_table() {
     t.add("eval_mode", &A::eval_mode, true,
           "networks in eval mode (dropout off) when acting and computing TD targets; false: train mode throughout "
           "(the paper's code)");
+    t.add("best_model", &A::best_model, "train_episode",
+          "what model_best.pt holds: the model after the best training episode (the paper's), or the one of the best "
+          "greedy evaluation during training (eval, needs experiment.eval_freq)")
+        .one_of({"train_episode", "eval"});
     return t;
   }();
   return table;

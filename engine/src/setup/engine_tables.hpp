@@ -17,8 +17,9 @@
 namespace rle::engine {
 
 struct ExperimentConfig {
-  std::string name;  // empty: the config file's stem (Plan::name())
-  std::int64_t seed = 0, total_timesteps = 0, eval_episodes = 0;
+  std::string name;   // empty: the config file's stem (Plan::name())
+  std::string label;  // empty: the name (Plan::label())
+  std::int64_t seed = 0, total_timesteps = 0, eval_episodes = 0, eval_freq = 0, eval_freq_episodes = 0;
   double progress_interval = 0;
   std::int64_t checkpoint_interval = 0;
 };
@@ -30,11 +31,13 @@ struct AgentConfig {
   double gamma = 0, tau = 0;
   std::int64_t train_freq = 0, gradient_steps = 0, learning_starts = 0, target_update_interval = 0;
   double max_grad_norm = 0;
-  std::string loss;  // "mse" or "huber"
+  std::string loss;        // "mse" or "huber"
+  std::string best_model;  // "train_episode" or "eval"
   bool double_q = false, bootstrap_on_truncation = false, skip_nonfinite_updates = false, fast_act = false,
        eval_mode = false;
 
   bool huber() const { return loss == "huber"; }
+  bool best_by_eval() const { return best_model == "eval"; }
 };
 
 // [env] keys the engine applies to any environment.

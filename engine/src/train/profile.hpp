@@ -19,12 +19,13 @@ class Profile {
     backward,
     optimizer,
     records,
+    evaluation,
     checkpoints,
     kPhases
   };
-  static constexpr std::array<const char*, kPhases> kNames = {"acting",         "environment",  "replay",
-                                                              "target_forward", "forward_loss", "backward",
-                                                              "optimizer",      "records",      "checkpoints"};
+  static constexpr std::array<const char*, kPhases> kNames = {
+      "acting",   "environment", "replay",  "target_forward", "forward_loss",
+      "backward", "optimizer",   "records", "evaluation",     "checkpoints"};
 
   // Charges the time from its making to its end of scope to one phase.
   class [[nodiscard]] Timed {

@@ -79,6 +79,7 @@ void write_summary(const fs::path& file, const RunSummary& run) {
   JsonWriter json;
   json.begin_object()
       .field("experiment", plan.name())
+      .field("label", plan.label())
       .field("seed", static_cast<std::int64_t>(plan.seed()))
       .field("env", run.spec.id)
       .field("total_timesteps", total_timesteps)
@@ -92,12 +93,17 @@ void write_summary(const fs::path& file, const RunSummary& run) {
       .field("best", c.best_return)
       .field("reward_threshold", run.spec.reward_threshold.value_or(std::nan("")))
       .end_object();
-  json.begin_object("best_model")
-      .field("file", "model_best.pt")
-      .field("episode", c.best_episode)
-      .field("step", c.best_step)
-      .field("return", c.best_return)
-      .end_object();
+  const AgentConfig agent = plan.agent_config();
+  json.begin_object("best_model").field("file", "model_best.pt").field("rule", agent.best_model);
+  if (agent.best_by_eval()) json.field("step", c.best_eval_step).field("eval_mean_return", c.best_eval);
+  else json.field("episode", c.best_episode).field("step", c.best_step).field("return", c.best_return);
+  json.end_object();
+  if (plan.experiment_config().eval_freq > 0)
+    json.begin_object("evaluations")
+        .field("file", "evals.csv")
+        .field("count", c.evaluations)
+        .field("best_mean_return", c.best_eval)
+        .end_object();
   json.begin_object("eval")
       .field("model", "model_final.pt")
       .field("episodes", static_cast<std::int64_t>(run.eval.size()))

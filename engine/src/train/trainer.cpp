@@ -6,6 +6,7 @@
 #include <cmath>
 #include <memory>
 #include <numeric>
+#include <optional>
 
 #include <fmt/format.h>
 #include <fmt/ranges.h>
@@ -51,19 +52,28 @@ struct Streams {
 };
 
 // The files a run appends to while it trains: new ones, or on resume the checkpoint's view of them.
+// evals.csv only if the run evaluates during training.
 struct Records {
-  Records(const fs::path& run_dir, const Counters& c, const std::string& value_name)
+  Records(const fs::path& run_dir, const Counters& c, const std::string& value_name, bool evaluates)
       : episodes(run_dir / "episodes.csv", "episode,step,return,length,terminated,truncated"),
         updates(run_dir / "updates.csv", "update,step,loss,q_mean," + value_name),
-        tensorboard(run_dir / "tensorboard" / c.tensorboard_file) {}
-  Records(const fs::path& run_dir, const Counters& c)
+        tensorboard(run_dir / "tensorboard" / c.tensorboard_file) {
+    if (evaluates) evals.emplace(run_dir / "evals.csv", "evaluation,step,mean_return,std_return,mean_length");
+  }
+  Records(const fs::path& run_dir, const Counters& c, bool evaluates)
       : episodes(run_dir / "episodes.csv", c.episodes_csv_size),
         updates(run_dir / "updates.csv", c.updates_csv_size),
-        tensorboard(EventWriter::resume(run_dir / "tensorboard" / c.tensorboard_file, c.tensorboard_size)) {}
+        tensorboard(EventWriter::resume(run_dir / "tensorboard" / c.tensorboard_file, c.tensorboard_size)) {
+    if (evaluates) evals.emplace(run_dir / "evals.csv", c.evals_csv_size);
+  }
 
-  void flush() { episodes.flush(), updates.flush(), tensorboard.flush(); }
+  void flush() {
+    episodes.flush(), updates.flush(), tensorboard.flush();
+    if (evals) evals->flush();
+  }
 
   CsvFile episodes, updates;
+  std::optional<CsvFile> evals;
   // TensorBoard scalars under the paper's tags, in one event file that a resumed run cuts back to
   // its checkpoint and continues, as the CSV records.
   EventWriter tensorboard;
@@ -109,6 +119,8 @@ class Trainer::Impl {
     if (obs_size_ <= 0 || n_actions_ <= 0)
       throw BadInput("environment plugin '" + plan_.env.component->name + "' has an empty observation or action space");
     if (max_steps_ <= 0) throw BadInput("env.max_episode_steps: the environment has no default time limit; set one");
+    if (agent_.best_by_eval() && experiment_.eval_freq == 0)
+      throw BadInput("agent.best_model = \"eval\" needs evaluations during training: set experiment.eval_freq");
     torch::manual_seed(streams_.network_init);
     q_ = built("network", plan_.network, [&] { return make_network(plan_, spec_); });
     q_target_ = built("network", plan_.network, [&] { return make_network(plan_, spec_); });
@@ -144,6 +156,7 @@ class Trainer::Impl {
       if (step.terminated || truncated) end_episode(step.terminated, truncated, explore_value, *records, run_dir);
       train(explore_value, *records);
       update_target();
+      if (evaluation_due()) evaluate(*records, run_dir);
       if (const int signal = stop_requested()) stop(signal, *records, progress, run_dir);
       if (checkpoint_due()) checkpoint(*records, run_dir);
       progress.update(counters_.t, mean_recent_return(), explore_value, value_name_);
@@ -214,7 +227,7 @@ class Trainer::Impl {
     write_file_atomic(run_dir / "config.toml", plan_.to_toml(max_steps_));
     counters_.tensorboard_file = event_file_name();
     fs::create_directories(run_dir / "tensorboard");
-    auto records = std::make_unique<Records>(run_dir, counters_, value_name_);
+    auto records = std::make_unique<Records>(run_dir, counters_, value_name_, experiment_.eval_freq > 0);
     reset_environment(plan_.seed());
     return records;
   }
@@ -224,7 +237,7 @@ class Trainer::Impl {
     read_checkpoint(run_dir / "checkpoint.rle", checkpoint_identity(plan_, max_steps_), state());
     ++counters_.segments;
     restore_environment();
-    return std::make_unique<Records>(run_dir, counters_);
+    return std::make_unique<Records>(run_dir, counters_, experiment_.eval_freq > 0);
   }
 
   // Replays every action since the first reset: deterministic environments end where they were.
@@ -289,7 +302,8 @@ class Trainer::Impl {
     return truncated;
   }
 
-  // The episode's records (and the best model when it beat every return so far), then a reset.
+  // The episode's records (and, by the paper's rule, the best model when it beat every return so
+  // far), then a reset.
   void end_episode(bool terminated, bool truncated, double explore_value, Records& records, const fs::path& run_dir) {
     {
       const auto timed = profile_.time(Profile::records);
@@ -302,7 +316,7 @@ class Trainer::Impl {
       records.flush();
       if (c.episode_return > c.best_return) {  // the paper saves the best training episode's model
         c.best_return = c.episode_return, c.best_episode = c.episode, c.best_step = c.t;
-        save_model(*q_, run_dir / "model_best.pt");
+        if (!agent_.best_by_eval()) save_model(*q_, run_dir / "model_best.pt");
       }
       c.return_sum += c.episode_return, c.last_return = c.episode_return;
       c.recent.push_back(c.episode_return);
@@ -414,6 +428,33 @@ class Trainer::Impl {
     optimizer_->step();
   }
 
+  bool evaluation_due() const { return experiment_.eval_freq > 0 && counters_.t % experiment_.eval_freq == 0; }
+
+  // Greedy episodes of the online network (SB3's EvalCallback) on an environment of its own, each
+  // evaluation's first reset seeded from a stream of its own: in eval mode and without parameter
+  // noise the network draws nothing, so training goes on exactly as without the evaluation.
+  void evaluate(Records& records, const fs::path& run_dir) {
+    const auto timed = profile_.time(Profile::evaluation);
+    Counters& c = counters_;
+    if (!eval_env_) eval_env_ = build_environment();
+    const auto episodes = evaluate_greedy(*q_, *eval_env_, plan_.env.component->name, experiment_.eval_freq_episodes,
+                                          training_eval_seed(plan_.seed(), c.evaluations), max_steps_, agent_.fast_act);
+    double mean = 0, square = 0, length = 0;
+    for (const auto& e : episodes)
+      mean += e.episode_return, square += e.episode_return * e.episode_return, length += e.length;
+    const double n = static_cast<double>(episodes.size());
+    mean /= n, length /= n;
+    const double std = std::sqrt(std::max(0.0, square / n - mean * mean));
+    records.evals->row(fmt::format("{},{},{},{},{}", c.evaluations, c.t, number(mean), number(std), number(length)));
+    records.tensorboard.scalar("eval/mean_return", c.t, static_cast<float>(mean));
+    records.flush();
+    ++c.evaluations;
+    if (mean > c.best_eval) {
+      c.best_eval = mean, c.best_eval_step = c.t;
+      if (agent_.best_by_eval()) save_model(*q_, run_dir / "model_best.pt");
+    }
+  }
+
   // Every `target_update_interval` steps once `learning_starts` steps are taken.
   void update_target() {
     const Counters& c = counters_;
@@ -451,6 +492,7 @@ class Trainer::Impl {
     Counters& c = counters_;
     records.flush();
     c.episodes_csv_size = records.episodes.size(), c.updates_csv_size = records.updates.size();
+    c.evals_csv_size = records.evals ? records.evals->size() : 0;
     c.tensorboard_size = records.tensorboard.flushed_size();
     c.train_seconds += segment_seconds();
     write_checkpoint(run_dir / "checkpoint.rle", checkpoint_identity(plan_, max_steps_), state());
@@ -474,7 +516,7 @@ class Trainer::Impl {
   // The final model, its greedy evaluation, the summary; the spent checkpoint goes.
   void finish(Records& records, Progress& progress, const fs::path& run_dir) {
     Counters& c = counters_;
-    records.updates.flush();
+    records.flush();
     records.tensorboard.close();
     progress.finish();
     c.train_seconds += segment_seconds();
@@ -498,7 +540,7 @@ class Trainer::Impl {
   AgentConfig agent_;
   ExperimentConfig experiment_;
   Streams streams_;
-  std::unique_ptr<Environment> env_;
+  std::unique_ptr<Environment> env_, eval_env_;  // eval_env_: for evaluations during training
   EnvSpec spec_;
   std::int64_t obs_size_, n_actions_, max_steps_;
   ActingQValues acting_;
