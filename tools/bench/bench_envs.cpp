@@ -3,7 +3,7 @@
 #include <chrono>
 #include <cstdio>
 
-#include "registry.hpp"
+#include "setup/registry.hpp"
 #include "rle/environment.hpp"
 
 using namespace rle;

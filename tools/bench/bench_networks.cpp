@@ -13,11 +13,11 @@
 
 #include <fmt/format.h>
 
-#include "adam.hpp"
-#include "registry.hpp"
+#include "train/adam.hpp"
+#include "setup/registry.hpp"
 #include "rle/kernels/level.hpp"
 #include "rle/network.hpp"
-#include "trainer.hpp"
+#include "runtime/threads.hpp"
 
 using namespace rle;
 using namespace rle::engine;
