@@ -3,8 +3,8 @@
 #include <chrono>
 #include <cstdio>
 
-#include "setup/registry.hpp"
 #include "rle/environment.hpp"
+#include "setup/registry.hpp"
 
 using namespace rle;
 using namespace rle::engine;

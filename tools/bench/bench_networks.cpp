@@ -13,11 +13,11 @@
 
 #include <fmt/format.h>
 
-#include "train/adam.hpp"
-#include "setup/registry.hpp"
 #include "rle/kernels/level.hpp"
 #include "rle/network.hpp"
 #include "runtime/threads.hpp"
+#include "setup/registry.hpp"
+#include "train/adam.hpp"
 
 using namespace rle;
 using namespace rle::engine;
