@@ -68,7 +68,8 @@ class Transitions {
     if (in.get<std::int64_t>() != capacity_ || in.get<std::int64_t>() != obs_size_ || in.get<std::int64_t>() != n_)
       throw Error(owner_ + ": the checkpoint is for another buffer_size, observation size or n");
     size_ = in.get<std::int64_t>(), next_ = in.get<std::int64_t>(), added_ = in.get<std::int64_t>();
-    observations_ = in.get_vector<float>(), next_observations_ = in.get_vector<float>(), rewards_ = in.get_vector<float>();
+    observations_ = in.get_vector<float>(), next_observations_ = in.get_vector<float>(),
+    rewards_ = in.get_vector<float>();
     discounts_ = in.get_vector<float>(), actions_ = in.get_vector<std::int64_t>();
     const auto pending = in.get<std::uint64_t>();
     if (pending >= static_cast<std::uint64_t>(n_)) fail();
@@ -104,12 +105,15 @@ class Transitions {
     if (size_ < capacity_) {
       // Grow on demand: a large buffer_size costs memory only once it is filled.
       observations_.insert(observations_.end(), oldest.observation.begin(), oldest.observation.end());
-      next_observations_.insert(next_observations_.end(), newest.next_observation.begin(), newest.next_observation.end());
-      actions_.push_back(oldest.action), rewards_.push_back(static_cast<float>(sum)), discounts_.push_back(stored_discount);
+      next_observations_.insert(next_observations_.end(), newest.next_observation.begin(),
+                                newest.next_observation.end());
+      actions_.push_back(oldest.action), rewards_.push_back(static_cast<float>(sum)),
+          discounts_.push_back(stored_discount);
       ++size_;
     } else {
       std::copy(oldest.observation.begin(), oldest.observation.end(), observations_.begin() + slot * obs_size_);
-      std::copy(newest.next_observation.begin(), newest.next_observation.end(), next_observations_.begin() + slot * obs_size_);
+      std::copy(newest.next_observation.begin(), newest.next_observation.end(),
+                next_observations_.begin() + slot * obs_size_);
       actions_[slot] = oldest.action, rewards_[slot] = static_cast<float>(sum), discounts_[slot] = stored_discount;
     }
     next_ = (next_ + 1) % capacity_;

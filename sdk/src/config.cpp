@@ -93,10 +93,22 @@ std::string to_toml(const Value& value) {
 Key::Key(std::string name, Value default_value, std::string doc)
     : name_(std::move(name)), default_(std::move(default_value)), doc_(std::move(doc)) {}
 
-Key& Key::min(double bound) { min_ = bound; return *this; }
-Key& Key::max(double bound) { max_ = bound; return *this; }
-Key& Key::greater_than(double bound) { greater_than_ = bound; return *this; }
-Key& Key::one_of(std::vector<std::string> choices) { choices_ = std::move(choices); return *this; }
+Key& Key::min(double bound) {
+  min_ = bound;
+  return *this;
+}
+Key& Key::max(double bound) {
+  max_ = bound;
+  return *this;
+}
+Key& Key::greater_than(double bound) {
+  greater_than_ = bound;
+  return *this;
+}
+Key& Key::one_of(std::vector<std::string> choices) {
+  choices_ = std::move(choices);
+  return *this;
+}
 
 std::string Key::constraint() const {
   if (!choices_.empty()) {
@@ -125,8 +137,7 @@ Value Key::check(std::string_view table, const Value& given) const {
                                  std::string(type_name(type_of(given))) + " " + to_toml(given));
 
   auto in_range = [&](double x) {
-    return !std::isnan(x) && (!min_ || x >= *min_) && (!max_ || x <= *max_) &&
-           (!greater_than_ || x > *greater_than_);
+    return !std::isnan(x) && (!min_ || x >= *min_) && (!max_ || x <= *max_) && (!greater_than_ || x > *greater_than_);
   };
   auto fail = [&]() -> Value {
     throw ConfigError(where, where + " = " + to_toml(given) + " is out of range: must be " + constraint());
@@ -148,8 +159,7 @@ ConfigView::ConfigView(std::string table, const Keys& keys, const std::map<std::
   for (const auto& key : keys) names.push_back(key.name());
   for (const auto& [name, value] : given)
     if (std::find(names.begin(), names.end(), name) == names.end())
-      throw ConfigError(table_ + "." + name,
-                        "unknown key " + table_ + "." + name + did_you_mean(name, names));
+      throw ConfigError(table_ + "." + name, "unknown key " + table_ + "." + name + did_you_mean(name, names));
   for (const auto& key : keys) {
     auto it = given.find(key.name());
     values_.emplace_back(key.name(), it == given.end() ? key.default_value() : key.check(table_, it->second));

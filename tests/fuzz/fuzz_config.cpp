@@ -28,10 +28,10 @@
 #include <string_view>
 #include <vector>
 
-#include "setup/config.hpp"
-#include "setup/registry.hpp"
 #include "rle/environment.hpp"
 #include "rle/error.hpp"
+#include "setup/config.hpp"
+#include "setup/registry.hpp"
 
 namespace fs = std::filesystem;
 using namespace rle;
@@ -40,10 +40,10 @@ using namespace rle::engine;
 namespace {
 
 struct Fixture {
-  fs::path root;            // /dev/shm/rle-fuzz-config-PID
-  fs::path dir;             // root/configs: a copy of the source tree's configs/
-  fs::path config, other;   // dir/fuzz.toml, dir/other.toml
-  fs::path resolved;        // root/resolved.toml
+  fs::path root;           // /dev/shm/rle-fuzz-config-PID
+  fs::path dir;            // root/configs: a copy of the source tree's configs/
+  fs::path config, other;  // dir/fuzz.toml, dir/other.toml
+  fs::path resolved;       // root/resolved.toml
   std::unique_ptr<Registry> registry;
 };
 
@@ -134,18 +134,14 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       has_other = true;
       break;
     }
-    if (line.substr(0, 6) == "#@set ")
-      sets.emplace_back(line.substr(6));
-    else
-      main_text.append(input.substr(pos, next - pos));
+    if (line.substr(0, 6) == "#@set ") sets.emplace_back(line.substr(6));
+    else main_text.append(input.substr(pos, next - pos));
     pos = next;
   }
   write_file(fixture->config, main_text);
   std::error_code ec;
-  if (has_other)
-    write_file(fixture->other, other_text);
-  else
-    fs::remove(fixture->other, ec);
+  if (has_other) write_file(fixture->other, other_text);
+  else fs::remove(fixture->other, ec);
 
   RawConfig raw;
   try {

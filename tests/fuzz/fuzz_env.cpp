@@ -28,9 +28,9 @@
 #include <string>
 #include <vector>
 
-#include "setup/registry.hpp"
 #include "rle/environment.hpp"
 #include "rle/error.hpp"
+#include "setup/registry.hpp"
 
 namespace fs = std::filesystem;
 using namespace rle;
@@ -96,8 +96,8 @@ struct Pair {
 // The out-of-range actions tried, chosen by the byte's low 4 bits.
 std::int64_t invalid_action(std::uint8_t byte, std::int64_t n) {
   constexpr std::int64_t min = std::numeric_limits<std::int64_t>::min(), max = std::numeric_limits<std::int64_t>::max();
-  const std::int64_t choices[16] = {-1, n, n + 1, -2, min, max, min + 1, max - 1,
-                                    -n, 2 * n, 255, -255, 1LL << 32, -(1LL << 32), 1LL << 62, n + 1000};
+  const std::int64_t choices[16] = {-1, n,     n + 1, -2,   min,       max,          min + 1,   max - 1,
+                                    -n, 2 * n, 255,   -255, 1LL << 32, -(1LL << 32), 1LL << 62, n + 1000};
   return choices[byte & 15];
 }
 
@@ -149,7 +149,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         } catch (const EnvironmentError&) {
           continue;
         } catch (const std::exception& ex) {
-          finding("step(" + std::to_string(action) + ") threw another exception than rle::EnvironmentError: " + ex.what());
+          finding("step(" + std::to_string(action) +
+                  ") threw another exception than rle::EnvironmentError: " + ex.what());
         }
         finding("step(" + std::to_string(action) + ") accepted an action out of Discrete(" + std::to_string(n) + ")");
       }

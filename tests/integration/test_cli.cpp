@@ -58,8 +58,7 @@ TEST_CASE("the BLAS kernels: the user's OPENBLAS_CORETYPE is kept; unset, AVX-51
     CHECK((detected.out.find("(SkylakeX kernels)") != std::string::npos ||
            detected.out.find("(Cooperlake kernels)") != std::string::npos ||
            detected.out.find("(SapphireRapids kernels)") != std::string::npos));
-  else
-    MESSAGE("no AVX-512 here: " << detected.out);
+  else MESSAGE("no AVX-512 here: " << detected.out);
 }
 
 TEST_CASE("engine plugins lists components and rejected files; --describe shows keys") {
@@ -68,8 +67,8 @@ TEST_CASE("engine plugins lists components and rejected files; --describe shows 
   for (const char* line : {"environment  cartpole", "environment  acrobot", "network      mlp", "replay       uniform",
                            "explorer     epsilon_greedy"})
     CHECK(r.out.find(line) != std::string::npos);
-  CHECK(r.out.find("rejected:\n  " + kBadPlugins + "/wrong_abi/rle_wrong_abi.so: plugin ABI version 999, engine expects 2") !=
-        std::string::npos);
+  CHECK(r.out.find("rejected:\n  " + kBadPlugins +
+                   "/wrong_abi/rle_wrong_abi.so: plugin ABI version 999, engine expects 2") != std::string::npos);
 
   const auto d = run_engine({"plugins", "--describe", "uniform"});
   CHECK(d.code == 0);
@@ -119,36 +118,43 @@ TEST_CASE("bad input: one line naming the file, key or plugin, exit code 2, noth
   const auto malformed = config("malformed.toml", "[agent]\nbatch_size = \n");
   check_bad_input({"run", malformed}, malformed + ":2:");
   check_bad_input({"run", (dir / "missing.toml").string()}, "missing.toml: no such config file");
-  check_bad_input({"run", config("plugin.toml", "[env]\nplugin = \"cartpol\"\n")},
-                  "unknown environment plugin 'cartpol' (did you mean 'cartpole'?); available: acrobot, cartpole, lunar_lander, "
-                  "mountain_car, mountain_car_continuous, pendulum");
+  check_bad_input(
+      {"run", config("plugin.toml", "[env]\nplugin = \"cartpol\"\n")},
+      "unknown environment plugin 'cartpol' (did you mean 'cartpole'?); available: acrobot, cartpole, lunar_lander, "
+      "mountain_car, mountain_car_continuous, pendulum");
   check_bad_input({"run", base, "--set", "env.plugin=pendulum", "--set", "env.action_bins=1"},
                   "env.action_bins = 1 is out of range: must be >= 2");
   check_bad_input({"run", config("net.toml", "[env]\nplugin = \"cartpole\"\n[network]\nplugin = \"mpl\"\n")},
                   "unknown network plugin 'mpl' (did you mean 'mlp'?)");
 
   // Unknown keys, in every kind of table.
-  check_bad_input({"run", base, "--set", "agent.batch_sise=3"}, "unknown key agent.batch_sise (did you mean 'batch_size'?)");
+  check_bad_input({"run", base, "--set", "agent.batch_sise=3"},
+                  "unknown key agent.batch_sise (did you mean 'batch_size'?)");
   check_bad_input({"run", base, "--set", "experiment.total_timestep=3"}, "(did you mean 'total_timesteps'?)");
   check_bad_input({"run", base, "--set", "replay.buffer_sise=3"},
                   "unknown key replay.buffer_sise for replay plugin 'uniform' (did you mean 'buffer_size'?)");
-  check_bad_input({"run", base, "--set", "explorer.exploration_fractoin=0.1"}, "(did you mean 'exploration_fraction'?)");
+  check_bad_input({"run", base, "--set", "explorer.exploration_fractoin=0.1"},
+                  "(did you mean 'exploration_fraction'?)");
   check_bad_input({"run", base, "--set", "network.hiden_sizes=[3]"}, "(did you mean 'hidden_sizes'?)");
-  check_bad_input({"run", config("table.toml", "[agnet]\ngamma = 0.5\n")}, "unknown table [agnet] (did you mean 'agent'?)");
+  check_bad_input({"run", config("table.toml", "[agnet]\ngamma = 0.5\n")},
+                  "unknown table [agnet] (did you mean 'agent'?)");
 
   // A run name is one directory below --out, never a path out of it.
-  check_bad_input({"run", base, "--set", "experiment.name=\"../escape\""}, "experiment.name \"../escape\" must be a plain directory name");
+  check_bad_input({"run", base, "--set", "experiment.name=\"../escape\""},
+                  "experiment.name \"../escape\" must be a plain directory name");
   check_bad_input({"run", base, "--set", "experiment.name=\"..\""}, "must be a plain directory name");
   check_bad_input({"run", base, "--set", "experiment.name=\"/tmp/x\""}, "must be a plain directory name");
 
   // Wrong types and out-of-range values.
-  check_bad_input({"run", base, "--set", "agent.batch_size=\"64\""}, "agent.batch_size must be an integer, got a string \"64\"");
+  check_bad_input({"run", base, "--set", "agent.batch_size=\"64\""},
+                  "agent.batch_size must be an integer, got a string \"64\"");
   check_bad_input({"run", base, "--set", "agent.batch_size=0"}, "agent.batch_size = 0 is out of range: must be >= 1");
   check_bad_input({"run", base, "--set", "agent.gamma=1.5"}, "agent.gamma = 1.5 is out of range: must be in [0, 1]");
   check_bad_input({"run", base, "--set", "experiment.total_timesteps=-5"}, "must be >= 1");
   check_bad_input({"run", base, "--set", "agent.learning_starts=-1"}, "agent.learning_starts = -1 is out of range");
   check_bad_input({"run", base, "--set", "env.max_episode_steps=-1"}, "env.max_episode_steps = -1 is out of range");
-  check_bad_input({"run", base, "--set", "network.hidden_sizes=[64, 0]"}, "network.hidden_sizes = [64, 0] is out of range");
+  check_bad_input({"run", base, "--set", "network.hidden_sizes=[64, 0]"},
+                  "network.hidden_sizes = [64, 0] is out of range");
   const auto typed = config("typed.toml", "[env]\nplugin = \"cartpole\"\n[agent]\nlearning_rate = \"fast\"\n");
   check_bad_input({"run", typed}, typed + ":4:17: agent.learning_rate must be a number");
 
@@ -157,7 +163,8 @@ TEST_CASE("bad input: one line naming the file, key or plugin, exit code 2, noth
            {"wrong_abi", "plugin ABI version 999, engine expects 2"},
            {"wrong_fingerprint", "build fingerprint 'gcc-0;cxx11abi-0;torch-0.0;sdk-0.0.0', engine expects"},
            {"no_entry", "not an rle plugin (no rle_plugin_manifest entry point)"}}) {
-    check_bad_input({"run", base, "--plugin-path", kBadPlugins + "/" + dirname}, "rle_" + dirname + ".so' rejected: " + reason);
+    check_bad_input({"run", base, "--plugin-path", kBadPlugins + "/" + dirname},
+                    "rle_" + dirname + ".so' rejected: " + reason);
     check_bad_input({"validate", base}, reason, "RLE_PLUGIN_PATH=" + kBadPlugins + "/" + dirname);
   }
   dir.write("junk/junk.so", "not a shared library");
@@ -175,8 +182,9 @@ TEST_CASE("bad input: one line naming the file, key or plugin, exit code 2, noth
 
 TEST_CASE("an existing run directory is never overwritten by accident") {
   TempDir out;
-  const std::vector<std::string> args = {"run", kConfigs + "/dqn_cartpole.toml", "--out", out.path().string(),
-                                         "--set", "experiment.total_timesteps=200", "--set", "experiment.eval_episodes=1"};
+  const std::vector<std::string> args = {
+      "run",   kConfigs + "/dqn_cartpole.toml",  "--out", out.path().string(),
+      "--set", "experiment.total_timesteps=200", "--set", "experiment.eval_episodes=1"};
   REQUIRE(run_engine(args).code == 0);
   const auto summary = out.path() / "dqn_cartpole" / "seed_1693526400" / "summary.json";
   const std::string before = read_file(summary);

@@ -29,7 +29,8 @@ TEST_CASE("dqn_cartpole_zoo learns CartPole-v1") {
     double sum = 0, best = 0;
     for (std::size_t i = 0; i < eval.size(); ++i) sum += eval.number(i, "return");
     for (std::size_t i = 0; i < episodes.size(); ++i) best = std::max(best, episodes.number(i, "return"));
-    MESSAGE("seed " << std::string(seed) << ": best training return " << best << ", final greedy mean return " << sum / 20);
+    MESSAGE("seed " << std::string(seed) << ": best training return " << best << ", final greedy mean return "
+                    << sum / 20);
     CHECK(best == 500);
     total += sum / 20;
   }

@@ -22,9 +22,9 @@ namespace fs = std::filesystem;
 // it wrote its records with finite losses; returns its run directory.
 fs::path train_briefly(const std::string& config, const TempDir& out) {
   CAPTURE(config);
-  const auto r = run_engine({"run", std::string(RLE_TEST_CONFIG_DIR) + "/" + config + ".toml", "--out",
-                             out.path().string(), "--set", "experiment.total_timesteps=2000", "--set",
-                             "experiment.eval_episodes=2"});
+  const auto r =
+      run_engine({"run", std::string(RLE_TEST_CONFIG_DIR) + "/" + config + ".toml", "--out", out.path().string(),
+                  "--set", "experiment.total_timesteps=2000", "--set", "experiment.eval_episodes=2"});
   CAPTURE(r.err);
   REQUIRE(r.code == 0);
   const auto dir = out / fs::path(config).filename() / "seed_1693526400";

@@ -23,10 +23,13 @@ const std::string kHostile = RLE_TEST_HOSTILE_PLUGIN_DIR;
 // A run long enough to interrupt (`config` relative to configs/): training every 4 steps from step 100.
 std::vector<std::string> run_args(const std::string& config, const fs::path& out, std::int64_t steps,
                                   const std::vector<std::string>& extra = {}) {
-  std::vector<std::string> args = {"run", kConfigs + "/" + config + ".toml", "--out", out.string(), "--set",
-                                   "experiment.total_timesteps=" + std::to_string(steps), "--set",
-                                   "agent.learning_starts=100", "--set", "agent.train_freq=4", "--set",
-                                   "experiment.eval_episodes=3", "--set", "experiment.checkpoint_interval=500"};
+  std::vector<std::string> args = {"run",   kConfigs + "/" + config + ".toml",
+                                   "--out", out.string(),
+                                   "--set", "experiment.total_timesteps=" + std::to_string(steps),
+                                   "--set", "agent.learning_starts=100",
+                                   "--set", "agent.train_freq=4",
+                                   "--set", "experiment.eval_episodes=3",
+                                   "--set", "experiment.checkpoint_interval=500"};
   args.insert(args.end(), extra.begin(), extra.end());
   return args;
 }
@@ -162,20 +165,25 @@ TEST_CASE("hostile plugins: a clear error naming the plugin, never a crash") {
   auto hostile = [&](const std::string& table, const std::string& mode, int code, const std::string& needle) {
     CAPTURE(mode);
     TempDir out;
-    const std::string config = table == "env" ? "[env]\nplugin = \"hostile_env\"\nmode = \"" + mode + "\"\n"
-                                              : "[env]\nplugin = \"cartpole\"\n[network]\nplugin = \"hostile_net\"\nmode = \"" + mode + "\"\n";
-    const auto file = out.write("hostile.toml", "[experiment]\ntotal_timesteps = 200\neval_episodes = 1\n[agent]\nlearning_starts = 10\n" + config);
+    const std::string config =
+        table == "env" ? "[env]\nplugin = \"hostile_env\"\nmode = \"" + mode + "\"\n"
+                       : "[env]\nplugin = \"cartpole\"\n[network]\nplugin = \"hostile_net\"\nmode = \"" + mode + "\"\n";
+    const auto file =
+        out.write("hostile.toml",
+                  "[experiment]\ntotal_timesteps = 200\neval_episodes = 1\n[agent]\nlearning_starts = 10\n" + config);
     const Result r = run_engine({"run", file.string(), "--plugin-path", kHostile, "--out", (out / "runs").string()});
     CAPTURE(r.err);
     CHECK(r.code == code);
     CHECK(r.err.find(needle) != std::string::npos);
   };
   hostile("env", "throw", 2, "environment plugin 'hostile_env' failed to build: the factory refuses");
-  hostile("env", "nan_obs", 1, "error: step 5: environment plugin 'hostile_env' step() returned a non-finite observation");
+  hostile("env", "nan_obs", 1,
+          "error: step 5: environment plugin 'hostile_env' step() returned a non-finite observation");
   hostile("env", "nan_reward", 1, "error: step 5: environment plugin 'hostile_env' returned a non-finite reward");
   hostile("env", "wrong_size", 1, "step() returned 3 observation values, its spec says 4");
   hostile("env", "bad_reset", 1, "reset() returned 2 observation values, its spec says 4");
-  hostile("network", "wrong_shape", 2, "network plugin 'hostile_net' maps [2, 4] observations to [2, 3], expected [2, 2]");
+  hostile("network", "wrong_shape", 2,
+          "network plugin 'hostile_net' maps [2, 4] observations to [2, 3], expected [2, 2]");
   hostile("network", "throw", 2, "network plugin 'hostile_net' failed to build: no network today");
 }
 
@@ -192,7 +200,8 @@ TEST_CASE("empty, random-bytes and truncated files are refused") {
   }
   TempDir out;
   REQUIRE(run_engine({"run", kConfigs + "/dqn_acrobot.toml", "--out", out.path().string(), "--set",
-                      "experiment.total_timesteps=600", "--set", "experiment.eval_episodes=0"}).code == 0);
+                      "experiment.total_timesteps=600", "--set", "experiment.eval_episodes=0"})
+              .code == 0);
   const fs::path run = out / "dqn_acrobot" / "seed_1693526400";
   const std::string model = read_file(run / "model_final.pt");
   std::ofstream(run / "model_final.pt", std::ios::binary) << model.substr(0, model.size() / 3);

@@ -26,10 +26,22 @@ double point(const Csv& csv, const std::string& protocol, const std::string& alg
   return 0;
 }
 
+// `engine sweep ARGS...` of 2 seeds into `sweep`, `steps` steps each and one evaluation episode.
+void brief_sweep(std::vector<std::string> args, const std::string& sweep, int steps) {
+  args.insert(args.begin(), "sweep");
+  args.insert(args.end(),
+              {"--seeds", "2", "--jobs", "2", "--out", sweep, "--set",
+               "experiment.total_timesteps=" + std::to_string(steps), "--set", "experiment.eval_episodes=1"});
+  const Result r = run_engine(args);
+  CAPTURE(r.err);
+  REQUIRE(r.code == 0);
+}
+
 // Whether aggregates.csv has a row of the experiment in that protocol and scope.
 bool has(const Csv& csv, const std::string& protocol, const std::string& env, const std::string& algorithm) {
   for (std::size_t i = 0; i < csv.size(); ++i)
-    if (csv.at(i, "protocol") == protocol && csv.at(i, "env") == env && csv.at(i, "algorithm") == algorithm) return true;
+    if (csv.at(i, "protocol") == protocol && csv.at(i, "env") == env && csv.at(i, "algorithm") == algorithm)
+      return true;
   return false;
 }
 
@@ -37,7 +49,8 @@ bool has(const Csv& csv, const std::string& protocol, const std::string& env, co
 
 TEST_CASE("the paper protocol on the paper's CartPole logs reproduces its statistics figure to 1e-9") {
   TempDir out;
-  const Result r = run_engine({"report", std::string(RLE_TEST_PAPER_DIR), "--reps", "300", "--out", out.path().string()});
+  const Result r =
+      run_engine({"report", std::string(RLE_TEST_PAPER_DIR), "--reps", "300", "--out", out.path().string()});
   CAPTURE(r.err);
   REQUIRE(r.code == 0);
   CHECK(r.out.find("min 8 tau 500 max_len 3386 seeds 20") != std::string::npos);
@@ -60,8 +73,12 @@ TEST_CASE("the paper protocol on the paper's CartPole logs reproduces its statis
 
   // The same bootstrap seed gives the same CIs; another seed other CIs, the same points.
   TempDir again, other;
-  REQUIRE(run_engine({"report", std::string(RLE_TEST_PAPER_DIR), "--reps", "300", "--out", again.path().string()}).code == 0);
-  REQUIRE(run_engine({"report", std::string(RLE_TEST_PAPER_DIR), "--reps", "300", "--seed", "5", "--out", other.path().string()}).code == 0);
+  REQUIRE(
+      run_engine({"report", std::string(RLE_TEST_PAPER_DIR), "--reps", "300", "--out", again.path().string()}).code ==
+      0);
+  REQUIRE(run_engine({"report", std::string(RLE_TEST_PAPER_DIR), "--reps", "300", "--seed", "5", "--out",
+                      other.path().string()})
+              .code == 0);
   CHECK(read_file(again / "aggregates.csv") == read_file(out / "aggregates.csv"));
   const Csv shifted((other / "aggregates.csv").string());
   CHECK(point(shifted, "paper", "DQN", "iqm") == point(aggregates, "paper", "DQN", "iqm"));
@@ -70,10 +87,13 @@ TEST_CASE("the paper protocol on the paper's CartPole logs reproduces its statis
 
 TEST_CASE("the standard protocol on a sweep: one score per run, both protocols reported") {
   TempDir out;
-  REQUIRE(run_engine({"sweep", std::string(RLE_TEST_CONFIG_DIR) + "/dqn_cartpole.toml", std::string(RLE_TEST_CONFIG_DIR) + "/dqn_acrobot.toml",
-                      "--seeds", "3", "--jobs", "2", "--out", (out / "sweep").string(), "--set", "experiment.total_timesteps=1500",
-                      "--set", "experiment.eval_episodes=2"}).code == 0);
-  const Result r = run_engine({"report", (out / "sweep").string(), "--reps", "500", "--out", (out / "report").string()});
+  REQUIRE(run_engine({"sweep", std::string(RLE_TEST_CONFIG_DIR) + "/dqn_cartpole.toml",
+                      std::string(RLE_TEST_CONFIG_DIR) + "/dqn_acrobot.toml", "--seeds", "3", "--jobs", "2", "--out",
+                      (out / "sweep").string(), "--set", "experiment.total_timesteps=1500", "--set",
+                      "experiment.eval_episodes=2"})
+              .code == 0);
+  const Result r =
+      run_engine({"report", (out / "sweep").string(), "--reps", "500", "--out", (out / "report").string()});
   CAPTURE(r.err);
   REQUIRE(r.code == 0);
   CHECK(r.out.find("Protocol: paper") != std::string::npos);
@@ -96,21 +116,14 @@ TEST_CASE("the standard protocol on a sweep: one score per run, both protocols r
 TEST_CASE("default targets for the environments beyond the paper's") {
   TempDir out;
   const std::string configs = RLE_TEST_CONFIG_DIR, sweep = (out / "sweep").string();
-  const std::vector<std::string> brief = {"--seeds", "2", "--jobs", "2", "--out", sweep, "--set",
-                                          "experiment.total_timesteps=600", "--set", "experiment.eval_episodes=1"};
-  auto run_sweep = [&](std::vector<std::string> args) {
-    args.insert(args.begin(), "sweep");
-    args.insert(args.end(), brief.begin(), brief.end());
-    REQUIRE(run_engine(args).code == 0);
-  };
-  run_sweep({configs + "/dqn_mountaincar.toml", "--grid", "env.plugin=mountain_car,mountain_car_continuous"});
-  run_sweep({configs + "/dqn_pendulum.toml"});
+  brief_sweep({configs + "/dqn_mountaincar.toml", "--grid", "env.plugin=mountain_car,mountain_car_continuous"}, sweep,
+              600);
+  brief_sweep({configs + "/dqn_pendulum.toml"}, sweep, 600);
   const Result r = run_engine({"report", sweep, "--reps", "100", "--out", (out / "report").string()});
   CAPTURE(r.err);
   REQUIRE(r.code == 0);
   for (const char* target : {"MountainCar-v0 min -200 tau -110", "MountainCarContinuous-v0 min", "Pendulum-v1 min"})
     CHECK(r.out.find(target) != std::string::npos);
-  CHECK(r.out.find("MountainCarContinuous-v0 min ") != std::string::npos);
   CHECK(r.out.find(" tau 90\n") != std::string::npos);
   CHECK(r.out.find(" tau -150") != std::string::npos);
 }
@@ -118,19 +131,10 @@ TEST_CASE("default targets for the environments beyond the paper's") {
 TEST_CASE("runs are grouped by experiment: grid points and variants apart, per environment and over all") {
   TempDir out;
   const std::string configs = RLE_TEST_CONFIG_DIR, sweep = (out / "sweep").string();
-  const std::vector<std::string> brief = {"--seeds", "2", "--jobs", "2", "--out", sweep, "--set",
-                                          "experiment.total_timesteps=800", "--set", "experiment.eval_episodes=1"};
-  auto run_sweep = [&](std::vector<std::string> args) {
-    args.insert(args.begin(), "sweep");
-    args.insert(args.end(), brief.begin(), brief.end());
-    const Result r = run_engine(args);
-    CAPTURE(r.err);
-    REQUIRE(r.code == 0);
-  };
   // The paper's DQN on two environments, a TQN grid of two values, a DQN variant on Acrobot only.
-  run_sweep({configs + "/dqn_cartpole.toml", configs + "/dqn_acrobot.toml"});
-  run_sweep({configs + "/tqn_cartpole.toml", "--grid", "network.heads=1,2"});
-  run_sweep({configs + "/ablations/dqn_acrobot_boltzmann.toml"});
+  brief_sweep({configs + "/dqn_cartpole.toml", configs + "/dqn_acrobot.toml"}, sweep, 800);
+  brief_sweep({configs + "/tqn_cartpole.toml", "--grid", "network.heads=1,2"}, sweep, 800);
+  brief_sweep({configs + "/ablations/dqn_acrobot_boltzmann.toml"}, sweep, 800);
   const Result r = run_engine({"report", sweep, "--reps", "100", "--out", (out / "report").string()});
   CAPTURE(r.err);
   REQUIRE(r.code == 0);
@@ -151,8 +155,8 @@ TEST_CASE("runs are grouped by experiment: grid points and variants apart, per e
   CHECK(standard_cartpole == 6);  // every ordered pair of DQN, TQN heads=1, TQN heads=2
 
   // --compare: the pairs of the experiments named, in every scope where both ran.
-  const Result c = run_engine({"report", sweep, "--reps", "100", "--compare", "TQN heads=1,TQN heads=2", "--out",
-                               (out / "compared").string()});
+  const Result c = run_engine(
+      {"report", sweep, "--reps", "100", "--compare", "TQN heads=1,TQN heads=2", "--out", (out / "compared").string()});
   CAPTURE(c.err);
   REQUIRE(c.code == 0);
   const Csv pairs((out / "compared" / "probability_of_improvement.csv").string());

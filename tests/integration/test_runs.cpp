@@ -19,9 +19,12 @@ const std::string kConfigs = RLE_TEST_CONFIG_DIR;
 
 // A short CartPole run that trains from step 100 on: a few thousand steps, a few hundred updates.
 fs::path short_run(const TempDir& out, std::vector<std::string> extra = {}) {
-  std::vector<std::string> args = {"run", kConfigs + "/dqn_cartpole.toml", "--out", out.path().string(),
-                                   "--set", "experiment.total_timesteps=3000", "--set", "agent.learning_starts=100",
-                                   "--set", "agent.train_freq=4", "--set", "experiment.eval_episodes=3"};
+  std::vector<std::string> args = {"run",   kConfigs + "/dqn_cartpole.toml",
+                                   "--out", out.path().string(),
+                                   "--set", "experiment.total_timesteps=3000",
+                                   "--set", "agent.learning_starts=100",
+                                   "--set", "agent.train_freq=4",
+                                   "--set", "experiment.eval_episodes=3"};
   args.insert(args.end(), extra.begin(), extra.end());
   const auto r = run_engine(args);
   CAPTURE(r.err);
@@ -39,8 +42,8 @@ TEST_CASE("a run directory holds the resolved config, records, summary and model
   TempDir out;
   const fs::path dir = short_run(out);
   CHECK(dir == out.path() / "dqn_cartpole" / "seed_1693526400");
-  for (const char* f : {"config.toml", "episodes.csv", "updates.csv", "eval.csv", "summary.json", "model_best.pt",
-                        "model_final.pt"})
+  for (const char* f :
+       {"config.toml", "episodes.csv", "updates.csv", "eval.csv", "summary.json", "model_best.pt", "model_final.pt"})
     CHECK(fs::is_regular_file(dir / f));
 
   // The resolved config is itself a valid config.
@@ -88,11 +91,14 @@ TEST_CASE("same config and seed: byte-identical records and models; another seed
 TEST_CASE("gradient_steps, learning_starts and train_freq set the number of updates") {
   TempDir a, b, c;
   // 128 gradient steps per round, rounds at t = 256, 512, ..., 2816 (>= learning_starts 200).
-  const Csv many((short_run(a, {"--set", "agent.gradient_steps=128", "--set", "agent.train_freq=256",
-                                "--set", "agent.learning_starts=200"}) / "updates.csv").string());
+  const Csv many((short_run(a, {"--set", "agent.gradient_steps=128", "--set", "agent.train_freq=256", "--set",
+                                "agent.learning_starts=200"}) /
+                  "updates.csv")
+                     .string());
   CHECK(many.size() == 11 * 128);
   // -1: as many gradient steps as environment steps since the last round.
-  const Csv all((short_run(b, {"--set", "agent.gradient_steps=-1", "--set", "agent.train_freq=10"}) / "updates.csv").string());
+  const Csv all(
+      (short_run(b, {"--set", "agent.gradient_steps=-1", "--set", "agent.train_freq=10"}) / "updates.csv").string());
   CHECK(all.size() == ((3000 - 100) / 10 + 1) * 10);
   // Training never starts.
   const Csv none((short_run(c, {"--set", "agent.learning_starts=5000"}) / "updates.csv").string());
@@ -121,8 +127,9 @@ TEST_CASE("double_q, the loss and bootstrapping on truncation change the updates
   // With a 12-step cap most CartPole episodes are truncated, so bootstrapping changes the targets.
   TempDir e;
   const auto capped = read_file(short_run(d, {"--set", "env.max_episode_steps=12"}) / "updates.csv");
-  CHECK(capped != read_file(short_run(e, {"--set", "env.max_episode_steps=12", "--set",
-                                           "agent.bootstrap_on_truncation=true"}) / "updates.csv"));
+  CHECK(capped !=
+        read_file(short_run(e, {"--set", "env.max_episode_steps=12", "--set", "agent.bootstrap_on_truncation=true"}) /
+                  "updates.csv"));
 }
 
 TEST_CASE("engine export and import move a run's model as a named-tensor state dict") {
@@ -133,7 +140,8 @@ TEST_CASE("engine export and import move a run's model as a named-tensor state d
   const fs::path dir = out / "dqn_acrobot" / "seed_1693526400";
   const auto exported = run_engine({"export", dir.string()});
   REQUIRE(exported.code == 0);
-  CHECK(exported.out.find("{\"n_parameters\": 68355, \"state_dict\": {\n  \"fc1.weight\": {\"shape\": [256, 6], ") == 0);
+  CHECK(exported.out.find("{\"n_parameters\": 68355, \"state_dict\": {\n  \"fc1.weight\": {\"shape\": [256, 6], ") ==
+        0);
 
   const auto file = out.write("state_dict.json", exported.out);
   const auto imported = run_engine({"import", dir.string(), file.string(), "--model", "copy"});
@@ -200,8 +208,8 @@ TEST_CASE("every run writes TensorBoard scalars under the paper's tags, equal to
 // dropout masks). Over 50,000 steps a near-tie can flip one greedy action (seen once on
 // dqn_cartpole_zoo seed 2, at episode 287), after which the runs differ.
 TEST_CASE("the networks' batch-1 fast paths leave a short run's records unchanged (MLP; TQN in eval and train mode)") {
-  for (const auto& [config, eval_mode] : {std::pair{"dqn_cartpole", "true"}, std::pair{"tqn_acrobot", "true"},
-                                          std::pair{"tqn_acrobot", "false"}}) {
+  for (const auto& [config, eval_mode] :
+       {std::pair{"dqn_cartpole", "true"}, std::pair{"tqn_acrobot", "true"}, std::pair{"tqn_acrobot", "false"}}) {
     CAPTURE(config);
     CAPTURE(eval_mode);
     std::string records[2];
@@ -209,8 +217,8 @@ TEST_CASE("the networks' batch-1 fast paths leave a short run's records unchange
       TempDir out;
       const auto r = run_engine({"run", kConfigs + "/" + config + ".toml", "--out", out.path().string(), "--set",
                                  "experiment.total_timesteps=1500", "--set", "agent.learning_starts=100", "--set",
-                                 std::string("agent.eval_mode=") + eval_mode, "--set", "experiment.eval_episodes=2", "--set",
-                                 std::string("agent.fast_act=") + (fast ? "true" : "false")});
+                                 std::string("agent.eval_mode=") + eval_mode, "--set", "experiment.eval_episodes=2",
+                                 "--set", std::string("agent.fast_act=") + (fast ? "true" : "false")});
       REQUIRE(r.code == 0);
       const fs::path dir = out / config / "seed_1693526400";
       records[fast] = read_file(dir / "episodes.csv") + read_file(dir / "updates.csv") + read_file(dir / "eval.csv");
@@ -257,8 +265,8 @@ TEST_CASE("agent.best_model = \"eval\": model_best.pt is the model of the best e
   const std::string summary = read_file(dir / "summary.json");
   CHECK(summary.find("\"rule\": \"eval\"") != std::string::npos);
   CHECK(fs::exists(dir / "model_best.pt"));
-  const auto r = run_engine({"run", kConfigs + "/dqn_cartpole.toml", "--out", refused.path().string(), "--set",
-                             "agent.best_model=\"eval\""});
+  const auto r = run_engine(
+      {"run", kConfigs + "/dqn_cartpole.toml", "--out", refused.path().string(), "--set", "agent.best_model=\"eval\""});
   CHECK(r.code == 2);
   CHECK(r.err.find("agent.best_model = \"eval\" needs evaluations during training: set experiment.eval_freq") !=
         std::string::npos);

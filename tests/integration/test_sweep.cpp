@@ -20,15 +20,32 @@ const std::string kConfigs = RLE_TEST_CONFIG_DIR;
 
 // 2 configs x 3 seeds of short CartPole/Acrobot runs that train every 4 steps.
 std::vector<std::string> sweep_args(const fs::path& out) {
-  return {"sweep", kConfigs + "/dqn_cartpole.toml", kConfigs + "/dqn_acrobot.toml", "--seeds", "3", "--jobs", "2",
-          "--out", out.string(), "--set", "experiment.total_timesteps=4000", "--set", "agent.learning_starts=100",
-          "--set", "agent.train_freq=2", "--set", "experiment.eval_episodes=2", "--set", "experiment.checkpoint_interval=1000"};
+  return {"sweep",
+          kConfigs + "/dqn_cartpole.toml",
+          kConfigs + "/dqn_acrobot.toml",
+          "--seeds",
+          "3",
+          "--jobs",
+          "2",
+          "--out",
+          out.string(),
+          "--set",
+          "experiment.total_timesteps=4000",
+          "--set",
+          "agent.learning_starts=100",
+          "--set",
+          "agent.train_freq=2",
+          "--set",
+          "experiment.eval_episodes=2",
+          "--set",
+          "experiment.checkpoint_interval=1000"};
 }
 
 std::vector<fs::path> run_dirs(const fs::path& out) {
   std::vector<fs::path> dirs;
   for (const char* name : {"dqn_cartpole", "dqn_acrobot"})
-    for (const char* seed : {"1693526400", "1693612800", "1693699200"}) dirs.push_back(out / name / (std::string("seed_") + seed));
+    for (const char* seed : {"1693526400", "1693612800", "1693699200"})
+      dirs.push_back(out / name / (std::string("seed_") + seed));
   return dirs;
 }
 
@@ -42,7 +59,8 @@ TEST_CASE("a sweep stopped midway and started again completes every run once, as
   CHECK(full.out.find("RUN") == 0);
 
   // Stopped once the first run is complete, while others are under way.
-  const Result first = run_engine(sweep_args(stopped.path()), "", {SIGINT, 0.3, run_dirs(stopped.path())[0] / "summary.json"});
+  const Result first =
+      run_engine(sweep_args(stopped.path()), "", {SIGINT, 0.3, run_dirs(stopped.path())[0] / "summary.json"});
   CAPTURE(first.err);
   CHECK(first.code == 130);
   const Result second = run_engine(sweep_args(stopped.path()));
@@ -64,15 +82,17 @@ TEST_CASE("a sweep stopped midway and started again completes every run once, as
   CHECK(skipped == 6);
 
   const std::string manifest = read_file(stopped / "manifest.json");
-  for (const char* key : {"\"backend\": \"local\"", "\"seeds\": [", "1693699200", "\"plugins\": [", "\"started_at\"",
-                          "\"finished_at\"", "\"host\"", "dqn_acrobot/seed_1693612800", "\"status\": \"skipped (already done)\""})
+  for (const char* key :
+       {"\"backend\": \"local\"", "\"seeds\": [", "1693699200", "\"plugins\": [", "\"started_at\"", "\"finished_at\"",
+        "\"host\"", "dqn_acrobot/seed_1693612800", "\"status\": \"skipped (already done)\""})
     CHECK(manifest.find(key) != std::string::npos);
 }
 
 TEST_CASE("a plugin that crashes fails its run, not the sweep") {
   TempDir out;
-  const auto crash = out.write("crash.toml", "[experiment]\nname = \"crash\"\ntotal_timesteps = 300\n"
-                                             "[env]\nplugin = \"hostile_env\"\nmode = \"abort\"\nat_step = 120\n");
+  const auto crash = out.write("crash.toml",
+                               "[experiment]\nname = \"crash\"\ntotal_timesteps = 300\n"
+                               "[env]\nplugin = \"hostile_env\"\nmode = \"abort\"\nat_step = 120\n");
   const Result r = run_engine({"sweep", crash.string(), kConfigs + "/dqn_cartpole.toml", "--jobs", "2", "--out",
                                (out / "runs").string(), "--plugin-path", RLE_TEST_HOSTILE_PLUGIN_DIR, "--set",
                                "experiment.total_timesteps=300", "--set", "experiment.eval_episodes=1"});
@@ -91,18 +111,20 @@ TEST_CASE("grids multiply runs and name them; bad sweep input is refused before 
                                "experiment.total_timesteps=300", "--set", "experiment.eval_episodes=1", "--jobs", "2"});
   CAPTURE(r.err);
   REQUIRE(r.code == 0);
-  for (const char* name : {"dqn_cartpole__agent.batch_size=16__agent.gamma=0.9", "dqn_cartpole__agent.batch_size=32__agent.gamma=0.99"})
+  for (const char* name :
+       {"dqn_cartpole__agent.batch_size=16__agent.gamma=0.9", "dqn_cartpole__agent.batch_size=32__agent.gamma=0.99"})
     for (const char* seed : {"seed_1693526400", "seed_7"}) {
       CAPTURE(name);
       REQUIRE(fs::exists(out / name / seed / "config.toml"));
     }
-  CHECK(read_file(out / "dqn_cartpole__agent.batch_size=16__agent.gamma=0.9" / "seed_7" / "config.toml").find("batch_size = 16\n") !=
-        std::string::npos);
+  CHECK(read_file(out / "dqn_cartpole__agent.batch_size=16__agent.gamma=0.9" / "seed_7" / "config.toml")
+            .find("batch_size = 16\n") != std::string::npos);
   for (const auto& [args, needle] : std::vector<std::pair<std::vector<std::string>, std::string>>{
            {{"sweep", kConfigs + "/dqn_cartpole.toml", "--seeds", "0"}, "a count must be 1..20"},
            {{"sweep", kConfigs + "/dqn_cartpole.toml", "--seeds", "x,y"}, "expected paper, a count N, or a list"},
            {{"sweep", kConfigs + "/dqn_cartpole.toml", "--grid", "agent.gamma"}, "expected table.key=value1,value2"},
-           {{"sweep", kConfigs + "/dqn_cartpole.toml", "--grid", "agent.gamma=2.0"}, "agent.gamma = 2.0 is out of range"},
+           {{"sweep", kConfigs + "/dqn_cartpole.toml", "--grid", "agent.gamma=2.0"},
+            "agent.gamma = 2.0 is out of range"},
            {{"sweep", kConfigs + "/dqn_cartpole.toml", "--backend", "k8s"}, "--backend k8s: expected local or slurm"},
            {{"sweep"}, "expected at least one CONFIG"}}) {
     TempDir empty;
@@ -119,7 +141,8 @@ TEST_CASE("grids multiply runs and name them; bad sweep input is refused before 
 TEST_CASE("engine eval is deterministic for a seed and writes returns and a Q-value trace; table reproduces them") {
   TempDir out;
   REQUIRE(run_engine({"sweep", kConfigs + "/dqn_cartpole.toml", "--seeds", "2", "--out", out.path().string(), "--set",
-                      "experiment.total_timesteps=2000", "--set", "agent.learning_starts=100", "--set", "agent.train_freq=4"})
+                      "experiment.total_timesteps=2000", "--set", "agent.learning_starts=100", "--set",
+                      "agent.train_freq=4"})
               .code == 0);
   const fs::path run = out / "dqn_cartpole" / "seed_1693526400";
   const Result a = run_engine({"eval", run.string(), "--episodes", "5", "--seed", "3"});
@@ -148,7 +171,8 @@ TEST_CASE("engine eval is deterministic for a seed and writes returns and a Q-va
   for (const char* seed : {"seed_1693526400", "seed_1693612800"}) {
     const Csv e((out / "dqn_cartpole" / seed / "eval_best.csv").string());
     REQUIRE(e.size() == 20);
-    for (std::size_t i = 0; i < e.size(); ++i) sum += e.number(i, "return"), best = std::max(best, e.number(i, "return"));
+    for (std::size_t i = 0; i < e.size(); ++i)
+      sum += e.number(i, "return"), best = std::max(best, e.number(i, "return"));
   }
   char row[128];
   std::snprintf(row, sizeof row, "%-16s %-10s %5d %10.2f %10.2f   %12s %12s", "CartPole-v1", "DQN", 2, sum / 40, best,

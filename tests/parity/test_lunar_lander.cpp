@@ -114,7 +114,8 @@ TEST_CASE("LunarLander: reference cases within 1e-2 up to the first contact") {
     std::size_t end = first;
     while (end < steps.size() && steps.at(end, "case_id") == id) ++end;
     auto env = make_env("lunar_lander");
-    const double worst = compare_until_contact(steps, first, end, *env, env->reset(cases.unsigned_integer(c, "reset_seed")));
+    const double worst =
+        compare_until_contact(steps, first, end, *env, env->reset(cases.unsigned_integer(c, "reset_seed")));
     MESSAGE(id << ": max |obs diff| before contact " << worst);
     CHECK(worst <= kTolerance);
   }

@@ -24,8 +24,8 @@ std::ostream& operator<<(std::ostream& out, const Rgb& c) {
 using rle::Rgb;
 using rle::engine::Frame;
 using rle::engine::render_frame;
-using rle::test::make_env;
 using rle::test::Gif;
+using rle::test::make_env;
 using rle::test::read_gif;
 using rle::test::read_png;
 
@@ -365,7 +365,10 @@ TEST_CASE("a GIF file holds every frame, its size and the frame rate") {
     CHECK(read.areas[1] == 1);
   }
   SUBCASE("a writer not finished writes nothing") {
-    { rle::engine::GifWriter unfinished(dir / "unfinished.gif", 300, 200, 50); unfinished.add(frames[0]); }
+    {
+      rle::engine::GifWriter unfinished(dir / "unfinished.gif", 300, 200, 50);
+      unfinished.add(frames[0]);
+    }
     CHECK_FALSE(std::filesystem::exists(dir / "unfinished.gif"));
   }
   SUBCASE("more than 256 colours: the 256 most frequent, the rest the nearest of them") {

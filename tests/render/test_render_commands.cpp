@@ -116,6 +116,5 @@ TEST_CASE("engine eval --frames on an environment that does not render: one line
                        "environment plugin 'mountain_car' (MountainCar-v0) does not render");
   CHECK_FALSE(fs::exists(frames));
   CHECK_FALSE(fs::exists(run / "eval_best.csv"));
-  check_one_line_error(run_engine({"eval", run.string(), "--video", (run / "v.gif").string(), "--fps", "60"}),
-                       "--fps");
+  check_one_line_error(run_engine({"eval", run.string(), "--video", (run / "v.gif").string(), "--fps", "60"}), "--fps");
 }

@@ -20,7 +20,7 @@ inline std::shared_ptr<QNetwork> make_network(const std::string& name, const std
                                               const engine::Registry& plugins = registry()) {
   const auto& component = plugins.find(engine::Kind::network, name);
   return engine::factory<NetworkFactory>(component).make(ConfigView("network", component.factory->keys(), config),
-                                                          NetworkContext{obs, actions});
+                                                         NetworkContext{obs, actions});
 }
 
 // to's parameters set to from's, by name.

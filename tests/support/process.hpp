@@ -59,7 +59,8 @@ inline Result run_engine(const std::vector<std::string>& args, const std::string
   TempDir capture;
   std::string command = shell + " exec " + shell_quote(RLE_TEST_ENGINE);
   for (const auto& a : args) command += " " + shell_quote(a);
-  command += " </dev/null >" + shell_quote((capture / "out").string()) + " 2>" + shell_quote((capture / "err").string());
+  command +=
+      " </dev/null >" + shell_quote((capture / "out").string()) + " 2>" + shell_quote((capture / "err").string());
 
   const auto start = fs::file_time_type::clock::now();
   std::vector<std::string> argv_s = {"sh", "-c", command};

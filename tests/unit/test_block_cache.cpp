@@ -20,7 +20,7 @@ TEST_CASE("the block cache reuses a freed tensor's block for the same size, and 
   const auto before = block_cache_bytes();
   a = torch::Tensor();
   CHECK(block_cache_bytes() == before + 4096);  // 4,000 bytes rounded up to 64-byte units, and the header
-  auto other = torch::empty({3000});  // another size: a new block
+  auto other = torch::empty({3000});            // another size: a new block
   CHECK(other.data_ptr() != block);
   auto b = torch::full({1000}, 2.5f);  // the same size: the freed block
   CHECK(b.data_ptr() == block);

@@ -9,16 +9,7 @@
 
 using namespace rle;
 using engine::Kind;
-
-namespace {
-
-template <class FactoryT, class... Context>
-auto make(Kind kind, const std::string& name, const std::map<std::string, Value>& config, const Context&... context) {
-  const auto& component = test::registry().find(kind, name);
-  return engine::factory<FactoryT>(component).make(ConfigView(name, component.factory->keys(), config), context...);
-}
-
-}  // namespace
+using test::make;
 
 TEST_CASE("uniform replay: discounts, ring overwrite and reproducible sampling") {
   auto buffer = make<ReplayFactory>(Kind::replay, "uniform", {{"buffer_size", std::int64_t{3}}}, ReplayContext{2, 0.9});
@@ -52,7 +43,8 @@ TEST_CASE("uniform replay: discounts, ring overwrite and reproducible sampling")
   CHECK(buffer->size() == 3);
   bool saw_zero = false, saw_three = false;
   buffer->sample(256, rng, batch);
-  for (std::int64_t b = 0; b < 256; ++b) saw_zero |= batch.observations[2 * b] == 0, saw_three |= batch.observations[2 * b] == 3;
+  for (std::int64_t b = 0; b < 256; ++b)
+    saw_zero |= batch.observations[2 * b] == 0, saw_three |= batch.observations[2 * b] == 3;
   CHECK_FALSE(saw_zero);
   CHECK(saw_three);
 
@@ -67,10 +59,10 @@ TEST_CASE("uniform replay: discounts, ring overwrite and reproducible sampling")
 }
 
 TEST_CASE("epsilon-greedy follows SB3's linear schedule") {
-  auto explorer = make<ExplorerFactory>(Kind::explorer, "epsilon_greedy",
-                                        {{"exploration_fraction", 0.1}, {"exploration_initial_eps", 1.0},
-                                         {"exploration_final_eps", 0.05}},
-                                        ExplorerContext{1000, 3});
+  auto explorer = make<ExplorerFactory>(
+      Kind::explorer, "epsilon_greedy",
+      {{"exploration_fraction", 0.1}, {"exploration_initial_eps", 1.0}, {"exploration_final_eps", 0.05}},
+      ExplorerContext{1000, 3});
   CHECK(explorer->value_name() == "epsilon");
   CHECK(explorer->value(0) == 1.0);
   CHECK(explorer->value(50) == doctest::Approx(0.525));
@@ -84,7 +76,10 @@ TEST_CASE("epsilon-greedy: greedy at epsilon 0, uniform at epsilon 1, Q computed
                                       ExplorerContext{100, 3});
   const float q[3] = {0.1f, 0.7f, 0.2f};
   int calls = 0;
-  const QValues q_values = [&] { ++calls; return std::span<const float>(q); };
+  const QValues q_values = [&] {
+    ++calls;
+    return std::span<const float>(q);
+  };
   Generator rng(3);
   for (int i = 0; i < 10; ++i) CHECK(greedy->act(q_values, i, rng) == 1);
   CHECK(calls == 10);

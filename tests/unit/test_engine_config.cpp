@@ -6,8 +6,8 @@
 #include "../support/plugins.hpp"
 #include "../support/temp_dir.hpp"
 #include "rle/environment.hpp"
-#include "setup/config.hpp"
 #include "rle/error.hpp"
+#include "setup/config.hpp"
 
 using namespace rle;
 using namespace rle::engine;
@@ -59,12 +59,12 @@ TEST_CASE("extends merges key by key, the extending file winning") {
 TEST_CASE("the engine's own tables fill their structs: each key its member, defaults included") {
   TempDir dir;
   RawConfig raw = load_config(dir.write("c.toml", kBase));
-  for (const char* set : {"agent.learning_rate=0.25", "agent.adam_eps=0.5", "agent.tau=0.75", "agent.train_freq=7",
-                          "agent.gradient_steps=-1", "agent.learning_starts=9", "agent.target_update_interval=11",
-                          "agent.max_grad_norm=3.5", "agent.loss=huber", "agent.double_q=false",
-                          "agent.bootstrap_on_truncation=false", "agent.skip_nonfinite_updates=true",
-                          "agent.fast_act=false", "experiment.eval_episodes=3", "experiment.progress_interval=2.5",
-                          "experiment.checkpoint_interval=13", "env.max_episode_steps=17"})
+  for (const char* set :
+       {"agent.learning_rate=0.25", "agent.adam_eps=0.5", "agent.tau=0.75", "agent.train_freq=7",
+        "agent.gradient_steps=-1", "agent.learning_starts=9", "agent.target_update_interval=11",
+        "agent.max_grad_norm=3.5", "agent.loss=huber", "agent.double_q=false", "agent.bootstrap_on_truncation=false",
+        "agent.skip_nonfinite_updates=true", "agent.fast_act=false", "experiment.eval_episodes=3",
+        "experiment.progress_interval=2.5", "experiment.checkpoint_interval=13", "env.max_episode_steps=17"})
     apply_override(raw, set);
   const Plan plan = resolve(raw, test::registry());
   const AgentConfig a = plan.agent_config();
@@ -115,7 +115,8 @@ TEST_CASE("--set parses TOML values, and bare words as strings") {
   CHECK(message_of([&] { apply_override(raw, "gamma=0.5"); }) == "--set gamma=0.5: expected table.key=value");
   CHECK(message_of([&] { apply_override(raw, "agnet.gamma=0.5"); }) ==
         "--set agnet.gamma=0.5: unknown table [agnet] (did you mean 'agent'?)");
-  CHECK(message_of([&] { apply_override(raw, "experiment.name=caf\xe9"); }) == "--set: the assignment is not valid UTF-8");
+  CHECK(message_of([&] { apply_override(raw, "experiment.name=caf\xe9"); }) ==
+        "--set: the assignment is not valid UTF-8");
   apply_override(raw, "experiment.name=caf\xc3\xa9");  // café, well-formed
   apply_override(raw, "agent.batch_size=0");
   CHECK(message_of([&] { resolve(raw, test::registry()); }) ==
@@ -141,12 +142,14 @@ TEST_CASE("errors name the file, line and column") {
   auto env_key = dir.write("e.toml", "[env]\nplugin = \"cartpole\"\nmax_episode_step = 10\n");
   CHECK(message_of([&] { resolve(load_config(env_key), test::registry()); }) ==
         env_key.string() +
-            ":3:20: unknown key env.max_episode_step for environment plugin 'cartpole' (did you mean 'max_episode_steps'?)");
+            ":3:20: unknown key env.max_episode_step for environment plugin 'cartpole' (did you mean "
+            "'max_episode_steps'?)");
 
   auto plugin = dir.write("p.toml", "[env]\nplugin = \"cartpol\"\n");
   CHECK(message_of([&] { resolve(load_config(plugin), test::registry()); }) ==
-        plugin.string() + ":2:10: env.plugin: unknown environment plugin 'cartpol' (did you mean 'cartpole'?); "
-                          "available: acrobot, cartpole, lunar_lander, mountain_car, mountain_car_continuous, pendulum");
+        plugin.string() +
+            ":2:10: env.plugin: unknown environment plugin 'cartpol' (did you mean 'cartpole'?); "
+            "available: acrobot, cartpole, lunar_lander, mountain_car, mountain_car_continuous, pendulum");
 
   auto no_env = dir.write("n.toml", "[agent]\ngamma = 0.5\n");
   CHECK(message_of([&] { resolve(load_config(no_env), test::registry()); }) ==
@@ -156,7 +159,8 @@ TEST_CASE("errors name the file, line and column") {
   CHECK(message_of([&] { load_config(cycle); }) == cycle.string() + ": 'extends' forms a cycle");
 
   auto floats = dir.write("f.toml", "[network]\nhidden_sizes = [1.5]\n");
-  CHECK(message_of([&] { load_config(floats); }) == floats.string() + ":2:16: network.hidden_sizes: only lists of integers are supported");
+  CHECK(message_of([&] { load_config(floats); }) ==
+        floats.string() + ":2:16: network.hidden_sizes: only lists of integers are supported");
 }
 
 // toml++ 3.3.0 reached __builtin_unreachable() testing these for whitespace; the engine compiles a
@@ -165,7 +169,8 @@ TEST_CASE("a code point in U+FB26..U+FEFE where whitespace may be is a parse err
   TempDir dir;
   for (const std::string point : {"\xEF\xAC\xA6", "\xEF\xBB\xBB", "\xEF\xBB\xBE"}) {  // U+FB26, U+FEFB, U+FEFE
     CAPTURE(point);
-    for (const std::string& text : {point + "[agent]\n", "[agent]" + point + "\ngamma = 0.5\n", "[agent]\ngamma =" + point + " 0.5\n"}) {
+    for (const std::string& text :
+         {point + "[agent]\n", "[agent]" + point + "\ngamma = 0.5\n", "[agent]\ngamma =" + point + " 0.5\n"}) {
       auto file = dir.write("u.toml", text);
       CHECK(message_of([&] { load_config(file); }).rfind(file.string() + ":", 0) == 0);
     }
@@ -178,7 +183,8 @@ TEST_CASE("the resolved config is a loadable config that resolves to the same va
   Plan plan = resolve(raw, test::registry());
   auto resolved = dir.write("resolved.toml", plan.to_toml(500));
   Plan again = resolve(load_config(resolved), test::registry());
-  CHECK(again.to_toml(500).substr(again.to_toml(500).find('\n')) == plan.to_toml(500).substr(plan.to_toml(500).find('\n')));
+  CHECK(again.to_toml(500).substr(again.to_toml(500).find('\n')) ==
+        plan.to_toml(500).substr(plan.to_toml(500).find('\n')));
   CHECK(again.env_engine.get_int("max_episode_steps") == 500);
 }
 

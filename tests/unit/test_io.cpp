@@ -41,10 +41,12 @@ TEST_CASE("exit codes: bad input 2 (the SDK's errors too), run-time failure 1 (a
 }
 
 TEST_CASE("JSON read back: malformed text, a missing member or another type is bad input naming the file") {
-  const Json doc = parse_json(R"({"env": "CartPole-v1", "returns": {"best": 500}, "values": [0.1, 1e-45, -2]})", "s.json");
+  const Json doc =
+      parse_json(R"({"env": "CartPole-v1", "returns": {"best": 500}, "values": [0.1, 1e-45, -2]})", "s.json");
   CHECK(doc.at("returns").at("best").get<double>() == 500);
   CHECK(static_cast<float>(doc.at("values")[1].get<double>()) == 1e-45f);
-  CHECK_THROWS_WITH_AS(parse_json("{\"a\": [1,", "bad.json"), doctest::Contains("bad.json: malformed JSON: "), BadInput);
+  CHECK_THROWS_WITH_AS(parse_json("{\"a\": [1,", "bad.json"), doctest::Contains("bad.json: malformed JSON: "),
+                       BadInput);
   CHECK_THROWS_WITH_AS(read_json("s.json", [&] { doc.at("plugins"); }), "s.json: key 'plugins' not found", BadInput);
   CHECK_THROWS_WITH_AS(read_json("s.json", [&] { doc.at("env").get<double>(); }),
                        "s.json: type must be number, but is string", BadInput);
@@ -53,8 +55,8 @@ TEST_CASE("JSON read back: malformed text, a missing member or another type is b
 TEST_CASE("UTF-8: overlong forms, surrogates, code points past U+10FFFF and cut sequences are refused") {
   for (const char* good : {"", "plain", "caf\xc3\xa9", "\xe2\x82\xac", "\xf0\x9f\x98\x80", "\xf4\x8f\xbf\xbf"})
     CHECK_MESSAGE(is_utf8(good), good);
-  for (const char* bad : {"\xc0\xaf", "\xe0\x80\xaf", "\xed\xa0\x80", "\xf4\x90\x80\x80", "\xe2\x82", "\x80",
-                          "caf\xe9", "\xff"})
+  for (const char* bad :
+       {"\xc0\xaf", "\xe0\x80\xaf", "\xed\xa0\x80", "\xf4\x90\x80\x80", "\xe2\x82", "\x80", "caf\xe9", "\xff"})
     CHECK_FALSE_MESSAGE(is_utf8(bad), bad);
 }
 
@@ -63,7 +65,8 @@ TEST_CASE("whole files: written atomically, read back; a full disk is a run-time
   write_file_atomic(dir / "a.txt", "hello");
   CHECK(read_file(dir / "a.txt") == "hello");
   CHECK_FALSE(std::filesystem::exists(dir / "a.txt.tmp"));
-  CHECK_THROWS_WITH_AS(read_file(dir / "missing"), (dir / "missing").string().append(": cannot read").c_str(), BadInput);
+  CHECK_THROWS_WITH_AS(read_file(dir / "missing"), (dir / "missing").string().append(": cannot read").c_str(),
+                       BadInput);
   CHECK_THROWS_AS(write_file_atomic(dir / "no" / "such" / "dir", "x"), BadInput);  // cannot create
   const int full = ::open("/dev/full", O_WRONLY);
   REQUIRE(full >= 0);

@@ -104,7 +104,8 @@ TEST_CASE("the baseline level calls no fmaf: its fused multiply-adds are compute
 #if RLE_SIMD_LEVELS
 namespace {
 
-std::vector<float> fma_at(int level, const std::vector<float>& a, const std::vector<float>& b, const std::vector<float>& c) {
+std::vector<float> fma_at(int level, const std::vector<float>& a, const std::vector<float>& b,
+                          const std::vector<float>& c) {
   std::vector<float> out(a.size());
   const auto n = static_cast<std::int64_t>(a.size());
   if (level == 4) simd_probe::v4::fma_each(a.data(), b.data(), c.data(), out.data(), n);

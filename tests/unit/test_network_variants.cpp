@@ -129,8 +129,10 @@ TEST_CASE("the design switches' bad combinations are one-line config errors nami
                     doctest::Contains("network.encoder_layers and network.decoder_layers are both 0"));
   CHECK_THROWS_WITH(make_network("tqn", {{"d_model", std::int64_t{10}}, {"heads", std::int64_t{4}}}),
                     "network.heads = 4 must divide d_model 10");
-  CHECK_THROWS_WITH(make_network("tqn", {{"attend_over", std::string("rows")}}), doctest::Contains("network.attend_over"));
-  auto learned = make_network("tqn", {{"positional_encoding", std::string("learned")}, {"max_positions", std::int64_t{8}}});
+  CHECK_THROWS_WITH(make_network("tqn", {{"attend_over", std::string("rows")}}),
+                    doctest::Contains("network.attend_over"));
+  auto learned =
+      make_network("tqn", {{"positional_encoding", std::string("learned")}, {"max_positions", std::int64_t{8}}});
   CHECK_THROWS_WITH(learned->forward(torch::randn({9, 6})), doctest::Contains("longer than network.max_positions = 8"));
 }
 
@@ -153,11 +155,12 @@ TEST_CASE("dueling heads: the mean over actions of Q is the value stream, Q = V 
   }
 }
 
-TEST_CASE("noisy layers: factorised noise of mean 0 and variance 2 / pi, drawn only when asked, dropped by clear_noise") {
+TEST_CASE(
+    "noisy layers: factorised noise of mean 0 and variance 2 / pi, drawn only when asked, dropped by clear_noise") {
   torch::manual_seed(3);
   auto net = make_network("mlp", {{"noisy", true}});
   auto buffers = net->named_buffers();
-  const auto& epsilon = buffers["fc2.weight_epsilon"];  // [256, 256]
+  const auto& epsilon = buffers["fc2.weight_epsilon"];             // [256, 256]
   CHECK(torch::count_nonzero(epsilon).item<std::int64_t>() == 0);  // no noise before the first draw
   torch::NoGradGuard no_grad;
   const auto x = torch::randn({16, 6});

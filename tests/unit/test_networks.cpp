@@ -6,18 +6,18 @@
 
 #include <nlohmann/json.hpp>
 
+#include "../../plugins/network/tqn/dropout.hpp"
 #include "../support/networks.hpp"
 #include "../support/temp_dir.hpp"
-#include "../../plugins/network/tqn/dropout.hpp"
 #include "io/json.hpp"
-#include "train/model_io.hpp"
 #include "rle/network.hpp"
+#include "train/model_io.hpp"
 
 using namespace rle;
+using engine::Json;
 using test::copy_parameters;
 using test::make_network;
 using test::matrix;
-using engine::Json;
 
 namespace {
 
@@ -66,7 +66,8 @@ TEST_CASE("the batch-1 fast paths agree with forward(): reference weights, rando
       std::vector<float> fast(static_cast<std::size_t>(slow.numel()));
       REQUIRE(net.act({row.data_ptr<float>(), static_cast<std::size_t>(row.numel())}, fast));
       const float* s = slow.data_ptr<float>();
-      for (std::size_t a = 0; a < fast.size(); ++a) CHECK(std::abs(fast[a] - s[a]) <= tolerance * std::max(1.0f, std::abs(s[a])));
+      for (std::size_t a = 0; a < fast.size(); ++a)
+        CHECK(std::abs(fast[a] - s[a]) <= tolerance * std::max(1.0f, std::abs(s[a])));
       CHECK(std::max_element(fast.begin(), fast.end()) - fast.begin() == std::max_element(s, s + slow.numel()) - s);
     }
   };
@@ -127,7 +128,8 @@ TEST_CASE("parameter counts: Acrobot TQN 49,155, MLP 68,355; the tuning keys cha
   CHECK(engine::parameter_count(*make_network("tqn", {{"encoder_layers", std::int64_t{1}}})) == 49155 - 3526);
   CHECK(engine::parameter_count(*make_network("tqn", {{"heads", std::int64_t{3}}})) == 49155);  // heads share in_proj
   CHECK(engine::parameter_count(*make_network("mlp", {{"hidden_sizes", IntList{64}}})) == 6 * 64 + 64 + 64 * 3 + 3);
-  CHECK_THROWS_WITH(make_network("tqn", {{"heads", std::int64_t{4}}}), "network.heads = 4 must divide d_model 6 (the observation size)");
+  CHECK_THROWS_WITH(make_network("tqn", {{"heads", std::int64_t{4}}}),
+                    "network.heads = 4 must divide d_model 6 (the observation size)");
 }
 
 TEST_CASE("tqn attends over the minibatch: a row's Q depends on the other rows, a single row on nothing else") {
@@ -215,9 +217,11 @@ TEST_CASE("tqn's dropout seeds are torch::randint(INT64_MAX)'s draws") {
   torch::manual_seed(5);
   std::vector<std::int64_t> expected;
   for (int i = 0; i < 1000; ++i)
-    expected.push_back(torch::randint(std::numeric_limits<std::int64_t>::max(), {1}, torch::kInt64).item<std::int64_t>());
+    expected.push_back(
+        torch::randint(std::numeric_limits<std::int64_t>::max(), {1}, torch::kInt64).item<std::int64_t>());
   torch::manual_seed(5);
-  for (int i = 0; i < 1000; ++i) REQUIRE(static_cast<std::int64_t>(tqn::dropout_seed()) == expected[static_cast<std::size_t>(i)]);
+  for (int i = 0; i < 1000; ++i)
+    REQUIRE(static_cast<std::int64_t>(tqn::dropout_seed()) == expected[static_cast<std::size_t>(i)]);
 }
 
 TEST_CASE("tqn's fused kernels compute what LibTorch's ops do: outputs, dropout masks and gradients") {
@@ -281,7 +285,8 @@ TEST_CASE("tqn's fused kernels compute what LibTorch's ops do: outputs, dropout 
           torch::manual_seed(11);
           const auto out_target = fused->forward(x);
           if (dropout < 1) CHECK(torch::randint(1 << 30, {1}).item<std::int64_t>() == after_plain);
-          CHECK((out_target - out_plain).abs().max().item<double>() <= 1e-6 * std::max(1.0, out_plain.abs().max().item<double>()));
+          CHECK((out_target - out_plain).abs().max().item<double>() <=
+                1e-6 * std::max(1.0, out_plain.abs().max().item<double>()));
         }
 
         fused->zero_grad(), plain->zero_grad();
@@ -296,14 +301,16 @@ TEST_CASE("tqn's fused kernels compute what LibTorch's ops do: outputs, dropout 
           const double scale = std::max(1e-3, expected.abs().max().item<double>());
           worst = std::max(worst, (got - expected).abs().max().item<double>() / scale);
         }
-        MESSAGE("obs " << obs << ", " << described << "batch " << batch << (training ? std::string(", training") : std::string(", eval")) << ": |Q diff| "
-                         << error << ", worst relative gradient diff " << worst);
+        MESSAGE("obs " << obs << ", " << described << "batch " << batch
+                       << (training ? std::string(", training") : std::string(", eval")) << ": |Q diff| " << error
+                       << ", worst relative gradient diff " << worst);
         CHECK(worst <= 1e-5);
       }
     }
 }
 
-TEST_CASE("the TQN and the MLP built for one CPU level alone give the numbers of the level this CPU runs, bit for bit") {
+TEST_CASE(
+    "the TQN and the MLP built for one CPU level alone give the numbers of the level this CPU runs, bit for bit") {
   // plugins/CMakeLists.txt builds both for x86-64-v3 alone and for the x86-64 baseline alone.
   struct Case {
     std::string plugin;
@@ -327,7 +334,8 @@ TEST_CASE("the TQN and the MLP built for one CPU level alone give the numbers of
         CAPTURE(plugin);
         CAPTURE(obs);
         CAPTURE(batch);
-        REQUIRE(single.find(engine::Kind::network, plugin).file != test::registry().find(engine::Kind::network, plugin).file);
+        REQUIRE(single.find(engine::Kind::network, plugin).file !=
+                test::registry().find(engine::Kind::network, plugin).file);
         auto native = make_network(plugin, config, obs), other = make_network(plugin, config, obs, 3, single);
         copy_parameters(*native, *other);
         torch::manual_seed(batch);
@@ -351,7 +359,8 @@ TEST_CASE("the TQN and the MLP built for one CPU level alone give the numbers of
           (out_other * weights).sum().backward();
           auto grads = other->named_parameters();
           int differing = 0;
-          for (const auto& p : native->named_parameters()) differing += !torch::equal(p.value().grad(), grads[p.key()].grad());
+          for (const auto& p : native->named_parameters())
+            differing += !torch::equal(p.value().grad(), grads[p.key()].grad());
           CHECK(differing == 0);
           std::vector<float> q_native(3), q_other(3);
           const auto row = x.slice(0, 0, 1).contiguous();
@@ -404,8 +413,10 @@ TEST_CASE("relu_stack's node, narrow layers included, computes what LibTorch's o
       };
       double worst = relative(x.grad(), x_plain.grad());
       for (std::size_t layer = 1, j = 0; layer <= hidden.size() + 1; ++layer, j += 2) {
-        worst = std::max(worst, relative(params["fc" + std::to_string(layer) + ".weight"].grad(), plain_params[j].grad()));
-        worst = std::max(worst, relative(params["fc" + std::to_string(layer) + ".bias"].grad(), plain_params[j + 1].grad()));
+        worst =
+            std::max(worst, relative(params["fc" + std::to_string(layer) + ".weight"].grad(), plain_params[j].grad()));
+        worst = std::max(worst,
+                         relative(params["fc" + std::to_string(layer) + ".bias"].grad(), plain_params[j + 1].grad()));
       }
       MESSAGE("obs " << obs << ", batch " << batch << ": worst relative gradient diff " << worst);
       CHECK(worst <= 1e-5);

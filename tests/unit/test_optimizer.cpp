@@ -10,7 +10,8 @@ namespace {
 
 std::vector<torch::Tensor> parameters(std::uint64_t seed) {
   torch::manual_seed(seed);
-  std::vector<torch::Tensor> p = {torch::randn({256, 6}), torch::randn({256}), torch::randn({3, 256}), torch::randn({3})};
+  std::vector<torch::Tensor> p = {torch::randn({256, 6}), torch::randn({256}), torch::randn({3, 256}),
+                                  torch::randn({3})};
   for (auto& t : p) t.requires_grad_(true);
   return p;
 }

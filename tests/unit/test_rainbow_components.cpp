@@ -13,14 +13,9 @@
 
 using namespace rle;
 using engine::Kind;
+using test::make;
 
 namespace {
-
-template <class FactoryT, class... Context>
-auto make(Kind kind, const std::string& name, const std::map<std::string, Value>& config, const Context&... context) {
-  const auto& component = test::registry().find(kind, name);
-  return engine::factory<FactoryT>(component).make(ConfigView(name, component.factory->keys(), config), context...);
-}
 
 // Step x of an episode: observation (x, -x), action x, reward r, next observation (x + 1, -x - 1).
 void add(ReplayBuffer& buffer, float x, double reward, bool terminated = false, bool truncated = false) {
@@ -49,8 +44,8 @@ std::map<float, Stored> stored(ReplayBuffer& buffer) {
 
 TEST_CASE("n_step: returns and discounts at termination, at truncation (both settings) and across the ring's wrap") {
   const double g = 0.5;
-  auto buffer = make<ReplayFactory>(Kind::replay, "n_step", {{"buffer_size", std::int64_t{100}}, {"n", std::int64_t{3}}},
-                                    ReplayContext{2, g, 1000});
+  auto buffer = make<ReplayFactory>(
+      Kind::replay, "n_step", {{"buffer_size", std::int64_t{100}}, {"n", std::int64_t{3}}}, ReplayContext{2, g, 1000});
   // An episode of 5 steps, rewards 1, 2, 3, 4, 5, that terminates.
   for (int t = 0; t < 5; ++t) add(*buffer, static_cast<float>(t), t + 1.0, t == 4);
   CHECK(buffer->size() == 5);
@@ -73,8 +68,8 @@ TEST_CASE("n_step: returns and discounts at termination, at truncation (both set
 
   // Truncated after 2 steps with bootstrap_on_truncation: the trainer leaves terminated false, so
   // the short windows bootstrap from the episode's last observation with g^m.
-  auto truncated = make<ReplayFactory>(Kind::replay, "n_step", {{"buffer_size", std::int64_t{10}}, {"n", std::int64_t{3}}},
-                                       ReplayContext{2, g, 1000});
+  auto truncated = make<ReplayFactory>(
+      Kind::replay, "n_step", {{"buffer_size", std::int64_t{10}}, {"n", std::int64_t{3}}}, ReplayContext{2, g, 1000});
   add(*truncated, 10, 1);
   add(*truncated, 11, 2, false, true);
   s = stored(*truncated);
@@ -113,8 +108,10 @@ TEST_CASE("n_step: returns and discounts at termination, at truncation (both set
 TEST_CASE("n_step with n = 1 stores what uniform stores") {
   auto one = make<ReplayFactory>(Kind::replay, "n_step", {{"buffer_size", std::int64_t{8}}, {"n", std::int64_t{1}}},
                                  ReplayContext{2, 0.9, 100});
-  auto uniform = make<ReplayFactory>(Kind::replay, "uniform", {{"buffer_size", std::int64_t{8}}}, ReplayContext{2, 0.9, 100});
-  for (int t = 0; t < 12; ++t) add(*one, static_cast<float>(t), t, t % 5 == 4), add(*uniform, static_cast<float>(t), t, t % 5 == 4);
+  auto uniform =
+      make<ReplayFactory>(Kind::replay, "uniform", {{"buffer_size", std::int64_t{8}}}, ReplayContext{2, 0.9, 100});
+  for (int t = 0; t < 12; ++t)
+    add(*one, static_cast<float>(t), t, t % 5 == 4), add(*uniform, static_cast<float>(t), t, t % 5 == 4);
   Generator r1(4), r2(4);
   Batch a, b;
   one->sample(64, r1, a), uniform->sample(64, r2, b);
@@ -147,9 +144,9 @@ TEST_CASE("sum tree: totals after sets and updates, and the leaf of a running su
 
 TEST_CASE("prioritized replay: sampling in proportion to priority^alpha, importance weights, beta's annealing") {
   const std::int64_t total_steps = 1000;
-  auto buffer = make<ReplayFactory>(
-      Kind::replay, "prioritized",
-      {{"buffer_size", std::int64_t{4}}, {"alpha", 0.5}, {"beta0", 0.4}, {"eps", 0.0001}}, ReplayContext{2, 0.9, total_steps});
+  auto buffer = make<ReplayFactory>(Kind::replay, "prioritized",
+                                    {{"buffer_size", std::int64_t{4}}, {"alpha", 0.5}, {"beta0", 0.4}, {"eps", 0.0001}},
+                                    ReplayContext{2, 0.9, total_steps});
   for (int t = 0; t < 4; ++t) add(*buffer, static_cast<float>(t), 0);
   Generator rng(7);
   Batch batch;
@@ -178,7 +175,8 @@ TEST_CASE("prioritized replay: sampling in proportion to priority^alpha, importa
   auto raw = [&](std::int64_t slot) { return std::pow(4 * (slot + 1) / 10.0, -beta); };
   double largest = 0;
   for (auto i : batch.indices) largest = std::max(largest, raw(i));
-  for (std::int64_t b = 0; b < 4; ++b) CHECK(batch.weights[b] == doctest::Approx(raw(batch.indices[b]) / largest).epsilon(1e-6));
+  for (std::int64_t b = 0; b < 4; ++b)
+    CHECK(batch.weights[b] == doctest::Approx(raw(batch.indices[b]) / largest).epsilon(1e-6));
   // One stratified batch of 4 over masses 1, 2, 3, 4: segments [0, 2.5), [2.5, 5), [5, 7.5),
   // [7.5, 10): slots 0 or 1, then 1 or 2, then 2 or 3, then 3.
   buffer->sample(4, rng, batch);
@@ -210,22 +208,23 @@ TEST_CASE("prioritized replay: beta from beta0 at the start to 1 at total_timest
 }
 
 TEST_CASE("prioritized replay: bad priority updates are errors naming the buffer") {
-  auto buffer = make<ReplayFactory>(Kind::replay, "prioritized", {{"buffer_size", std::int64_t{4}}}, ReplayContext{2, 0.9, 10});
+  auto buffer =
+      make<ReplayFactory>(Kind::replay, "prioritized", {{"buffer_size", std::int64_t{4}}}, ReplayContext{2, 0.9, 10});
   add(*buffer, 0, 0);
   const std::int64_t outside[1] = {3};
   const float error[1] = {1};
-  CHECK_THROWS_WITH(buffer->update_priorities(outside, error), doctest::Contains("prioritized replay: priority update of slot 3"));
+  CHECK_THROWS_WITH(buffer->update_priorities(outside, error),
+                    doctest::Contains("prioritized replay: priority update of slot 3"));
   const std::int64_t slot[1] = {0};
   const float nan[1] = {std::nanf("")};
   CHECK_THROWS_WITH(buffer->update_priorities(slot, nan), doctest::Contains("prioritized replay"));
 }
 
 TEST_CASE("boltzmann: action frequencies are softmax(Q / T), the temperature on its schedule") {
-  auto explorer = make<ExplorerFactory>(Kind::explorer, "boltzmann",
-                                        {{"exploration_initial_temperature", 2.0},
-                                         {"exploration_final_temperature", 0.5},
-                                         {"exploration_fraction", 0.5}},
-                                        ExplorerContext{1000, 3});
+  auto explorer = make<ExplorerFactory>(
+      Kind::explorer, "boltzmann",
+      {{"exploration_initial_temperature", 2.0}, {"exploration_final_temperature", 0.5}, {"exploration_fraction", 0.5}},
+      ExplorerContext{1000, 3});
   CHECK(explorer->value(0) == doctest::Approx(2.0));
   CHECK(explorer->value(250) == doctest::Approx(1.25));
   CHECK(explorer->value(500) == doctest::Approx(0.5));
@@ -259,10 +258,11 @@ TEST_CASE("epsilon_greedy's exponential schedule: the log of epsilon falls linea
   CHECK(explorer->value(250) == doctest::Approx(0.1));
   CHECK(explorer->value(500) == doctest::Approx(0.01));
   CHECK(explorer->value(900) == doctest::Approx(0.01));
-  CHECK_THROWS_WITH(make<ExplorerFactory>(Kind::explorer, "epsilon_greedy",
-                                          {{"exploration_schedule", std::string("exponential")}, {"exploration_final_eps", 0.0}},
-                                          ExplorerContext{1000, 3}),
-                    doctest::Contains("exploration_schedule = \"exponential\" needs"));
+  CHECK_THROWS_WITH(
+      make<ExplorerFactory>(Kind::explorer, "epsilon_greedy",
+                            {{"exploration_schedule", std::string("exponential")}, {"exploration_final_eps", 0.0}},
+                            ExplorerContext{1000, 3}),
+      doctest::Contains("exploration_schedule = \"exponential\" needs"));
   auto greedy = make<ExplorerFactory>(Kind::explorer, "greedy", {}, ExplorerContext{1000, 3});
   const float q[3] = {0.5f, 2.0f, 1.0f};
   Generator rng(1);

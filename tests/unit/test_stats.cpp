@@ -10,8 +10,8 @@
 #include <string>
 #include <vector>
 
-#include "rle/random.hpp"
 #include "experiments/stats.hpp"
+#include "rle/random.hpp"
 
 #ifndef RLE_TEST_PAPER_DIR
 #define RLE_TEST_PAPER_DIR "/work/shared/paper"

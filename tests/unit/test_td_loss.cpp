@@ -28,8 +28,8 @@ TEST_CASE("td_loss gives LibTorch's loss and gradient bit for bit: squared error
           (loss_ref * upstream).backward();
 
           const auto q_ours = q.clone().requires_grad_(true);
-          const auto loss = rle::engine::td_loss(q_ours, q_ours.detach().gather(1, actions).squeeze(1), actions,
-                                                 target, weights, huber);
+          const auto loss = rle::engine::td_loss(q_ours, q_ours.detach().gather(1, actions).squeeze(1), actions, target,
+                                                 weights, huber);
           (loss * upstream).backward();
 
           CHECK(torch::equal(loss, loss_ref));

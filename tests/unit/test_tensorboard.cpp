@@ -13,8 +13,8 @@
 #include <iterator>
 #include <limits>
 
-#include "rle/error.hpp"
 #include "io/tensorboard.hpp"
+#include "rle/error.hpp"
 
 using namespace rle::engine;
 namespace fs = std::filesystem;
@@ -34,7 +34,8 @@ struct TempDir {
 
 std::string from_hex(std::string_view hex) {
   std::string out;
-  for (std::size_t i = 0; i + 1 < hex.size(); i += 2) out += static_cast<char>(std::stoi(std::string(hex.substr(i, 2)), nullptr, 16));
+  for (std::size_t i = 0; i + 1 < hex.size(); i += 2)
+    out += static_cast<char>(std::stoi(std::string(hex.substr(i, 2)), nullptr, 16));
   return out;
 }
 
@@ -200,15 +201,33 @@ TEST_CASE("a scalar event has the field numbers and wire types of event.proto an
   w.close();
 
   const std::string score = from_hex(
-      "09" "000000000000f83f"          // Event.wall_time: field 1, fixed64; 1.5 as a double
-      "10" "ac02"                      // Event.step: field 2, varint; 300
-      "2a" "15"                        // Event.summary: field 5, length-delimited, 21 bytes
-      "0a" "13"                        //   Summary.value: field 1, length-delimited, 19 bytes
-      "0a" "0c" "6368617274732f73636f7265"  // Value.tag: field 1, "charts/score"
-      "15" "000000c0");                //     Value.simple_value: field 2, fixed32; -2.0f
+      "09"
+      "000000000000f83f"  // Event.wall_time: field 1, fixed64; 1.5 as a double
+      "10"
+      "ac02"  // Event.step: field 2, varint; 300
+      "2a"
+      "15"  // Event.summary: field 5, length-delimited, 21 bytes
+      "0a"
+      "13"  //   Summary.value: field 1, length-delimited, 19 bytes
+      "0a"
+      "0c"
+      "6368617274732f73636f7265"  // Value.tag: field 1, "charts/score"
+      "15"
+      "000000c0");  //     Value.simple_value: field 2, fixed32; -2.0f
   // Zero wall_time and step are proto3 defaults, left out; the int64 -1 takes ten varint bytes;
   // simple_value is in a oneof, so even 0.0 is present.
-  const std::string x = from_hex("10" "ffffffffffffffffff01" "2a" "0a" "0a" "08" "0a" "01" "78" "15" "00000000");
+  const std::string x = from_hex(
+      "10"
+      "ffffffffffffffffff01"
+      "2a"
+      "0a"
+      "0a"
+      "08"
+      "0a"
+      "01"
+      "78"
+      "15"
+      "00000000");
   const std::string bytes = read_bytes(path);
   REQUIRE(bytes.size() > 40);
   CHECK(to_hex(bytes.substr(40)) == to_hex(frame(score) + frame(x)));
@@ -230,7 +249,9 @@ TEST_CASE("the first record is the file_version event, written at once") {
   std::memcpy(&wall_time, data.data() + 1, 8);
   CHECK(wall_time >= before);
   CHECK(wall_time <= after);
-  CHECK(data.substr(9) == "\x1a\x0d" "brain.Event:2");  // file_version: field 3, length-delimited
+  CHECK(data.substr(9) ==
+        "\x1a\x0d"
+        "brain.Event:2");  // file_version: field 3, length-delimited
   CHECK(bytes.substr(36) == le(mask_crc(crc32c(data)), 4));
   CHECK(read_scalars(path).empty());
 }
@@ -247,7 +268,12 @@ TEST_CASE("scalars round-trip exactly, NaN payloads and infinities included") {
       0x00000001,  // smallest subnormal
       0x7f7fffff,  // largest finite
   };
-  const std::vector<std::int64_t> steps = {0, 1, -1, -5, std::int64_t{1} << 40, std::numeric_limits<std::int64_t>::max(),
+  const std::vector<std::int64_t> steps = {0,
+                                           1,
+                                           -1,
+                                           -5,
+                                           std::int64_t{1} << 40,
+                                           std::numeric_limits<std::int64_t>::max(),
                                            std::numeric_limits<std::int64_t>::min()};
   const std::vector<std::string> tags = {"charts/score", "charts/loss", "", "charts/\xcf\x88", std::string(200, 't')};
   const std::vector<double> wall_times = {1693526400.123456, 0.0, -1.0, 1e300};
@@ -258,8 +284,8 @@ TEST_CASE("scalars round-trip exactly, NaN payloads and infinities included") {
   {
     EventWriter w(path);
     for (std::size_t i = 0; i < value_bits.size() * steps.size(); ++i) {
-      const Scalar s{tags[i % tags.size()], steps[i % steps.size()], std::bit_cast<float>(value_bits[i % value_bits.size()]),
-                     wall_times[i % wall_times.size()]};
+      const Scalar s{tags[i % tags.size()], steps[i % steps.size()],
+                     std::bit_cast<float>(value_bits[i % value_bits.size()]), wall_times[i % wall_times.size()]};
       w.scalar(s.tag, s.step, s.value, s.wall_time);
       written.push_back(s);
     }
@@ -365,7 +391,9 @@ TEST_CASE("a malformed proto inside a sound record is reported at its byte offse
   };
   CHECK(ends_with(error_for("2a050a"), "byte offset 13: length 5 runs past the end of the message"));
   CHECK(ends_with(error_for("0b"), "byte offset 12: unsupported wire type 3"));
-  CHECK(ends_with(error_for("1001" "0c"), "byte offset 14: unsupported wire type 4"));
+  CHECK(ends_with(error_for("1001"
+                            "0c"),
+                  "byte offset 14: unsupported wire type 4"));
   CHECK(ends_with(error_for("10ffffffffffffffffffff01"), "byte offset 13: varint longer than 10 bytes"));
   CHECK(ends_with(error_for("10ff"), "byte offset 13: unexpected end of message"));
   CHECK(ends_with(error_for("090000"), "byte offset 13: unexpected end of message"));
@@ -379,22 +407,48 @@ TEST_CASE("unknown fields, non-scalar values and any field order are read correc
   TempDir dir;
   const fs::path path = dir.path / "events";
   const std::string event = from_hex(
-      "1a" "0d" "627261696e2e4576656e743a32"  // file_version
-      "22" "02" "0a00"                       // graph_def (field 4): known, not ours
-      "58" "9601"                            // field 11, varint
-      "61" "0102030405060708"                // field 12, fixed64
-      "6d" "01020304"                        // field 13, fixed32
-      "807d" "05"                            // field 2000 (a two-byte key), varint
-      "2a" "21"                              // summary, 33 bytes:
-      "10" "01"                              //   field 2, varint
-      "0a" "0a" "0a" "03" "696d67" "22" "03" "0a0102"  //   a Value with only an image: skipped
-      "0a" "11"                              //   a Value, 17 bytes:
-      "4a" "02" "0a00"                       //     metadata (field 9)
-      "15" "0000803f"                        //     simple_value 1.0f before the tag
-      "0a" "04" "6c6f7373"                   //     tag "loss"
-      "50" "07"                              //     field 10, varint
-      "10" "2a"                              // step 42 after the summary
-      "09" "000000000000f83f");              // wall_time 1.5 last
+      "1a"
+      "0d"
+      "627261696e2e4576656e743a32"  // file_version
+      "22"
+      "02"
+      "0a00"  // graph_def (field 4): known, not ours
+      "58"
+      "9601"  // field 11, varint
+      "61"
+      "0102030405060708"  // field 12, fixed64
+      "6d"
+      "01020304"  // field 13, fixed32
+      "807d"
+      "05"  // field 2000 (a two-byte key), varint
+      "2a"
+      "21"  // summary, 33 bytes:
+      "10"
+      "01"  //   field 2, varint
+      "0a"
+      "0a"
+      "0a"
+      "03"
+      "696d67"
+      "22"
+      "03"
+      "0a0102"  //   a Value with only an image: skipped
+      "0a"
+      "11"  //   a Value, 17 bytes:
+      "4a"
+      "02"
+      "0a00"  //     metadata (field 9)
+      "15"
+      "0000803f"  //     simple_value 1.0f before the tag
+      "0a"
+      "04"
+      "6c6f7373"  //     tag "loss"
+      "50"
+      "07"  //     field 10, varint
+      "10"
+      "2a"  // step 42 after the summary
+      "09"
+      "000000000000f83f");  // wall_time 1.5 last
   write_bytes(path, frame(event));
   const auto read = read_scalars(path);
   REQUIRE(read.size() == 1);

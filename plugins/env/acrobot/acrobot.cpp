@@ -23,7 +23,8 @@ class Acrobot final : public rle::Environment {
 
   explicit Acrobot(const rle::ConfigView&) {
     const float v1 = max_vel_1, v2 = max_vel_2;
-    spec_ = {"Acrobot-v1", {{6}, {-1, -1, -1, -1, -v1, -v2}, {1, 1, 1, 1, v1, v2}}, {3}, -100.0, 500, screen_dim, screen_dim};
+    spec_ = {"Acrobot-v1", {{6}, {-1, -1, -1, -1, -v1, -v2}, {1, 1, 1, 1, v1, v2}}, {3}, -100.0, 500, screen_dim,
+             screen_dim};
   }
 
   const rle::EnvSpec& spec() const override { return spec_; }
@@ -60,7 +61,8 @@ class Acrobot final : public rle::Environment {
     const auto at = [](double x, double y) { return rle::from_y_up_truncated(x, y, screen_dim); };
     const auto& s = state_;
     // The two joints (the tip gets no circle); Gymnasium's p1 holds (y, x), swapped before drawing.
-    const std::array<std::array<double, 2>, 2> joints{{{0, 0}, {l1 * std::sin(s[0]) * scale, -l1 * std::cos(s[0]) * scale}}};
+    const std::array<std::array<double, 2>, 2> joints{
+        {{0, 0}, {l1 * std::sin(s[0]) * scale, -l1 * std::cos(s[0]) * scale}}};
     const std::array<double, 2> thetas{s[0] - pi / 2, s[0] + s[1] - pi / 2}, lengths{l1 * scale, l2 * scale};
     canvas.fill({255, 255, 255});
     canvas.line(at(-2.2 * scale + offset, 1 * scale + offset), at(2.2 * scale + offset, 1 * scale + offset), {0, 0, 0});
@@ -78,7 +80,8 @@ class Acrobot final : public rle::Environment {
  private:
   static State dsdt(const State& s) {
     const double a = s[4], theta1 = s[0], theta2 = s[1], dtheta1 = s[2], dtheta2 = s[3];
-    const double d1 = m1 * py_pow(lc1, 2) + m2 * (py_pow(l1, 2) + py_pow(lc2, 2) + 2 * l1 * lc2 * std::cos(theta2)) + I1 + I2;
+    const double d1 =
+        m1 * py_pow(lc1, 2) + m2 * (py_pow(l1, 2) + py_pow(lc2, 2) + 2 * l1 * lc2 * std::cos(theta2)) + I1 + I2;
     const double d2 = m2 * (py_pow(lc2, 2) + l1 * lc2 * std::cos(theta2)) + I2;
     const double phi2 = m2 * lc2 * g * std::cos(theta1 + theta2 - pi / 2.0);
     const double phi1 = -m2 * l1 * lc2 * py_pow(dtheta2, 2) * std::sin(theta2) -
@@ -127,4 +130,5 @@ class Acrobot final : public rle::Environment {
 }  // namespace
 
 RLE_PLUGIN("acrobot", "1.1.0",
-           rle::environment<Acrobot>("acrobot", "1.1.0", "Acrobot-v1: swing a two-link pendulum up (Gymnasium, bit-exact)"))
+           rle::environment<Acrobot>("acrobot", "1.1.0",
+                                     "Acrobot-v1: swing a two-link pendulum up (Gymnasium, bit-exact)"))

@@ -24,7 +24,8 @@ class CartPole final : public rle::Environment {
   explicit CartPole(const rle::ConfigView&) {
     constexpr float inf = std::numeric_limits<float>::max();
     const float x = x_threshold * 2, theta = theta_threshold_radians * 2;
-    spec_ = {"CartPole-v1", {{4}, {-x, -inf, -theta, -inf}, {x, inf, theta, inf}}, {2}, 475.0, 500, screen_width, screen_height};
+    spec_ = {"CartPole-v1", {{4}, {-x, -inf, -theta, -inf}, {x, inf, theta, inf}}, {2}, 475.0, 500, screen_width,
+             screen_height};
   }
 
   const rle::EnvSpec& spec() const override { return spec_; }
@@ -42,8 +43,8 @@ class CartPole final : public rle::Environment {
     const double force = action == 1 ? force_mag : -force_mag;
     const double costheta = std::cos(theta), sintheta = std::sin(theta);
     const double temp = (force + polemass_length * py_pow(theta_dot, 2) * sintheta) / total_mass;
-    const double thetaacc = (gravity * sintheta - costheta * temp) /
-                            (length * (4.0 / 3.0 - masspole * py_pow(costheta, 2) / total_mass));
+    const double thetaacc =
+        (gravity * sintheta - costheta * temp) / (length * (4.0 / 3.0 - masspole * py_pow(costheta, 2) / total_mass));
     const double xacc = temp - polemass_length * thetaacc * costheta / total_mass;
     // Euler integration: each position moves with the old velocity.
     x = x + tau * x_dot;
@@ -81,7 +82,9 @@ class CartPole final : public rle::Environment {
     // The pole's corners turned by -theta (pygame's Vector2.rotate_rad), from the axle.
     const double pl = -polewidth / 2, pr = polewidth / 2, pt = polelen - polewidth / 2, pb = -polewidth / 2;
     const double c = std::cos(-state_[2]), s = std::sin(-state_[2]);
-    const auto turned = [&](double x, double y) { return at(x * c - y * s + cartx, x * s + y * c + carty + axleoffset); };
+    const auto turned = [&](double x, double y) {
+      return at(x * c - y * s + cartx, x * s + y * c + carty + axleoffset);
+    };
     const rle::Point pole[] = {turned(pl, pb), turned(pl, pt), turned(pr, pt), turned(pr, pb)};
     canvas.polygon(pole, {202, 152, 101}, rle::Edge::smooth);
 
@@ -104,4 +107,5 @@ class CartPole final : public rle::Environment {
 }  // namespace
 
 RLE_PLUGIN("cartpole", "1.1.0",
-           rle::environment<CartPole>("cartpole", "1.1.0", "CartPole-v1: balance a pole on a cart (Gymnasium, bit-exact)"))
+           rle::environment<CartPole>("cartpole", "1.1.0",
+                                      "CartPole-v1: balance a pole on a cart (Gymnasium, bit-exact)"))

@@ -20,13 +20,16 @@ constexpr double SIDE_ENGINE_HEIGHT = 14.0, SIDE_ENGINE_AWAY = 12.0, MAIN_ENGINE
 constexpr double VIEWPORT_W = 600, VIEWPORT_H = 400;
 constexpr double W = VIEWPORT_W / SCALE, H = VIEWPORT_H / SCALE;
 constexpr int CHUNKS = 11;
-constexpr std::array<std::array<double, 2>, 6> LANDER_POLY{{{-14, +17}, {-17, 0}, {-17, -10}, {+17, -10}, {+17, 0}, {+14, +17}}};
+constexpr std::array<std::array<double, 2>, 6> LANDER_POLY{
+    {{-14, +17}, {-17, 0}, {-17, -10}, {+17, -10}, {+17, 0}, {+14, +17}}};
 
 b2Vec2 vec(double x, double y) { return {static_cast<float>(x), static_cast<float>(y)}; }
 
 // A point of the world in the frame: Gymnasium draws metres times SCALE with y upwards, then flips;
 // pygame.draw.aalines keeps fractions of a pixel, its other calls here take whole pixels.
-rle::Point exact_pixel(double x, double y) { return rle::from_y_up(x * SCALE, y * SCALE, static_cast<int>(VIEWPORT_H)); }
+rle::Point exact_pixel(double x, double y) {
+  return rle::from_y_up(x * SCALE, y * SCALE, static_cast<int>(VIEWPORT_H));
+}
 rle::Point pixel(double x, double y) {
   return rle::from_y_up_truncated(x * SCALE, y * SCALE, static_cast<int>(VIEWPORT_H));
 }
@@ -98,18 +101,26 @@ class LunarLander final : public rle::Environment {
  public:
   static rle::Keys keys() {
     return {
-        rle::Key("version", std::int64_t{2}, "2: one Box2D world for all episodes (LunarLander-v2); 3: a new world per reset (v3)")
+        rle::Key("version", std::int64_t{2},
+                 "2: one Box2D world for all episodes (LunarLander-v2); 3: a new world per reset (v3)")
             .min(2)
             .max(3),
-        rle::Key("gravity", -10.0, "gravitational acceleration (Gymnasium allows -12 < gravity < 0)").greater_than(-12).max(-1e-9),
+        rle::Key("gravity", -10.0, "gravitational acceleration (Gymnasium allows -12 < gravity < 0)")
+            .greater_than(-12)
+            .max(-1e-9),
     };
   }
 
   explicit LunarLander(const rle::ConfigView& config)
       : rebuild_world_(config.get_int("version") == 3), gravity_(config.get_double("gravity")) {
     constexpr float pi = static_cast<float>(M_PI);
-    spec_ = {"LunarLander-v2", {{8}, {-1.5f, -1.5f, -5, -5, -pi, -5, -0.0f, -0.0f}, {1.5f, 1.5f, 5, 5, pi, 5, 1, 1}}, {4},
-             200.0, 1000, static_cast<int>(VIEWPORT_W), static_cast<int>(VIEWPORT_H)};
+    spec_ = {"LunarLander-v2",
+             {{8}, {-1.5f, -1.5f, -5, -5, -pi, -5, -0.0f, -0.0f}, {1.5f, 1.5f, 5, 5, pi, 5, 1, 1}},
+             {4},
+             200.0,
+             1000,
+             static_cast<int>(VIEWPORT_W),
+             static_cast<int>(VIEWPORT_H)};
   }
 
   const rle::EnvSpec& spec() const override { return spec_; }
@@ -147,7 +158,8 @@ class LunarLander final : public rle::Environment {
     lander_def.angle = 0.0f;
     lander_ = world_->CreateBody(&lander_def);
     std::array<b2Vec2, LANDER_POLY.size()> vertices;
-    for (std::size_t i = 0; i < vertices.size(); ++i) vertices[i] = vec(LANDER_POLY[i][0] / SCALE, LANDER_POLY[i][1] / SCALE);
+    for (std::size_t i = 0; i < vertices.size(); ++i)
+      vertices[i] = vec(LANDER_POLY[i][0] / SCALE, LANDER_POLY[i][1] / SCALE);
     b2PolygonShape lander_shape;
     lander_shape.Set(vertices.data(), static_cast<int32>(vertices.size()));
     b2FixtureDef lander_fixture;
@@ -229,11 +241,11 @@ class LunarLander final : public rle::Environment {
       const b2Vec2 pos = lander_->GetPosition();
       // Gymnasium's 17 (not SIDE_ENGINE_HEIGHT) makes the thrust point depend on the orientation.
       if (rendering_)
-        particles().emit(0.7, pos.x + ox - tip[0] * 17 / SCALE, pos.y + oy + tip[1] * SIDE_ENGINE_HEIGHT / SCALE, s_power,
-                         ox * SIDE_ENGINE_POWER * s_power, oy * SIDE_ENGINE_POWER * s_power);
-      lander_->ApplyLinearImpulse(vec(-ox * SIDE_ENGINE_POWER * s_power, -oy * SIDE_ENGINE_POWER * s_power),
-                                  vec(pos.x + ox - tip[0] * 17 / SCALE, pos.y + oy + tip[1] * SIDE_ENGINE_HEIGHT / SCALE),
-                                  true);
+        particles().emit(0.7, pos.x + ox - tip[0] * 17 / SCALE, pos.y + oy + tip[1] * SIDE_ENGINE_HEIGHT / SCALE,
+                         s_power, ox * SIDE_ENGINE_POWER * s_power, oy * SIDE_ENGINE_POWER * s_power);
+      lander_->ApplyLinearImpulse(
+          vec(-ox * SIDE_ENGINE_POWER * s_power, -oy * SIDE_ENGINE_POWER * s_power),
+          vec(pos.x + ox - tip[0] * 17 / SCALE, pos.y + oy + tip[1] * SIDE_ENGINE_HEIGHT / SCALE), true);
     }
     world_->Step(static_cast<float>(1.0 / FPS), 6 * 30, 2 * 30);
     if (particles_) particles_->step();
@@ -268,8 +280,16 @@ class LunarLander final : public rle::Environment {
   std::vector<double> state() const override {
     if (!lander_) return {};
     const b2Vec2 p = lander_->GetPosition(), v = lander_->GetLinearVelocity();
-    return {p.x, p.y, lander_->GetAngle(), v.x, v.y, lander_->GetAngularVelocity(), legs_[0]->GetAngle(),
-            legs_[1]->GetAngle(), lander_->IsAwake() ? 1.0 : 0.0, game_over_ ? 1.0 : 0.0};
+    return {p.x,
+            p.y,
+            lander_->GetAngle(),
+            v.x,
+            v.y,
+            lander_->GetAngularVelocity(),
+            legs_[0]->GetAngle(),
+            legs_[1]->GetAngle(),
+            lander_->IsAwake() ? 1.0 : 0.0,
+            game_over_ ? 1.0 : 0.0};
   }
 
   // Gymnasium's render(): the sky above the terrain, the particles, the lander and its legs, and the

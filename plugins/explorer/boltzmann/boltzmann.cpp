@@ -47,4 +47,5 @@ class Boltzmann final : public rle::Explorer {
 }  // namespace
 
 RLE_PLUGIN("boltzmann", "1.0.0",
-           rle::explorer<Boltzmann>("boltzmann", "1.0.0", "softmax exploration over Q / temperature, on a decaying schedule"))
+           rle::explorer<Boltzmann>("boltzmann", "1.0.0",
+                                    "softmax exploration over Q / temperature, on a decaying schedule"))

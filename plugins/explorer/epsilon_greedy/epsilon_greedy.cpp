@@ -48,5 +48,6 @@ class Greedy final : public rle::Explorer {
 }  // namespace
 
 RLE_PLUGIN("epsilon_greedy", "1.1.0",
-           rle::explorer<EpsilonGreedy>("epsilon_greedy", "1.1.0", "epsilon-greedy with SB3's linear (or an exponential) schedule"),
+           rle::explorer<EpsilonGreedy>("epsilon_greedy", "1.1.0",
+                                        "epsilon-greedy with SB3's linear (or an exponential) schedule"),
            rle::explorer<Greedy>("greedy", "1.0.0", "the greedy action, argmax Q, always (for noisy nets)"))

@@ -15,7 +15,8 @@ class Mlp final : public rle::QNetwork {
   }
 
   Mlp(const rle::ConfigView& config, const rle::NetworkContext& context)
-      : head_(*this, context.observation_size, context.n_actions, rle::inference::HeadOptions::from(config, "hidden_sizes")) {}
+      : head_(*this, context.observation_size, context.n_actions,
+              rle::inference::HeadOptions::from(config, "hidden_sizes")) {}
 
   torch::Tensor forward(torch::Tensor x) override { return head_.forward(x); }
 

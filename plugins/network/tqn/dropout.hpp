@@ -31,7 +31,10 @@ struct DropoutMask {
 
   DropoutMask() = default;
   DropoutMask(std::uint64_t s, double probability)
-      : p(probability), seed(s), lo(static_cast<std::uint32_t>(s)), hi(static_cast<std::uint32_t>(s >> 32) | 1),
+      : p(probability),
+        seed(s),
+        lo(static_cast<std::uint32_t>(s)),
+        hi(static_cast<std::uint32_t>(s >> 32) | 1),
         keep(static_cast<std::uint32_t>(std::min((1.0 - p) * 4294967296.0, 4294967295.0))),
         scale(p < 1 ? static_cast<float>(1.0 / (1.0 - p)) : 0.0f) {}  // p = 1: all dropped, 0 (not 0 * inf)
 

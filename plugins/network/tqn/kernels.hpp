@@ -53,9 +53,11 @@ struct LayerParams {
   std::vector<torch::Tensor> flat() const {
     std::vector<torch::Tensor> out;
     for (const auto& a : attentions)
-      out.insert(out.end(), {a.in_proj_weight, a.in_proj_bias, a.out_proj_weight, a.out_proj_bias, a.norm_weight, a.norm_bias});
+      out.insert(out.end(),
+                 {a.in_proj_weight, a.in_proj_bias, a.out_proj_weight, a.out_proj_bias, a.norm_weight, a.norm_bias});
     const auto& f = feed_forward;
-    out.insert(out.end(), {f.linear1_weight, f.linear1_bias, f.linear2_weight, f.linear2_bias, f.norm_weight, f.norm_bias});
+    out.insert(out.end(),
+               {f.linear1_weight, f.linear1_bias, f.linear2_weight, f.linear2_bias, f.norm_weight, f.norm_bias});
     return out;
   }
 };
@@ -99,9 +101,9 @@ struct Kernels {
   void (*mask_values)(DropoutMask mask, std::int64_t first, std::int64_t n, float* out);
   torch::Tensor (*attend)(const torch::Tensor& qt, const torch::Tensor& kt, const torch::Tensor& vt, std::int64_t heads,
                           DropoutMask mask, AttendTape* tape);
-  void (*attend_backward)(const torch::Tensor& d_out, const torch::Tensor& qt, const torch::Tensor& kt, const torch::Tensor& vt,
-                          std::int64_t heads, const AttendTape& tape, const torch::Tensor& dqt, const torch::Tensor& dkt,
-                          const torch::Tensor& dvt);
+  void (*attend_backward)(const torch::Tensor& d_out, const torch::Tensor& qt, const torch::Tensor& kt,
+                          const torch::Tensor& vt, std::int64_t heads, const AttendTape& tape, const torch::Tensor& dqt,
+                          const torch::Tensor& dkt, const torch::Tensor& dvt);
   torch::Tensor (*add_norm)(const torch::Tensor& x, const torch::Tensor& r, const torch::Tensor& weight,
                             const torch::Tensor& bias, DropoutMask mask, double eps, NormTape* tape);
   AddNormGrads (*add_norm_backward)(const torch::Tensor& dy, const torch::Tensor& weight, const NormTape& tape);
@@ -171,8 +173,8 @@ class Layer : public torch::autograd::Function<Layer> {
   }
 
   // The forward pass itself; without a tape (no backward pass to come), it keeps nothing.
-  static torch::Tensor run(torch::Tensor x, const torch::Tensor& memory, const LayerParams& w, std::int64_t heads, double p,
-                           LayerTape* tape) {
+  static torch::Tensor run(torch::Tensor x, const torch::Tensor& memory, const LayerParams& w, std::int64_t heads,
+                           double p, LayerTape* tape) {
     const auto& k = kernels();
     const std::int64_t E = x.size(1);
     if (tape) tape->attentions.resize(w.attentions.size());
@@ -190,9 +192,11 @@ class Layer : public torch::autograd::Function<Layer> {
         keys = kv.narrow(0, 0, E), values = kv.narrow(0, E, E);
       }
       const auto attended = k.attend(q, keys, values, heads, DropoutMask::draw(p), t ? &t->attend : nullptr);
-      const auto r = k.linear_small(attended, in.out_proj_weight.data_ptr<float>(), in.out_proj_bias.data_ptr<float>(), E,
-                                    Layout::rows);
-      if (t) t->x = x, t->memory = a == 0 ? torch::Tensor() : memory, t->projected = projected, t->kv = kv, t->attended = attended;
+      const auto r = k.linear_small(attended, in.out_proj_weight.data_ptr<float>(), in.out_proj_bias.data_ptr<float>(),
+                                    E, Layout::rows);
+      if (t)
+        t->x = x, t->memory = a == 0 ? torch::Tensor() : memory, t->projected = projected, t->kv = kv,
+        t->attended = attended;
       x = k.add_norm(x, r, in.norm_weight, in.norm_bias, DropoutMask::draw(p), 1e-5, t ? &t->norm : nullptr);
     }
     const auto& ff = w.feed_forward;
@@ -205,7 +209,8 @@ class Layer : public torch::autograd::Function<Layer> {
 
   // Each block's backward in reverse: the norm's (dx to the residual, dr to the block), then the
   // block's. A block's input gets the sum of both.
-  static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx, torch::autograd::tensor_list grads) {
+  static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx,
+                                               torch::autograd::tensor_list grads) {
     const LayerParams w(ctx->get_saved_variables());
     at::AutoDispatchBelowADInplaceOrView below_autograd;
     const auto holder = ctx->saved_data["tape"].toCapsule();
@@ -245,15 +250,19 @@ class Layer : public torch::autograd::Function<Layer> {
       float *pw = d.in_proj_weight.data_ptr<float>(), *pb = d.in_proj_bias.data_ptr<float>();
       dx = block_norm.dx;  // the residual's gradient, to which the projections' is added
       if (a == 0) {
-        k.attend_backward(d_attended, t.projected.narrow(0, 0, E), t.projected.narrow(0, E, E), t.projected.narrow(0, 2 * E, E),
-                          heads, t.attend, dq, dk, dv);
-        k.linear_backward_columns(d_projected.data_ptr<float>(), 3 * E, S, t.x, in.in_proj_weight, pw, pb, dx.data_ptr<float>());
+        k.attend_backward(d_attended, t.projected.narrow(0, 0, E), t.projected.narrow(0, E, E),
+                          t.projected.narrow(0, 2 * E, E), heads, t.attend, dq, dk, dv);
+        k.linear_backward_columns(d_projected.data_ptr<float>(), 3 * E, S, t.x, in.in_proj_weight, pw, pb,
+                                  dx.data_ptr<float>());
       } else {
-        k.attend_backward(d_attended, t.projected, t.kv.narrow(0, 0, E), t.kv.narrow(0, E, E), heads, t.attend, dq, dk, dv);
-        k.linear_backward_columns(dq.data_ptr<float>(), E, S, t.x, in.in_proj_weight.narrow(0, 0, E), pw, pb, dx.data_ptr<float>());
+        k.attend_backward(d_attended, t.projected, t.kv.narrow(0, 0, E), t.kv.narrow(0, E, E), heads, t.attend, dq, dk,
+                          dv);
+        k.linear_backward_columns(dq.data_ptr<float>(), E, S, t.x, in.in_proj_weight.narrow(0, 0, E), pw, pb,
+                                  dx.data_ptr<float>());
         d_memory = torch::zeros({t.memory.size(0), E}, options);
         k.linear_backward_columns(d_kv.data_ptr<float>(), 2 * E, t.memory.size(0), t.memory,
-                                  in.in_proj_weight.narrow(0, E, 2 * E), pw + E * E, pb + E, d_memory.data_ptr<float>());
+                                  in.in_proj_weight.narrow(0, E, 2 * E), pw + E * E, pb + E,
+                                  d_memory.data_ptr<float>());
       }
     }
     torch::autograd::tensor_list out{dx, d_memory};

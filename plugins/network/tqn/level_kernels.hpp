@@ -45,7 +45,8 @@ RLE_INLINE F value(const DropoutMask& mask, F x, std::int64_t e) {
 }
 // out[j] = value(x[j], first + j) for j in [0, n).
 RLE_INLINE void apply(const DropoutMask& mask, const float* x, float* out, std::int64_t first, std::int64_t n) {
-  for_wide(n, [&](auto f, std::int64_t j) RLE_LAMBDA { store(out + j, value(mask, load<decltype(f)>(x + j), first + j)); });
+  for_wide(
+      n, [&](auto f, std::int64_t j) RLE_LAMBDA { store(out + j, value(mask, load<decltype(f)>(x + j), first + j)); });
 }
 // out[j] = the mask's value (scale or 0) of element first + j, for j in [0, n).
 inline void mask_values(DropoutMask mask, std::int64_t first, std::int64_t n, float* out) {
@@ -91,8 +92,15 @@ RLE_INLINE F kept_part(F e) {
 // or key.
 struct Shape {
   Shape(const torch::Tensor& qt, const torch::Tensor& kt, const torch::Tensor& vt, std::int64_t heads)
-      : S(qt.size(1)), L(kt.size(1)), E(qt.size(0)), H(heads), D(E / H),
-        root(static_cast<float>(std::sqrt(static_cast<double>(D)))), q_(qt), k_(kt), v_(vt) {}
+      : S(qt.size(1)),
+        L(kt.size(1)),
+        E(qt.size(0)),
+        H(heads),
+        D(E / H),
+        root(static_cast<float>(std::sqrt(static_cast<double>(D)))),
+        q_(qt),
+        k_(kt),
+        v_(vt) {}
   float* q(std::int64_t c) const { return q_.row(c); }
   float* k(std::int64_t c) const { return k_.row(c); }
   float* v(std::int64_t c) const { return v_.row(c); }
@@ -113,8 +121,8 @@ struct Shape {
 // on the attention weights (kernels.hpp says what it computes and keeps). Returns the attended
 // values [S, E]; with a tape (there is a backward pass: not for the target network), keeps the
 // signed e [H, S, L] and the rows' 1 / sum [H, S].
-inline torch::Tensor attend(const torch::Tensor& qt, const torch::Tensor& kt, const torch::Tensor& vt, std::int64_t heads,
-                            DropoutMask mask, AttendTape* tape) {
+inline torch::Tensor attend(const torch::Tensor& qt, const torch::Tensor& kt, const torch::Tensor& vt,
+                            std::int64_t heads, DropoutMask mask, AttendTape* tape) {
   const Shape n(qt, kt, vt, heads);
   const bool keep = tape != nullptr;
   const auto options = qt.options().requires_grad(false);
@@ -183,10 +191,11 @@ inline torch::Tensor attend(const torch::Tensor& qt, const torch::Tensor& kt, co
         if (keep) inv0[h * n.S + i] = 1.0f / sum;
         for (std::int64_t c = h * n.D; c < (h + 1) * n.D; ++c) {
           const float* vd = n.v(c);
-          o[i * n.E + c] = sum8_wide(n.L, [&](auto f, std::int64_t j) RLE_LAMBDA {
-                             using F = decltype(f);
-                             return kept_part(load<F>(pe + j)) * load<F>(vd + j);
-                           }) /
+          o[i * n.E + c] = sum8_wide(n.L,
+                                     [&](auto f, std::int64_t j) RLE_LAMBDA {
+                                       using F = decltype(f);
+                                       return kept_part(load<F>(pe + j)) * load<F>(vd + j);
+                                     }) /
                            sum * scale;
         }
       }
@@ -203,12 +212,13 @@ inline torch::Tensor attend(const torch::Tensor& qt, const torch::Tensor& kt, co
 // attend's backward pass (kernels.hpp has the formulas): dq, dk and dv in the column layout of q,
 // k and v, into dqt [E, S] and, adding to what they hold (zeros), dkt and dvt [E, L].
 inline void attend_backward(const torch::Tensor& d_out_in, const torch::Tensor& qt, const torch::Tensor& kt,
-                            const torch::Tensor& vt, std::int64_t heads, const AttendTape& tape, const torch::Tensor& dqt,
-                            const torch::Tensor& dkt, const torch::Tensor& dvt) {
+                            const torch::Tensor& vt, std::int64_t heads, const AttendTape& tape,
+                            const torch::Tensor& dqt, const torch::Tensor& dkt, const torch::Tensor& dvt) {
   const Shape n(qt, kt, vt, heads), d(dqt, dkt, dvt, heads);
   const DropoutMask mask = tape.mask;  // a copy: no store of the kernel can change it
   const auto d_out = d_out_in.contiguous();
-  const float *go = d_out.data_ptr<float>(), *e0 = tape.numerators.data_ptr<float>(), *inv0 = tape.inverses.data_ptr<float>();
+  const float *go = d_out.data_ptr<float>(), *e0 = tape.numerators.data_ptr<float>(),
+              *inv0 = tape.inverses.data_ptr<float>();
   std::vector<float> d_weight(static_cast<std::size_t>(n.D == 1 ? 0 : n.L));
   auto rows = [&](auto dropout) RLE_LAMBDA {
     constexpr bool drop = decltype(dropout)::value;
@@ -230,15 +240,16 @@ inline void attend_backward(const torch::Tensor& d_out_in, const torch::Tensor& 
           const float dv_scale = c * scale * g, dk_scale = c * qc;
           // dS_ij / c = u_j (dP_ij - dot).
           d.q(h)[i] = c *
-                      sum8_wide(n.L, [&](auto f, std::int64_t j) RLE_LAMBDA {
-                        using F = decltype(f);
-                        const F e = load<F>(pe + j), u = drop ? magnitude(e) : e, v = load<F>(vc + j);
-                        const F dp = drop ? select(e > 0.0f, (scale * g) * v, F{}) : g * v;
-                        const F ds = u * (dp - dot);
-                        store(gk + j, fma(ds, F{} + dk_scale, load<F>(gk + j)));
-                        store(gv + j, fma(kept(e), F{} + dv_scale, load<F>(gv + j)));
-                        return ds * load<F>(kc + j);
-                      }) /
+                      sum8_wide(n.L,
+                                [&](auto f, std::int64_t j) RLE_LAMBDA {
+                                  using F = decltype(f);
+                                  const F e = load<F>(pe + j), u = drop ? magnitude(e) : e, v = load<F>(vc + j);
+                                  const F dp = drop ? select(e > 0.0f, (scale * g) * v, F{}) : g * v;
+                                  const F ds = u * (dp - dot);
+                                  store(gk + j, fma(ds, F{} + dk_scale, load<F>(gk + j)));
+                                  store(gv + j, fma(kept(e), F{} + dv_scale, load<F>(gv + j)));
+                                  return ds * load<F>(kc + j);
+                                }) /
                       n.root;
           continue;
         }
@@ -255,12 +266,12 @@ inline void attend_backward(const torch::Tensor& d_out_in, const torch::Tensor& 
           });
         }
         const float dot = c * sum8_wide(n.L, [&](auto f, std::int64_t j) RLE_LAMBDA {
-          using F = decltype(f);
-          const F e = load<F>(pe + j);
-          F g = load<F>(dp + j);
-          if constexpr (drop) store(dp + j, g = select(e > 0.0f, g * scale, F{}));
-          return (drop ? magnitude(e) : e) * g;
-        });
+                            using F = decltype(f);
+                            const F e = load<F>(pe + j);
+                            F g = load<F>(dp + j);
+                            if constexpr (drop) store(dp + j, g = select(e > 0.0f, g * scale, F{}));
+                            return (drop ? magnitude(e) : e) * g;
+                          });
         for (std::int64_t j = 0; j < n.L; ++j) dp[j] = std::fabs(pe[j]) * (dp[j] - dot);
         for (std::int64_t cd = h * n.D; cd < (h + 1) * n.D; ++cd) {
           const float qc = n.q(cd)[i] / n.root;
@@ -282,8 +293,10 @@ inline torch::Tensor add_norm(const torch::Tensor& x_in, const torch::Tensor& r_
   const auto x = x_in.contiguous(), r = r_in.contiguous();
   const auto S = x.size(0), E = x.size(1);
   const auto options = x.options().requires_grad(false);
-  auto out = torch::empty({S, E}, options), normalized = torch::empty({S, E}, options), rstd = torch::empty({S}, options);
-  const float *px = x.data_ptr<float>(), *pr = r.data_ptr<float>(), *w = weight.data_ptr<float>(), *b = bias.data_ptr<float>();
+  auto out = torch::empty({S, E}, options), normalized = torch::empty({S, E}, options),
+       rstd = torch::empty({S}, options);
+  const float *px = x.data_ptr<float>(), *pr = r.data_ptr<float>(), *w = weight.data_ptr<float>(),
+              *b = bias.data_ptr<float>();
   float *po = out.data_ptr<float>(), *pn = normalized.data_ptr<float>(), *ps = rstd.data_ptr<float>();
   std::vector<float> sums(static_cast<std::size_t>(S * E));  // x + dropout(r)
   for_wide(S * E, [&](auto f, std::int64_t e) RLE_LAMBDA {
@@ -329,7 +342,8 @@ inline AddNormGrads add_norm_backward(const torch::Tensor& dy_in, const torch::T
     }
     mean_g /= static_cast<double>(E), mean_gn /= static_cast<double>(E);
     for (std::int64_t j = 0; j < E; ++j)
-      px[i * E + j] = static_cast<float>(ps[i] * (static_cast<double>(g[i * E + j]) * w[j] - mean_g - pn[i * E + j] * mean_gn));
+      px[i * E + j] =
+          static_cast<float>(ps[i] * (static_cast<double>(g[i * E + j]) * w[j] - mean_g - pn[i * E + j] * mean_gn));
   }
   if (const DropoutMask mask = tape.mask; mask.active()) apply(mask, px, pr, 0, S * E);
   else std::copy(px, px + S * E, pr);
@@ -348,8 +362,8 @@ inline torch::Tensor feed_forward(const torch::Tensor& x_in, const FeedForwardPa
   const auto w1t = rle::inference::transposed(w.linear1_weight);
   auto out = torch::empty({S, E}, options);
   auto hidden = dropped ? torch::empty({S, F}, options) : torch::empty({F}, options);  // all rows, or one
-  const float *px = x.data_ptr<float>(), *pb1 = w.linear1_bias.data_ptr<float>(), *pw2 = w.linear2_weight.data_ptr<float>(),
-              *pb2 = w.linear2_bias.data_ptr<float>();
+  const float *px = x.data_ptr<float>(), *pb1 = w.linear1_bias.data_ptr<float>(),
+              *pw2 = w.linear2_weight.data_ptr<float>(), *pb2 = w.linear2_bias.data_ptr<float>();
   float* po = out.data_ptr<float>();
   for (std::int64_t i = 0; i < S; ++i) {
     const float* xi = px + i * E;
@@ -384,7 +398,8 @@ inline FeedForwardGrads feed_forward_backward(const torch::Tensor& dy_in, const 
   auto dw2 = torch::zeros({E, F}, options), db2 = torch::zeros({E}, options);
   const float *pdy = dy.data_ptr<float>(), *px = x.data_ptr<float>(), *pw2 = w.linear2_weight.data_ptr<float>();
   const float* pa = dropped.data_ptr<float>();
-  float *pdx = dx.data_ptr<float>(), *pdb1 = db1.data_ptr<float>(), *pdw2 = dw2.data_ptr<float>(), *pdb2 = db2.data_ptr<float>();
+  float *pdx = dx.data_ptr<float>(), *pdb1 = db1.data_ptr<float>(), *pdw2 = dw2.data_ptr<float>(),
+        *pdb2 = db2.data_ptr<float>();
   // Rows i .. i + rows - 1.
   auto block = [&](auto count, std::int64_t i) RLE_LAMBDA {
     constexpr std::int64_t rows = decltype(count)::value;
@@ -456,13 +471,15 @@ inline void linear_backward_columns(const float* dyt, std::int64_t N, std::int64
 // y = x W^T + b for x [S, K] and the N rows of W [N, K] and b [N] at w and b, as y^T [N, S]
 // (Layout::columns, what attend reads) or y [S, N] (Layout::rows): each output b_n plus the sum
 // over k in order of fused multiply-adds, 16 rows of x at a time.
-inline torch::Tensor linear_small(const torch::Tensor& x_in, const float* w, const float* b, std::int64_t N, Layout layout) {
+inline torch::Tensor linear_small(const torch::Tensor& x_in, const float* w, const float* b, std::int64_t N,
+                                  Layout layout) {
   const auto x = x_in.contiguous();
   const std::int64_t S = x.size(0), K = x.size(1);
   const auto xt = rle::inference::transposed(x);  // [K, S]
   const bool columns = layout == Layout::columns;
-  auto out = torch::empty(columns ? std::initializer_list<std::int64_t>{N, S} : std::initializer_list<std::int64_t>{S, N},
-                          x.options().requires_grad(false));
+  auto out =
+      torch::empty(columns ? std::initializer_list<std::int64_t>{N, S} : std::initializer_list<std::int64_t>{S, N},
+                   x.options().requires_grad(false));
   float* y = out.data_ptr<float>();
   for (std::int64_t n = 0; n < N; ++n)
     for_wide(S, [&](auto f, std::int64_t i) RLE_LAMBDA {
@@ -481,7 +498,8 @@ inline torch::Tensor linear_small(const torch::Tensor& x_in, const float* w, con
   return out;
 }
 
-inline constexpr Kernels kernels{&mask_values,  &attend,      &attend_backward,          &add_norm,    &add_norm_backward,
-                                 &feed_forward, &feed_forward_backward, &linear_backward_columns, &linear_small};
+inline constexpr Kernels kernels{&mask_values,       &attend,       &attend_backward,       &add_norm,
+                                 &add_norm_backward, &feed_forward, &feed_forward_backward, &linear_backward_columns,
+                                 &linear_small};
 
 }  // namespace tqn::RLE_SIMD_NS

@@ -139,7 +139,8 @@ TORCH_MODULE(Attention);
 class LayerImpl : public torch::nn::Module {
  public:
   LayerImpl(const Options& o, bool decoder)
-      : p_(o.dropout), norm_first_(o.norm_first),
+      : p_(o.dropout),
+        norm_first_(o.norm_first),
         // The kernels compute the paper's post-norm layers over one sequence, the minibatch.
         fused_(o.fused && !o.norm_first && o.attend_over == AttendOver::batch) {
     self_attn = register_module("self_attn", Attention(o.d_model, o.heads, o.dropout));
@@ -288,8 +289,8 @@ class PositionsImpl : public torch::nn::Module {
   // The encodings of positions 0 .. count - 1.
   torch::Tensor first(std::int64_t count) const {
     if (count > table_.size(0))
-      throw rle::Error("tqn: a sequence of " + std::to_string(count) + " tokens is longer than network.max_positions = " +
-                       std::to_string(table_.size(0)));
+      throw rle::Error("tqn: a sequence of " + std::to_string(count) +
+                       " tokens is longer than network.max_positions = " + std::to_string(table_.size(0)));
     return table_.narrow(0, 0, count);
   }
 
@@ -302,7 +303,8 @@ class Tqn final : public rle::QNetwork {
  public:
   static rle::Keys keys() {
     rle::Keys keys{
-        rle::Key("encoder_layers", std::int64_t{2}, "transformer encoder layers (0: decoder-only, over the tokens)").min(0),
+        rle::Key("encoder_layers", std::int64_t{2}, "transformer encoder layers (0: decoder-only, over the tokens)")
+            .min(0),
         rle::Key("decoder_layers", std::int64_t{2}, "transformer decoder layers (0: encoder-only)").min(0),
         rle::Key("heads", std::int64_t{0}, "attention heads; 0: d_model (the paper); must divide d_model").min(0),
         rle::Key("dim_feedforward", std::int64_t{256}, "width of each transformer layer's feed-forward block").min(1),
@@ -337,15 +339,16 @@ class Tqn final : public rle::QNetwork {
 
   Tqn(const rle::ConfigView& config, const rle::NetworkContext& context) : options_(options(config, context)) {
     if (options_.embedding)
-      embedding_ = register_module("embedding", torch::nn::Linear(options_.attend_over == AttendOver::features
-                                                                      ? 1
-                                                                      : context.observation_size,
-                                                                  options_.d_model));
+      embedding_ = register_module(
+          "embedding", torch::nn::Linear(options_.attend_over == AttendOver::features ? 1 : context.observation_size,
+                                         options_.d_model));
     if (options_.positions != "none")
-      positions_ = register_module("positional", Positions(options_.positions, options_.max_positions, options_.d_model));
+      positions_ =
+          register_module("positional", Positions(options_.positions, options_.max_positions, options_.d_model));
     encoder_ = register_module("encoder", Stack(options_, false, options_.encoder_layers));
     decoder_ = register_module("decoder", Stack(options_, true, options_.decoder_layers));
-    head_.emplace(*this, options_.d_model, context.n_actions, rle::inference::HeadOptions::from(config, "hidden_sizes"));
+    head_.emplace(*this, options_.d_model, context.n_actions,
+                  rle::inference::HeadOptions::from(config, "hidden_sizes"));
   }
 
   // Acting: a sequence of one token (over the batch or per sample alike), where every attention
@@ -369,7 +372,8 @@ class Tqn final : public rle::QNetwork {
     auto memory = encoder_->empty() ? tokens : encoder_->forward(tokens, {});
     const auto y = decoder_->empty() ? memory : decoder_->forward(tokens, memory);
     // One row per observation: [1, B, d] or [B, 1, d] as [B, d], or the mean of its features' tokens.
-    const auto rows = options_.attend_over == AttendOver::features ? y.mean(1) : y.reshape({x.size(0), options_.d_model});
+    const auto rows =
+        options_.attend_over == AttendOver::features ? y.mean(1) : y.reshape({x.size(0), options_.d_model});
     return head_->forward(rows);
   }
 
@@ -379,19 +383,22 @@ class Tqn final : public rle::QNetwork {
  private:
   static Options options(const rle::ConfigView& config, const rle::NetworkContext& context) {
     const auto over = config.get_string("attend_over");
-    const AttendOver attend_over = over == "batch" ? AttendOver::batch : over == "sample" ? AttendOver::sample
-                                                                                           : AttendOver::features;
+    const AttendOver attend_over = over == "batch"    ? AttendOver::batch
+                                   : over == "sample" ? AttendOver::sample
+                                                      : AttendOver::features;
     std::int64_t d_model = config.get_int("d_model");
     const bool embedding = d_model > 0;
     if (attend_over == AttendOver::features && !embedding)
-      throw rle::ConfigError("network.d_model",
-                             "network.d_model must be set (> 0) with network.attend_over = \"features\": each feature is "
-                             "a token embedded to d_model");
+      throw rle::ConfigError(
+          "network.d_model",
+          "network.d_model must be set (> 0) with network.attend_over = \"features\": each feature is "
+          "a token embedded to d_model");
     if (!embedding) d_model = context.observation_size;
     const std::int64_t heads = config.get_int("heads") == 0 ? d_model : config.get_int("heads");
     if (d_model % heads != 0)
       throw rle::ConfigError("network.heads", "network.heads = " + std::to_string(heads) + " must divide d_model " +
-                                                  std::to_string(d_model) + (embedding ? "" : " (the observation size)"));
+                                                  std::to_string(d_model) +
+                                                  (embedding ? "" : " (the observation size)"));
     if (config.get_int("encoder_layers") + config.get_int("decoder_layers") == 0)
       throw rle::ConfigError("network.encoder_layers",
                              "network.encoder_layers and network.decoder_layers are both 0: the TQN needs a layer");

@@ -41,7 +41,8 @@ class PrioritizedReplay final : public rle::ReplayBuffer {
   // beta0 at the first step, 1 from the last on (steps: transitions added, one a step).
   double beta() const {
     if (total_timesteps_ <= 0) return beta0_;
-    const double progress = std::min(1.0, static_cast<double>(transitions_.added()) / static_cast<double>(total_timesteps_));
+    const double progress =
+        std::min(1.0, static_cast<double>(transitions_.added()) / static_cast<double>(total_timesteps_));
     return beta0_ + progress * (1.0 - beta0_);
   }
 
@@ -69,8 +70,8 @@ class PrioritizedReplay final : public rle::ReplayBuffer {
     for (std::size_t k = 0; k < indices.size(); ++k) {
       const double p = std::abs(static_cast<double>(td_errors[k])) + eps_;
       if (indices[k] < 0 || indices[k] >= size() || !std::isfinite(p))
-        throw rle::Error("prioritized replay: priority update of slot " + std::to_string(indices[k]) + " with TD error " +
-                         std::to_string(td_errors[k]));
+        throw rle::Error("prioritized replay: priority update of slot " + std::to_string(indices[k]) +
+                         " with TD error " + std::to_string(td_errors[k]));
       tree_.set(indices[k], std::pow(p, alpha_));
       max_priority_ = std::max(max_priority_, p);
     }
@@ -101,5 +102,6 @@ class PrioritizedReplay final : public rle::ReplayBuffer {
 }  // namespace
 
 RLE_PLUGIN("prioritized", "1.0.0",
-           rle::replay<PrioritizedReplay>("prioritized", "1.0.0",
-                                          "proportional prioritized replay (Schaul et al. 2016) on a sum tree, optionally n-step"))
+           rle::replay<PrioritizedReplay>(
+               "prioritized", "1.0.0",
+               "proportional prioritized replay (Schaul et al. 2016) on a sum tree, optionally n-step"))

@@ -11,9 +11,13 @@ class UniformReplay final : public rle::ReplayBuffer {
   static constexpr const char* name = NStep ? "n_step replay" : "uniform replay";
 
   static rle::Keys keys() {
-    rle::Keys keys{rle::Key("buffer_size", std::int64_t{1'000'000}, "capacity in transitions; the oldest is dropped first").min(1)};
+    rle::Keys keys{
+        rle::Key("buffer_size", std::int64_t{1'000'000}, "capacity in transitions; the oldest is dropped first")
+            .min(1)};
     if (NStep)
-      keys.push_back(rle::Key("n", std::int64_t{3}, "steps per transition: rewards summed over n steps, gamma^n bootstrap").min(1));
+      keys.push_back(
+          rle::Key("n", std::int64_t{3}, "steps per transition: rewards summed over n steps, gamma^n bootstrap")
+              .min(1));
     return keys;
   }
 
@@ -45,6 +49,8 @@ class UniformReplay final : public rle::ReplayBuffer {
 }  // namespace
 
 RLE_PLUGIN("uniform", "1.1.0",
-           rle::replay<UniformReplay<false>>("uniform", "1.1.0", "uniform experience replay over the last buffer_size transitions"),
-           rle::replay<UniformReplay<true>>("n_step", "1.0.0",
-                                            "uniform replay of n-step transitions: rewards summed over n steps, gamma^n bootstrap"))
+           rle::replay<UniformReplay<false>>("uniform", "1.1.0",
+                                             "uniform experience replay over the last buffer_size transitions"),
+           rle::replay<UniformReplay<true>>(
+               "n_step", "1.0.0",
+               "uniform replay of n-step transitions: rewards summed over n steps, gamma^n bootstrap"))

@@ -33,7 +33,7 @@ struct Discrete {
 };
 
 struct EnvSpec {
-  std::string id;                          // e.g. "CartPole-v1"
+  std::string id;  // e.g. "CartPole-v1"
   Box observation;
   Discrete action;
   std::optional<double> reward_threshold;  // Gymnasium's "solved" return, if it has one
@@ -75,9 +75,7 @@ inline std::span<const float> Environment::set_state(std::span<const double>) {
   throw EnvironmentError(spec().id + " does not support set_state()");
 }
 
-inline void Environment::render(Canvas&) const {
-  throw EnvironmentError(spec().id + " does not render");
-}
+inline void Environment::render(Canvas&) const { throw EnvironmentError(spec().id + " does not render"); }
 
 using EnvironmentFactory = Factory<std::unique_ptr<Environment>>;
 

@@ -14,7 +14,6 @@
 #include "rle/config.hpp"
 #include "rle/plugin.hpp"
 
-
 namespace rle {
 
 struct NetworkContext {

@@ -26,9 +26,8 @@
 #error "rle plugins are built with GCC or Clang"
 #endif
 // What must match between the engine and a plugin for C++ objects to cross between them.
-#define RLE_BUILD_FINGERPRINT                                                                 \
-  RLE_COMPILER ";cxx11abi-" RLE_STRINGIFY(_GLIBCXX_USE_CXX11_ABI) ";torch-" RLE_TORCH_VERSION \
-               ";sdk-" RLE_SDK_VERSION
+#define RLE_BUILD_FINGERPRINT \
+  RLE_COMPILER ";cxx11abi-" RLE_STRINGIFY(_GLIBCXX_USE_CXX11_ABI) ";torch-" RLE_TORCH_VERSION ";sdk-" RLE_SDK_VERSION
 
 #define RLE_EXPORT extern "C" __attribute__((visibility("default")))
 
@@ -41,8 +40,8 @@ enum class Kind : std::uint32_t { environment = 1, network = 2, replay = 3, expl
 extern "C" {
 
 struct rle_component {
-  std::uint32_t kind;       // an rle::Kind
-  const char* name;         // what a config's `plugin = "..."` names
+  std::uint32_t kind;  // an rle::Kind
+  const char* name;    // what a config's `plugin = "..."` names
   const char* version;
   const char* description;  // one line
   const void* factory;      // rle::Factory<...> of the kind; used only after the checks pass
@@ -67,12 +66,16 @@ RLE_EXPORT const rle_manifest* rle_plugin_manifest(void);
 // Defines the entry point. It only returns constant data, so the engine checks the manifest before
 // it runs any other code of the plugin (a factory). Loading the library does run its static
 // initializers, and those of the libraries it links, as any dlopen does: keep them trivial.
-#define RLE_PLUGIN(NAME, VERSION, ...)                                                         \
-  RLE_EXPORT const rle_manifest* rle_plugin_manifest(void) {                                   \
-    static constexpr rle_component components[] = {__VA_ARGS__};                              \
-    static constexpr rle_manifest manifest{RLE_ABI_VERSION, RLE_BUILD_FINGERPRINT, NAME, VERSION, \
-                                           sizeof(components) / sizeof(components[0]), components}; \
-    return &manifest;                                                                          \
+#define RLE_PLUGIN(NAME, VERSION, ...)                                                 \
+  RLE_EXPORT const rle_manifest* rle_plugin_manifest(void) {                           \
+    static constexpr rle_component components[] = {__VA_ARGS__};                       \
+    static constexpr rle_manifest manifest{RLE_ABI_VERSION,                            \
+                                           RLE_BUILD_FINGERPRINT,                      \
+                                           NAME,                                       \
+                                           VERSION,                                    \
+                                           sizeof(components) / sizeof(components[0]), \
+                                           components};                                \
+    return &manifest;                                                                  \
   }
 
 namespace rle {
@@ -93,7 +96,8 @@ struct Factory : ComponentFactory {
 // made as the smart pointer `Made` of its interface. Constant data: no code runs at load time.
 template <class Made, class Impl, class... Context>
 inline constexpr Factory<Made, Context...> factory_of{
-    {&Impl::keys}, [](const ConfigView& config, const Context&... context) -> Made { return Made(new Impl(config, context...)); }};
+    {&Impl::keys},
+    [](const ConfigView& config, const Context&... context) -> Made { return Made(new Impl(config, context...)); }};
 
 // The manifest entry of a component of `kind` built by factory_of<...>.
 template <class Made, class Impl, class... Context>

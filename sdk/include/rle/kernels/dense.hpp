@@ -20,16 +20,16 @@ inline void linear(const float* w, const float* b, std::int64_t in, const double
 }
 
 // y_in = b_n + <x_i, W_n> for x [S, K], W [N, K], y [S, N].
-inline void narrow_forward(const float* x, const float* w, const float* b, std::int64_t S, std::int64_t K, std::int64_t N,
-                           float* y) {
+inline void narrow_forward(const float* x, const float* w, const float* b, std::int64_t S, std::int64_t K,
+                           std::int64_t N, float* y) {
   for (std::int64_t i = 0; i < S; ++i)
     for (std::int64_t n = 0; n < N; ++n) y[i * N + n] = b[n] + dot(x + i * K, w + n * K, K);
 }
 
 // dW_n += sum_i dy_in x_i (in order of the rows) into dw [N, K] (zeros), and, when dx is not null,
 // dx_i = sum_n dy_in W_n (fused multiply-adds in order of n) into dx [S, K].
-inline void narrow_backward(const float* dy, const float* x, const float* w, std::int64_t S, std::int64_t K, std::int64_t N,
-                            float* dw, float* dx) {
+inline void narrow_backward(const float* dy, const float* x, const float* w, std::int64_t S, std::int64_t K,
+                            std::int64_t N, float* dw, float* dx) {
   for (std::int64_t i = 0; i < S; ++i) {
     const float *xi = x + i * K, *dyi = dy + i * N;
     for_wide(K, [&](auto f, std::int64_t k) RLE_LAMBDA {

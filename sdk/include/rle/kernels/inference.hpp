@@ -23,8 +23,8 @@ struct DenseKernels {
   void (*linear)(const float* w, const float* b, std::int64_t in, const double* x, double* y, std::int64_t count);
   void (*narrow_forward)(const float* x, const float* w, const float* b, std::int64_t S, std::int64_t K, std::int64_t N,
                          float* y);
-  void (*narrow_backward)(const float* dy, const float* x, const float* w, std::int64_t S, std::int64_t K, std::int64_t N,
-                          float* dw, float* dx);
+  void (*narrow_backward)(const float* dy, const float* x, const float* w, std::int64_t S, std::int64_t K,
+                          std::int64_t N, float* dw, float* dx);
 };
 
 }  // namespace rle::inference
@@ -86,14 +86,17 @@ inline std::vector<float> transposed(const torch::Tensor& w) {
 // input, each sum in a fixed order. x [S, in], weight [out, in]; each returns new tensors.
 struct NarrowLinear {
   // Batch 1 goes through linear_rows' matrix-vector product instead.
-  static bool applies(const torch::Tensor& x, const torch::Tensor& weight) { return x.size(0) > 1 && weight.size(0) <= 16; }
+  static bool applies(const torch::Tensor& x, const torch::Tensor& weight) {
+    return x.size(0) > 1 && weight.size(0) <= 16;
+  }
 
   // y_in = b_n + <x_i, W_n>.
   static torch::Tensor forward(const torch::Tensor& x_in, const torch::Tensor& weight, const torch::Tensor& bias) {
     const auto x = x_in.contiguous();
     const std::int64_t S = x.size(0), K = weight.size(1), N = weight.size(0);
     auto y = torch::empty({S, N}, x.options().requires_grad(false));
-    dense().narrow_forward(x.data_ptr<float>(), weight.data_ptr<float>(), bias.data_ptr<float>(), S, K, N, y.data_ptr<float>());
+    dense().narrow_forward(x.data_ptr<float>(), weight.data_ptr<float>(), bias.data_ptr<float>(), S, K, N,
+                           y.data_ptr<float>());
     return y;
   }
 
@@ -106,8 +109,8 @@ struct NarrowLinear {
     const auto options = x.options().requires_grad(false);
     auto dw = torch::zeros({N, K}, options);
     auto dx = input_grad ? torch::empty({S, K}, options) : torch::Tensor();
-    dense().narrow_backward(dy.data_ptr<float>(), x.data_ptr<float>(), weight.data_ptr<float>(), S, K, N, dw.data_ptr<float>(),
-                            input_grad ? dx.data_ptr<float>() : nullptr);
+    dense().narrow_backward(dy.data_ptr<float>(), x.data_ptr<float>(), weight.data_ptr<float>(), S, K, N,
+                            dw.data_ptr<float>(), input_grad ? dx.data_ptr<float>() : nullptr);
     return {dw, dx};
   }
 };
@@ -119,9 +122,10 @@ struct NarrowLinear {
 // weight, bias, ... .
 class ReluStack : public torch::autograd::Function<ReluStack> {
  public:
-  static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& x, torch::TensorList params) {
+  static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& x,
+                               torch::TensorList params) {
     at::AutoDispatchBelowADInplaceOrView below_autograd;  // this is the node
-    std::vector<torch::Tensor> inputs;  // of the layers after the first: ReLU outputs
+    std::vector<torch::Tensor> inputs;                    // of the layers after the first: ReLU outputs
     auto y = run(x, params, &inputs);
     ctx->save_for_backward(params.vec());
     ctx->saved_data["inputs"] = inputs;
@@ -139,7 +143,8 @@ class ReluStack : public torch::autograd::Function<ReluStack> {
     return x;
   }
 
-  static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx, torch::autograd::tensor_list grads) {
+  static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx,
+                                               torch::autograd::tensor_list grads) {
     const auto params = ctx->get_saved_variables();
     at::AutoDispatchBelowADInplaceOrView below_autograd;
     const auto inputs = ctx->saved_data["inputs"].toTensorVector();

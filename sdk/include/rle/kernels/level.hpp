@@ -17,7 +17,8 @@
 #define RLE_LAMBDA __attribute__((always_inline))
 
 // The level the build's own target (-march) reaches: what a single-level build compiles for.
-#if defined(__AVX512F__) && defined(__AVX512BW__) && defined(__AVX512CD__) && defined(__AVX512DQ__) && defined(__AVX512VL__)
+#if defined(__AVX512F__) && defined(__AVX512BW__) && defined(__AVX512CD__) && defined(__AVX512DQ__) && \
+    defined(__AVX512VL__)
 #define RLE_SIMD_NATIVE_LEVEL 4
 #elif defined(__AVX2__) && defined(__FMA__)
 #define RLE_SIMD_NATIVE_LEVEL 3
@@ -44,8 +45,8 @@ inline int cpu_level() {
     __builtin_cpu_init();
 #if defined(__clang__)
     // Clang (14, which builds the fuzz tree) knows features, not level names: the ones it can test.
-    const bool v3 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") &&
-                    __builtin_cpu_supports("bmi") && __builtin_cpu_supports("bmi2");
+    const bool v3 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") && __builtin_cpu_supports("bmi") &&
+                    __builtin_cpu_supports("bmi2");
     const bool v4 = v3 && __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
                     __builtin_cpu_supports("avx512cd") && __builtin_cpu_supports("avx512dq") &&
                     __builtin_cpu_supports("avx512vl");
@@ -71,4 +72,3 @@ const T& pick(const T& v4, const T& v3, const T& baseline) {
 }
 
 }  // namespace rle::simd
-

@@ -67,7 +67,8 @@ struct HeadOptions {
             Key("sigma0", 0.5, "noisy layers' initial noise scale, sigma = sigma0 / sqrt(inputs)").greater_than(0)};
   }
   static HeadOptions from(const ConfigView& config, const std::string& hidden_key) {
-    return {config.get_ints(hidden_key), config.get_bool("dueling"), config.get_bool("noisy"), config.get_double("sigma0")};
+    return {config.get_ints(hidden_key), config.get_bool("dueling"), config.get_bool("noisy"),
+            config.get_double("sigma0")};
   }
 };
 

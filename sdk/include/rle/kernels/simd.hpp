@@ -57,7 +57,8 @@ template <class R, class Op, class... V>
 RLE_INLINE R each(Op op, const V&... v) {
   R r;
   auto at = [&](int k) RLE_LAMBDA { r.part[k] = op(v.part[k]...); };
-  [&]<int... k>(std::integer_sequence<int, k...>) RLE_LAMBDA { (at(k), ...); }(std::make_integer_sequence<int, parts>{});
+  [&]<int... k>(std::integer_sequence<int, k...>) RLE_LAMBDA { (at(k), ...); }
+  (std::make_integer_sequence<int, parts>{});
   return r;
 }
 
@@ -67,16 +68,16 @@ RLE_INLINE f16 splat(float x) {
 
 // Arithmetic: f16 with f16, or with a float on either side (the scalar broadcast to every lane,
 // as GCC's vector extensions do).
-#define RLE_SIMD_ARITHMETIC(op)                                                              \
-  RLE_INLINE f16 operator op(f16 a, f16 b) {                                                 \
-    return each<f16>([](fpart x, fpart y) RLE_LAMBDA { return x op y; }, a, b);              \
-  }                                                                                          \
-  RLE_INLINE f16 operator op(f16 a, float s) {                                               \
-    return each<f16>([s](fpart x) RLE_LAMBDA { return x op s; }, a);                         \
-  }                                                                                          \
-  RLE_INLINE f16 operator op(float s, f16 b) {                                               \
-    return each<f16>([s](fpart y) RLE_LAMBDA { return s op y; }, b);                         \
-  }                                                                                          \
+#define RLE_SIMD_ARITHMETIC(op)                                                 \
+  RLE_INLINE f16 operator op(f16 a, f16 b) {                                    \
+    return each<f16>([](fpart x, fpart y) RLE_LAMBDA { return x op y; }, a, b); \
+  }                                                                             \
+  RLE_INLINE f16 operator op(f16 a, float s) {                                  \
+    return each<f16>([s](fpart x) RLE_LAMBDA { return x op s; }, a);            \
+  }                                                                             \
+  RLE_INLINE f16 operator op(float s, f16 b) {                                  \
+    return each<f16>([s](fpart y) RLE_LAMBDA { return s op y; }, b);            \
+  }                                                                             \
   RLE_INLINE f16& operator op##=(f16& a, f16 b) { return a = a op b; }
 RLE_SIMD_ARITHMETIC(+)
 RLE_SIMD_ARITHMETIC(-)
@@ -87,12 +88,12 @@ RLE_INLINE f16 operator-(f16 a) {
   return each<f16>([](fpart x) RLE_LAMBDA { return -x; }, a);
 }
 
-#define RLE_SIMD_COMPARISON(op)                                                              \
-  RLE_INLINE m16 operator op(f16 a, f16 b) {                                                 \
-    return each<m16>([](fpart x, fpart y) RLE_LAMBDA { return x op y; }, a, b);              \
-  }                                                                                          \
-  RLE_INLINE m16 operator op(f16 a, float s) {                                               \
-    return each<m16>([s](fpart x) RLE_LAMBDA { return x op s; }, a);                         \
+#define RLE_SIMD_COMPARISON(op)                                                 \
+  RLE_INLINE m16 operator op(f16 a, f16 b) {                                    \
+    return each<m16>([](fpart x, fpart y) RLE_LAMBDA { return x op y; }, a, b); \
+  }                                                                             \
+  RLE_INLINE m16 operator op(f16 a, float s) {                                  \
+    return each<m16>([s](fpart x) RLE_LAMBDA { return x op s; }, a);            \
   }
 RLE_SIMD_COMPARISON(<)
 RLE_SIMD_COMPARISON(>)
@@ -129,7 +130,8 @@ RLE_INLINE upart lanes_from(std::uint32_t first, std::integer_sequence<int, l...
 RLE_INLINE u16 iota(std::uint32_t first) {
   u16 r;
   for (int k = 0; k < parts; ++k)
-    r.part[k] = lanes_from(first + static_cast<std::uint32_t>(k * part_lanes), std::make_integer_sequence<int, part_lanes>{});
+    r.part[k] =
+        lanes_from(first + static_cast<std::uint32_t>(k * part_lanes), std::make_integer_sequence<int, part_lanes>{});
   return r;
 }
 
@@ -153,13 +155,15 @@ RLE_INLINE void store(float* p, f16 x) {
 // |x|, per lane.
 RLE_INLINE float magnitude(float x) { return __builtin_fabsf(x); }
 RLE_INLINE f16 magnitude(f16 x) {
-  return each<f16>([](fpart v) RLE_LAMBDA { return reinterpret_cast<fpart>(reinterpret_cast<ipart>(v) & 0x7fffffff); }, x);
+  return each<f16>([](fpart v) RLE_LAMBDA { return reinterpret_cast<fpart>(reinterpret_cast<ipart>(v) & 0x7fffffff); },
+                   x);
 }
 
 // 2^n for integral n in [-126, 127].
 RLE_INLINE float pow2(float n) { return std::bit_cast<float>((static_cast<std::int32_t>(n) + 127) << 23); }
 RLE_INLINE f16 pow2(f16 n) {
-  return each<f16>([](fpart v) RLE_LAMBDA { return reinterpret_cast<fpart>((__builtin_convertvector(v, ipart) + 127) << 23); }, n);
+  return each<f16>(
+      [](fpart v) RLE_LAMBDA { return reinterpret_cast<fpart>((__builtin_convertvector(v, ipart) + 127) << 23); }, n);
 }
 
 #if RLE_SIMD_LEVEL == 1 && defined(__SSE2__)
@@ -179,7 +183,9 @@ RLE_INLINE __m128d fma_round_to_odd(__m128d a, __m128d b, __m128d c) {
   // toward the exact sum: +1 where error has s's sign (away from 0), else -1.
   const lpart inexact = 0.0 < reinterpret_cast<dpart>(error_bits & 0x7fffffffffffffff);
   const lpart even = (bits & 1) - 1;  // all ones where the last bit is 0
-  const lpart step = 1 - (reinterpret_cast<lpart>(reinterpret_cast<std::uint64_t __attribute__((vector_size(16)))>(bits ^ error_bits) >> 63) << 1);
+  const lpart step = 1 - (reinterpret_cast<lpart>(
+                              reinterpret_cast<std::uint64_t __attribute__((vector_size(16)))>(bits ^ error_bits) >> 63)
+                          << 1);
   return __m128d(reinterpret_cast<dpart>(bits + (inexact & even & step)));
 }
 RLE_INLINE float fma(float a, float b, float c) {
@@ -208,7 +214,8 @@ RLE_INLINE __m128 fma4(__m128 a, __m128 b, __m128 c) {
   return _mm_movelh_ps(_mm_cvtpd_ps(s0), _mm_cvtpd_ps(s1));
 }
 RLE_INLINE f16 fma(f16 a, f16 b, f16 c) {
-  return each<f16>([](fpart x, fpart y, fpart z) RLE_LAMBDA { return fpart(fma4(__m128(x), __m128(y), __m128(z))); }, a, b, c);
+  return each<f16>([](fpart x, fpart y, fpart z) RLE_LAMBDA { return fpart(fma4(__m128(x), __m128(y), __m128(z))); }, a,
+                   b, c);
 }
 #elif RLE_SIMD_LEVEL == 1  // not x86: the FMA instruction of the build's target, lane by lane
 RLE_INLINE float fma(float a, float b, float c) { return __builtin_fmaf(a, b, c); }
@@ -225,9 +232,13 @@ RLE_INLINE f16 fma(f16 a, f16 b, f16 c) {
 RLE_INLINE float fma(float a, float b, float c) { return __builtin_fmaf(a, b, c); }
 RLE_INLINE f16 fma(f16 a, f16 b, f16 c) {
 #if RLE_SIMD_LEVEL == 4
-  return each<f16>([](fpart x, fpart y, fpart z) RLE_LAMBDA { return fpart(_mm512_fmadd_ps(__m512(x), __m512(y), __m512(z))); }, a, b, c);
+  return each<f16>([](fpart x, fpart y, fpart z)
+                       RLE_LAMBDA { return fpart(_mm512_fmadd_ps(__m512(x), __m512(y), __m512(z))); },
+                   a, b, c);
 #else
-  return each<f16>([](fpart x, fpart y, fpart z) RLE_LAMBDA { return fpart(_mm256_fmadd_ps(__m256(x), __m256(y), __m256(z))); }, a, b, c);
+  return each<f16>([](fpart x, fpart y, fpart z)
+                       RLE_LAMBDA { return fpart(_mm256_fmadd_ps(__m256(x), __m256(y), __m256(z))); },
+                   a, b, c);
 #endif
 }
 #endif
@@ -238,7 +249,8 @@ RLE_INLINE std::array<float, 8> fold8(f16 x) {
 #if RLE_SIMD_LEVEL == 4
   const fpart v = x.part[0];
   using f8 = float __attribute__((vector_size(32)));
-  const f8 folded = __builtin_shufflevector(v, v, 0, 1, 2, 3, 4, 5, 6, 7) + __builtin_shufflevector(v, v, 8, 9, 10, 11, 12, 13, 14, 15);
+  const f8 folded = __builtin_shufflevector(v, v, 0, 1, 2, 3, 4, 5, 6, 7) +
+                    __builtin_shufflevector(v, v, 8, 9, 10, 11, 12, 13, 14, 15);
   std::memcpy(out.data(), &folded, sizeof folded);
 #elif RLE_SIMD_LEVEL == 3
   const fpart folded = x.part[0] + x.part[1];
