@@ -120,7 +120,7 @@ struct Writer {
   std::string profiles = "protocol,env,algorithm,tau,fraction,lower,upper\n";
   std::string curves = "env,algorithm,episode,mean_score,rolling_mean\n";
   JsonWriter json;
-  std::size_t label_width = 6;  // of the printed experiment column
+  std::size_t label_width = 10;  // of the printed experiment column, at least "EXPERIMENT"
 };
 
 std::string ci(const IntervalEstimate& e) { return fmt::format("{:.4f} [{:.4f}, {:.4f}]", e.point, e.lower, e.upper); }
@@ -238,30 +238,39 @@ struct Scope {
   std::vector<std::string> envs;  // its tasks
 };
 
-void standard_protocol(const std::map<Key, std::vector<RunData>>& data, const ReportOptions& options, Writer& w) {
-  // Per environment: the shared normalisation minimum over every experiment's run scores.
-  std::map<std::string, double> env_min;
+// The standard protocol's inputs: per experiment and environment the run scores and runs, and per
+// environment the normalisation minimum shared by every experiment's run scores.
+struct StandardData {
   std::map<std::string, std::map<std::string, std::vector<double>>> scores;  // experiment -> env -> run scores
-  std::map<std::string, std::map<std::string, const std::vector<RunData>*>> runs_of;
-  for (const auto& [key, runs] : data)
-    for (const auto& r : runs)
-      if (r.score) {
-        scores[key.second][key.first].push_back(*r.score);
-        env_min[key.first] = std::min(env_min.count(key.first) ? env_min[key.first] : *r.score, *r.score);
-        runs_of[key.second][key.first] = &runs;
-      }
-  if (scores.empty()) return;
-  std::printf(
-      "\nProtocol: standard (one score per run: mean greedy return of its %s model; runs = seeds, tasks = "
-      "environments; per-environment minimum shared by all experiments)\n%s\n",
-      options.score.c_str(), header(w).c_str());
-  const stats::BootstrapOptions boot{options.reps, 0.95, options.seed};
+  std::map<std::string, std::map<std::string, const std::vector<RunData>*>> runs;
+  std::map<std::string, double> env_min;
+
+  explicit StandardData(const std::map<Key, std::vector<RunData>>& data) {
+    for (const auto& [key, runs_of_key] : data)
+      for (const auto& r : runs_of_key)
+        if (r.score) {
+          const auto& [env, experiment] = key;
+          scores[experiment][env].push_back(*r.score);
+          env_min[env] = std::min(env_min.count(env) ? env_min[env] : *r.score, *r.score);
+          runs[experiment][env] = &runs_of_key;
+        }
+  }
+  bool ran_on(const std::string& experiment, const Scope& scope) const {
+    const auto& per_env = scores.at(experiment);
+    return std::all_of(scope.envs.begin(), scope.envs.end(), [&](const std::string& e) { return per_env.count(e); });
+  }
+};
+
+// Each environment alone, and all of them together when there are several; a warning names every
+// experiment that "all" leaves out.
+std::vector<Scope> standard_scopes(const StandardData& d) {
   std::vector<Scope> scopes;
   std::vector<std::string> all;
-  for (const auto& [env, m] : env_min) scopes.push_back({env, {env}}), all.push_back(env);
-  if (all.size() > 1) scopes.push_back({"all", all});
-  for (const auto& [experiment, per_env] : scores)
-    if (all.size() > 1 && per_env.size() != all.size()) {
+  for (const auto& [env, m] : d.env_min) scopes.push_back({env, {env}}), all.push_back(env);
+  if (all.size() < 2) return scopes;
+  scopes.push_back({"all", all});
+  for (const auto& [experiment, per_env] : d.scores)
+    if (!d.ran_on(experiment, scopes.back())) {
       std::string ran;
       for (const auto& [env, v] : per_env) ran += (ran.empty() ? "" : ", ") + env;
       std::fprintf(stderr,
@@ -269,58 +278,78 @@ void standard_protocol(const std::map<Key, std::vector<RunData>>& data, const Re
                    "run on %s only (it is reported per environment)\n",
                    experiment.c_str(), ran.c_str());
     }
+  return scopes;
+}
 
-  w.json.begin_array("standard");
-  std::map<std::string, std::map<std::string, ScoreMatrix>> matrices;  // scope -> experiment -> scores
-  for (const Scope& scope : scopes)
-    for (const auto& [experiment, per_env] : scores) {
-      if (!std::all_of(scope.envs.begin(), scope.envs.end(), [&](const std::string& e) { return per_env.count(e); }))
-        continue;
-      std::size_t n = SIZE_MAX;
-      for (const auto& env : scope.envs) n = std::min(n, per_env.at(env).size());
-      ScoreMatrix m(n, scope.envs.size());
-      std::string normalisation;
-      for (std::size_t task = 0; task < scope.envs.size(); ++task) {
-        const std::string& env = scope.envs[task];
-        const double tau = options.tau.at(env);
-        for (std::size_t r = 0; r < n; ++r)
-          m.at(r, task) = stats::normalize_score(per_env.at(env)[r], env_min[env], tau);
-        normalisation += fmt::format("{}{} min {} tau {}", task ? "; " : "", env, env_min[env], tau);
+// Sample efficiency: at 10%, 20%, ..., 100% of training, each run's mean return over the preceding
+// tenth, normalised as the scores: of its greedy evaluations during training if every run of the
+// scope has them (evals.csv), else of its training episodes (the CSV's `returns` column says which).
+void write_sample_efficiency(const StandardData& d, const Scope& scope, const std::string& experiment, std::size_t n,
+                             const ReportOptions& options, const stats::BootstrapOptions& boot, Writer& w) {
+  bool greedy = true;
+  for (const auto& env : scope.envs)
+    for (std::size_t r = 0; r < n; ++r) greedy = greedy && !(*d.runs.at(experiment).at(env))[r].eval_returns.empty();
+  std::vector<ScoreMatrix> points;
+  for (int p = 1; p <= 10; ++p) {
+    ScoreMatrix point(n, scope.envs.size());
+    for (std::size_t t = 0; t < scope.envs.size(); ++t) {
+      const std::string& env = scope.envs[t];
+      const auto& runs = *d.runs.at(experiment).at(env);
+      for (std::size_t r = 0; r < n; ++r) {
+        std::vector<double> window;
+        for (const auto& [fraction, ret] : greedy ? runs[r].eval_returns : runs[r].step_returns)
+          if (fraction > (p - 1) / 10.0 && fraction <= p / 10.0 + 1e-12) window.push_back(ret);
+        const double v = window.empty() ? d.env_min.at(env) : mean_of(window);
+        point.at(r, t) = stats::normalize_score(v, d.env_min.at(env), options.tau.at(env));
       }
-      const auto estimates = stats::interval_estimates(m, kMetrics, boot);
-      print_aggregates("standard", scope.name, experiment, estimates, w, fmt::format("runs {}; {}", n, normalisation));
-      w.json.field("runs", static_cast<std::int64_t>(n)).field("normalisation", normalisation).end_object();
-      write_profile("standard", scope.name, experiment, m,
-                    {std::min<std::size_t>(options.reps, 2000), 0.95, options.seed}, w);
-
-      // Sample efficiency: at 10%, 20%, ..., 100% of training, each run's mean return over the
-      // preceding tenth, normalised as above: of its greedy evaluations during training if every
-      // run of the scope has them (evals.csv), else of its training episodes.
-      bool greedy = true;
-      for (const auto& env : scope.envs)
-        for (std::size_t r = 0; r < n; ++r) greedy = greedy && !(*runs_of[experiment][env])[r].eval_returns.empty();
-      std::vector<ScoreMatrix> points;
-      for (int p = 1; p <= 10; ++p) {
-        ScoreMatrix point(n, scope.envs.size());
-        for (std::size_t t = 0; t < scope.envs.size(); ++t) {
-          const std::string& env = scope.envs[t];
-          const auto& runs = *runs_of[experiment][env];
-          for (std::size_t r = 0; r < n; ++r) {
-            std::vector<double> window;
-            for (const auto& [fraction, ret] : greedy ? runs[r].eval_returns : runs[r].step_returns)
-              if (fraction > (p - 1) / 10.0 && fraction <= p / 10.0 + 1e-12) window.push_back(ret);
-            const double v = window.empty() ? env_min[env] : mean_of(window);
-            point.at(r, t) = stats::normalize_score(v, env_min[env], options.tau.at(env));
-          }
-        }
-        points.push_back(std::move(point));
-      }
-      const auto curve = stats::sample_efficiency_curve(points, boot);
-      for (std::size_t i = 0; i < curve.size(); ++i)
-        w.efficiency += fmt::format("standard,{},{},{},{},{},{},{},{}\n", scope.name, experiment, i, (i + 1) / 10.0,
-                                    curve[i].point, curve[i].lower, curve[i].upper, greedy ? "greedy" : "training");
-      matrices[scope.name].emplace(experiment, std::move(m));
     }
+    points.push_back(std::move(point));
+  }
+  const auto curve = stats::sample_efficiency_curve(points, boot);
+  for (std::size_t i = 0; i < curve.size(); ++i)
+    w.efficiency += fmt::format("standard,{},{},{},{},{},{},{},{}\n", scope.name, experiment, i, (i + 1) / 10.0,
+                                curve[i].point, curve[i].lower, curve[i].upper, greedy ? "greedy" : "training");
+}
+
+// One experiment in one scope: its aggregates, performance profile and sample efficiency; returns
+// its normalised score matrix (runs x tasks) for the probabilities of improvement.
+ScoreMatrix standard_scope(const StandardData& d, const Scope& scope, const std::string& experiment,
+                           const ReportOptions& options, const stats::BootstrapOptions& boot, Writer& w) {
+  const auto& per_env = d.scores.at(experiment);
+  std::size_t n = SIZE_MAX;
+  for (const auto& env : scope.envs) n = std::min(n, per_env.at(env).size());
+  ScoreMatrix m(n, scope.envs.size());
+  std::string normalisation;
+  for (std::size_t task = 0; task < scope.envs.size(); ++task) {
+    const std::string& env = scope.envs[task];
+    const double tau = options.tau.at(env), min = d.env_min.at(env);
+    for (std::size_t r = 0; r < n; ++r) m.at(r, task) = stats::normalize_score(per_env.at(env)[r], min, tau);
+    normalisation += fmt::format("{}{} min {} tau {}", task ? "; " : "", env, min, tau);
+  }
+  const auto estimates = stats::interval_estimates(m, kMetrics, boot);
+  print_aggregates("standard", scope.name, experiment, estimates, w, fmt::format("runs {}; {}", n, normalisation));
+  w.json.field("runs", static_cast<std::int64_t>(n)).field("normalisation", normalisation).end_object();
+  write_profile("standard", scope.name, experiment, m, {std::min<std::size_t>(options.reps, 2000), 0.95, options.seed},
+                w);
+  write_sample_efficiency(d, scope, experiment, n, options, boot, w);
+  return m;
+}
+
+void standard_protocol(const std::map<Key, std::vector<RunData>>& data, const ReportOptions& options, Writer& w) {
+  const StandardData d(data);
+  if (d.scores.empty()) return;
+  std::printf(
+      "\nProtocol: standard (one score per run: mean greedy return of its %s model; runs = seeds, tasks = "
+      "environments; per-environment minimum shared by all experiments)\n%s\n",
+      options.score.c_str(), header(w).c_str());
+  const stats::BootstrapOptions boot{options.reps, 0.95, options.seed};
+  const std::vector<Scope> scopes = standard_scopes(d);
+  std::map<std::string, std::map<std::string, ScoreMatrix>> matrices;  // scope -> experiment -> scores
+  w.json.begin_array("standard");
+  for (const Scope& scope : scopes)
+    for (const auto& [experiment, per_env] : d.scores)
+      if (d.ran_on(experiment, scope))
+        matrices[scope.name].emplace(experiment, standard_scope(d, scope, experiment, options, boot, w));
   w.json.end_array();
   w.json.begin_array("standard_probability_of_improvement");
   for (const Scope& scope : scopes)
@@ -329,6 +358,18 @@ void standard_protocol(const std::map<Key, std::vector<RunData>>& data, const Re
         if (compared(options, x, y))
           write_improvement("standard", scope.name, x, y, stats::probability_of_improvement_interval(sx, sy, boot), w);
   w.json.end_array();
+}
+
+// --compare's experiments must be among the runs: BadInput naming the one that is not, and those that are.
+void check_compare(const std::map<Key, std::vector<RunData>>& data, const ReportOptions& options) {
+  std::set<std::string> known;
+  for (const auto& [key, runs] : data) known.insert(key.second);
+  for (const auto& name : options.compare)
+    if (!known.count(name)) {
+      std::string listed;
+      for (const auto& k : known) listed += (listed.empty() ? "'" : ", '") + k + "'";
+      throw BadInput("engine report --compare: no experiment '" + name + "' among the runs (they are " + listed + ")");
+    }
 }
 
 }  // namespace
@@ -367,17 +408,9 @@ void report(const ReportOptions& given) {
       options.tau[key.first] = kDefaultTau.at(key.first);
     }
 
+  check_compare(data, options);
   Writer w;
   for (const auto& [key, runs] : data) w.label_width = std::max(w.label_width, key.second.size());
-  w.label_width = std::max<std::size_t>(w.label_width, 10);  // "EXPERIMENT"
-  for (const auto& name : options.compare)
-    if (std::none_of(data.begin(), data.end(), [&](const auto& d) { return d.first.second == name; })) {
-      std::string known;
-      for (const auto& [key, runs] : data)
-        if (known.find("'" + key.second + "'") == std::string::npos)
-          known += (known.empty() ? "'" : ", '") + key.second + "'";
-      throw BadInput("engine report --compare: no experiment '" + name + "' among the runs (they are " + known + ")");
-    }
   w.json.begin_object()
       .field("reps", static_cast<std::int64_t>(options.reps))
       .field("seed", static_cast<std::int64_t>(options.seed));
