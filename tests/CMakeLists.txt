@@ -23,6 +23,14 @@ target_link_libraries(rle_hostile PRIVATE rle::sdk ${TORCH_LIBRARIES})
 set_target_properties(rle_hostile PROPERTIES PREFIX "" LIBRARY_OUTPUT_DIRECTORY "${RLE_HOSTILE_PLUGIN_DIR}")
 list(APPEND RLE_TEST_PLUGINS rle_hostile)
 
+# The networks built for each CPU level alone (plugins/CMakeLists.txt) and unit_networks' bit-for-bit
+# comparison of them with this CPU's level. tools/sanitize turns it off: comparing numbers needs no
+# sanitizer, and these four builds are its longest compiles.
+option(RLE_TEST_CPU_LEVELS "build the per-level networks and compare them in unit_networks" ON)
+if(NOT RLE_TEST_CPU_LEVELS)
+  set(RLE_LEVEL_PLUGINS "")
+endif()
+
 # LIBRARIES: what the test links instead of the whole engine library.
 function(rle_test name)
   cmake_parse_arguments(T "" "LABEL;TIMEOUT" "SOURCES;LIBRARIES" ${ARGN})
@@ -71,6 +79,7 @@ rle_test(unit_networks LABEL unit TIMEOUT 120 SOURCES unit/test_networks.cpp uni
 target_link_libraries(unit_networks PRIVATE ${TORCH_LIBRARIES})
 target_compile_definitions(unit_networks PRIVATE RLE_TEST_UNIT_REFERENCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/unit/reference")
 target_include_directories(unit_networks PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")  # unit/simd_probe.hpp, per CPU level
+target_compile_definitions(unit_networks PRIVATE RLE_TEST_CPU_LEVELS=$<BOOL:${RLE_TEST_CPU_LEVELS}>)
 target_compile_options(unit_networks PRIVATE -Wno-psabi)  # rle/kernels/simd.hpp's vectors, as in the plugins
 # Frames against Gymnasium's own (tests/render/reference, recorded by its record.py), PNG and GIF.
 find_package(GIF 5 REQUIRED)  # the test reads the GIFs back

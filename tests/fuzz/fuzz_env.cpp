@@ -1,9 +1,12 @@
-// libFuzzer target: the input drives the environment plugins (cartpole, acrobot, lunar_lander),
-// built from their plugin files through the registry, as the engine builds them.
+// libFuzzer target: the input drives the environment plugins (cartpole, acrobot, lunar_lander,
+// mountain_car, mountain_car_continuous, pendulum), built from their plugin files through the
+// registry, as the engine builds them.
 //
 // Input layout:
-//   byte 0      environment: bits 0-1 (mod 3) cartpole, acrobot, lunar_lander; for lunar_lander
-//               bit 2 picks version 3 (a new Box2D world per reset) and bit 3 a non-default gravity
+//   byte 0      environment: bits 4-5 = 1, 2, 3 mountain_car, mountain_car_continuous, pendulum
+//               (the continuous two with action_bins = 2 + bits 0-2); bits 4-5 = 0: bits 0-1
+//               (mod 3) cartpole, acrobot, lunar_lander, for lunar_lander bit 2 picks version 3
+//               (a new Box2D world per reset) and bit 3 a non-default gravity
 //   byte 1      lunar_lander's gravity when bit 3 is set: -0.5 - 0.1 * (byte % 115), in (-12, 0)
 //   bytes 2-9   the 64-bit seed of the first reset(seed), little-endian
 //   then        one byte per action: below 0xE0, byte % n (a valid action); 0xE0-0xEF an action out
@@ -38,7 +41,8 @@ using namespace rle::engine;
 
 namespace {
 
-constexpr const char* kEnvs[] = {"cartpole", "acrobot", "lunar_lander"};
+constexpr const char* kEnvs[] = {"cartpole", "acrobot", "lunar_lander", "mountain_car", "mountain_car_continuous",
+                                 "pendulum"};
 constexpr std::int64_t kEpisodeCap = 500;
 
 const Registry* registry = nullptr;
@@ -106,7 +110,9 @@ std::int64_t invalid_action(std::uint8_t byte, std::int64_t n) {
 extern "C" int LLVMFuzzerInitialize(int*, char***) {
   // Only the environment plugins: the network plugins would bring LibTorch's start-up for nothing.
   const fs::path dir = RLE_FUZZ_PLUGIN_DIR;
-  auto* r = new Registry({dir / "rle_cartpole.so", dir / "rle_acrobot.so", dir / "rle_lunar_lander.so"});
+  std::vector<fs::path> files;
+  for (const char* name : kEnvs) files.push_back(dir / ("rle_" + std::string(name) + ".so"));
+  auto* r = new Registry(files);
   r->require_no_rejected();
   for (const char* name : kEnvs) r->find(Kind::environment, name);  // throws if one is missing
   registry = r;
@@ -115,8 +121,10 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   if (size < 10) return -1;
-  const std::string name = kEnvs[(data[0] & 3) % 3];
+  const int family = (data[0] >> 4) & 3;
+  const std::string name = kEnvs[family ? 2 + family : (data[0] & 3) % 3];
   std::map<std::string, Value> given;
+  if (name == "mountain_car_continuous" || name == "pendulum") given["action_bins"] = std::int64_t{2 + (data[0] & 7)};
   if (name == "lunar_lander") {
     if (data[0] & 4) given["version"] = std::int64_t{3};
     if (data[0] & 8) given["gravity"] = -0.5 - 0.1 * (data[1] % 115);

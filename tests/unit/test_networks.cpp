@@ -309,8 +309,8 @@ TEST_CASE("tqn's fused kernels compute what LibTorch's ops do: outputs, dropout 
     }
 }
 
-TEST_CASE(
-    "the TQN and the MLP built for one CPU level alone give the numbers of the level this CPU runs, bit for bit") {
+TEST_CASE("the TQN and the MLP built for one CPU level alone give the numbers of the level this CPU runs, bit for bit" *
+          doctest::skip(!RLE_TEST_CPU_LEVELS)) {
   // plugins/CMakeLists.txt builds both for x86-64-v3 alone and for the x86-64 baseline alone.
   struct Case {
     std::string plugin;
