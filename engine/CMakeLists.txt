@@ -9,7 +9,7 @@ target_link_libraries(rle_statistics PUBLIC rle::sdk)
 add_library(rle_engine STATIC
   src/setup/config.cpp src/setup/engine_tables.cpp src/setup/load.cpp src/setup/registry.cpp
   src/train/acting.cpp src/train/adam.cpp src/train/checkpoint.cpp src/train/evaluate.cpp src/train/model_io.cpp
-  src/train/summary.cpp src/train/td_loss.cpp src/train/trainer.cpp
+  src/train/contracts.cpp src/train/summary.cpp src/train/td_loss.cpp src/train/trainer.cpp
   src/runtime/blas.cpp src/runtime/block_cache.cpp src/runtime/stop.cpp src/runtime/threads.cpp
   src/io/csv.cpp src/io/files.cpp src/io/json.cpp src/io/progress.cpp src/io/sha256.cpp src/io/tensorboard.cpp
   src/io/utf8.cpp

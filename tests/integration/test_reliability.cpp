@@ -167,7 +167,9 @@ TEST_CASE("hostile plugins: a clear error naming the plugin, never a crash") {
     TempDir out;
     const std::string config =
         table == "env" ? "[env]\nplugin = \"hostile_env\"\nmode = \"" + mode + "\"\n"
-                       : "[env]\nplugin = \"cartpole\"\n[network]\nplugin = \"hostile_net\"\nmode = \"" + mode + "\"\n";
+        : table == "replay"
+            ? "[env]\nplugin = \"cartpole\"\n[replay]\nplugin = \"hostile_replay\"\nmode = \"" + mode + "\"\n"
+            : "[env]\nplugin = \"cartpole\"\n[network]\nplugin = \"hostile_net\"\nmode = \"" + mode + "\"\n";
     const auto file =
         out.write("hostile.toml",
                   "[experiment]\ntotal_timesteps = 200\neval_episodes = 1\n[agent]\nlearning_starts = 10\n" + config);
@@ -175,8 +177,27 @@ TEST_CASE("hostile plugins: a clear error naming the plugin, never a crash") {
     CAPTURE(r.err);
     CHECK(r.code == code);
     CHECK(r.err.find(needle) != std::string::npos);
+    CHECK(r.err_lines().size() == 1);
+    if (code == 2) CHECK_FALSE(fs::exists(out / "runs" / "hostile"));  // refused before anything is written
   };
   hostile("env", "throw", 2, "environment plugin 'hostile_env' failed to build: the factory refuses");
+  // Past the contracts a plugin can break as its author misreads them: foreign exceptions, specs,
+  // batches.
+  hostile("env", "throw_int", 2,
+          "error: environment plugin 'hostile_env' failed to build: it threw something that is not a std::exception");
+  hostile("env", "step_throws_int", 1,
+          "error: step 5: environment plugin 'hostile_env' step() threw something that is not a std::exception");
+  hostile("env", "bad_bounds", 2,
+          "error: environment plugin 'hostile_env' has an unusable spec: observation low and high have 2 and 2 entries "
+          "for a shape of 4 elements");
+  hostile("env", "inverted_bounds", 2, "observation low[2] = 2 is not <= high[2] = 1");
+  hostile("replay", "half_batch", 1, "replay plugin 'hostile_replay' returned a batch with size 16, asked for 32");
+  hostile("replay", "short_rewards", 1,
+          "replay plugin 'hostile_replay' returned a batch with rewards 1 entries, expected 32");
+  hostile("replay", "discount_7", 1, "returned a batch with discounts[0] = 7, not in [0, 1]");
+  hostile("replay", "negative_weight", 1, "returned a batch with weights[3] = -1, not finite and >= 0");
+  hostile("replay", "sample_throws_int", 1,
+          "replay plugin 'hostile_replay' sample() threw something that is not a std::exception");
   hostile("env", "nan_obs", 1,
           "error: step 5: environment plugin 'hostile_env' step() returned a non-finite observation");
   hostile("env", "nan_reward", 1, "error: step 5: environment plugin 'hostile_env' returned a non-finite reward");

@@ -1,12 +1,14 @@
 // Plugins that break their contracts on purpose, one way per `mode`, for the engine's defences.
 #include <torch/nn/modules/linear.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdlib>
 
 #include "rle/environment.hpp"
 #include "rle/network.hpp"
+#include "rle/replay.hpp"
 
 namespace {
 
@@ -15,13 +17,17 @@ class HostileEnv final : public rle::Environment {
  public:
   static rle::Keys keys() {
     return {rle::Key("mode", std::string("none"), "how to misbehave")
-                .one_of({"none", "throw", "nan_obs", "nan_reward", "wrong_size", "bad_reset", "abort"}),
+                .one_of({"none", "throw", "throw_int", "step_throws_int", "bad_bounds", "inverted_bounds", "nan_obs",
+                         "nan_reward", "wrong_size", "bad_reset", "abort"}),
             rle::Key("at_step", std::int64_t{5}, "the step at which to misbehave").min(0)};
   }
   explicit HostileEnv(const rle::ConfigView& config)
       : mode_(config.get_string("mode")), at_step_(config.get_int("at_step")) {
     if (mode_ == "throw") throw std::runtime_error("the factory refuses");
+    if (mode_ == "throw_int") throw 42;
     spec_ = {"Hostile-v0", {{4}, {-1, -1, -1, -1}, {1, 1, 1, 1}}, {2}, std::nullopt, 50};
+    if (mode_ == "bad_bounds") spec_.observation.low = {-1, -1}, spec_.observation.high = {1, 1};
+    if (mode_ == "inverted_bounds") spec_.observation.low[2] = 2;
   }
   const rle::EnvSpec& spec() const override { return spec_; }
   std::span<const float> reset(std::optional<std::uint64_t>) override {
@@ -33,6 +39,7 @@ class HostileEnv final : public rle::Environment {
     const bool now = ++steps_ == at_step_;
     obs_[0] = static_cast<float>(action) * 0.1f;
     if (now && mode_ == "abort") std::abort();
+    if (now && mode_ == "step_throws_int") throw 42;
     if (now && mode_ == "nan_obs") obs_[1] = std::nanf("");
     if (now && mode_ == "wrong_size") return {std::span<const float>(obs_).first(3), 1.0, false};
     return {obs_, now && mode_ == "nan_reward" ? std::nan("") : 1.0, steps_ % 10 == 0};
@@ -61,8 +68,38 @@ class HostileNet final : public rle::QNetwork {
   torch::nn::Linear fc_{nullptr};
 };
 
+// A replay buffer whose batches break the contract: half the size asked for, a field shorter than
+// the size it claims, a bootstrap discount of 7, a negative importance weight, or a sample() that
+// throws something that is not a std::exception.
+class HostileReplay final : public rle::ReplayBuffer {
+ public:
+  static rle::Keys keys() {
+    return {rle::Key("mode", std::string("half_batch"), "how to misbehave")
+                .one_of({"half_batch", "short_rewards", "discount_7", "negative_weight", "sample_throws_int"})};
+  }
+  HostileReplay(const rle::ConfigView& config, const rle::ReplayContext& context)
+      : mode_(config.get_string("mode")), obs_size_(context.observation_size) {}
+  void add(const rle::Transition&) override { ++size_; }
+  std::int64_t size() const override { return size_; }
+  void sample(std::int64_t batch_size, rle::Generator&, rle::Batch& batch) override {
+    if (mode_ == "sample_throws_int") throw 42;
+    batch.resize(mode_ == "half_batch" ? batch_size / 2 : batch_size, obs_size_);
+    std::fill(batch.discounts.begin(), batch.discounts.end(), mode_ == "discount_7" ? 7.0f : 0.99f);
+    std::fill(batch.weights.begin(), batch.weights.end(), 1.0f);
+    if (mode_ == "negative_weight") batch.weights[3] = -1;
+    if (mode_ == "short_rewards") batch.rewards.resize(1);
+  }
+  void save(rle::ByteWriter& out) const override { out.put(size_); }
+  void load(rle::ByteReader& in) override { size_ = in.get<std::int64_t>(); }
+
+ private:
+  std::string mode_;
+  std::int64_t obs_size_, size_ = 0;
+};
+
 }  // namespace
 
 RLE_PLUGIN("hostile", "0.0.1",
            rle::environment<HostileEnv>("hostile_env", "0.0.1", "an environment that breaks its contract on purpose"),
-           rle::network<HostileNet>("hostile_net", "0.0.1", "a network that breaks its contract on purpose"))
+           rle::network<HostileNet>("hostile_net", "0.0.1", "a network that breaks its contract on purpose"),
+           rle::replay<HostileReplay>("hostile_replay", "0.0.1", "a replay buffer that breaks its contract on purpose"))

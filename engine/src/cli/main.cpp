@@ -24,5 +24,8 @@ int main(int argc, char** argv) {
     if (dynamic_cast<const Interrupted*>(&e)) std::cerr << "\n" << e.what() << "\n";
     else std::cerr << "error: " << e.what() << "\n";
     return exit_code(e);
+  } catch (...) {  // a plugin's, past every boundary that names the plugin (the trainer's, the factories')
+    std::cerr << "error: a plugin threw something that is not a std::exception\n";
+    return 1;
   }
 }

@@ -11,6 +11,7 @@
 #include "rle/environment.hpp"
 #include "runtime/threads.hpp"
 #include "setup/load.hpp"
+#include "train/contracts.hpp"
 #include "train/trainer.hpp"
 
 namespace fs = std::filesystem;
@@ -127,7 +128,7 @@ int render(const RenderOptions& o) {
   if (run_dir && !in.sets.empty()) throw BadInput("engine render: --set applies to a CONFIG, not to a RUN_DIR");
   const Setup setup = run_dir ? load_run_setup(in.config[0], in.plugin_paths) : in.load("render");
   const Plan& plan = setup.plan;
-  auto env = factory<EnvironmentFactory>(*plan.env.component).make(plan.env.config);
+  auto env = make_environment(plan);
   if (!renders(env->spec()))
     throw BadInput("environment plugin '" + plan.env.component->name + "' (" + env->spec().id + ") does not render");
   const std::uint64_t seed = in.seed ? static_cast<std::uint64_t>(*in.seed) : plan.seed();

@@ -15,6 +15,7 @@
 #include "rle/network.hpp"
 #include "setup/config.hpp"
 #include "setup/load.hpp"
+#include "train/contracts.hpp"
 #include "train/model_io.hpp"
 
 namespace fs = std::filesystem;
@@ -56,7 +57,7 @@ RunEvaluation evaluate_run(const fs::path& run_dir, const std::string& model, st
                            std::optional<std::uint64_t> seed, const std::vector<fs::path>& plugin_paths,
                            EvalObserver* observer) {
   const auto [registry, plan] = load_run_setup(run_dir, plugin_paths);
-  auto env = factory<EnvironmentFactory>(*plan.env.component).make(plan.env.config);
+  auto env = make_environment(plan);
   auto network = make_network(plan, env->spec());
   load_model(*network, run_dir / ("model_" + model + ".pt"));
   const auto max_steps = plan.time_limit(env->spec());

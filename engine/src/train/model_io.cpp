@@ -13,6 +13,7 @@
 #include "io/files.hpp"
 #include "rle/environment.hpp"
 #include "rle/network.hpp"
+#include "train/contracts.hpp"
 
 namespace rle::engine {
 namespace {
@@ -41,10 +42,7 @@ std::shared_ptr<QNetwork> make_network(const Plan& plan, const EnvSpec& spec) {
   return network;
 }
 
-std::shared_ptr<QNetwork> make_network(const Plan& plan) {
-  auto env = factory<EnvironmentFactory>(*plan.env.component).make(plan.env.config);
-  return make_network(plan, env->spec());
-}
+std::shared_ptr<QNetwork> make_network(const Plan& plan) { return make_network(plan, make_environment(plan)->spec()); }
 
 std::int64_t parameter_count(QNetwork& network) {
   std::int64_t n = 0;

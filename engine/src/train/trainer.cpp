@@ -25,6 +25,7 @@
 #include "train/acting.hpp"
 #include "train/adam.hpp"
 #include "train/checkpoint.hpp"
+#include "train/contracts.hpp"
 #include "train/counters.hpp"
 #include "train/evaluate.hpp"
 #include "train/model_io.hpp"
@@ -116,8 +117,6 @@ class Trainer::Impl {
         n_actions_(spec_.action.n),
         max_steps_(plan_.time_limit(spec_)),
         acting_(n_actions_) {
-    if (obs_size_ <= 0 || n_actions_ <= 0)
-      throw BadInput("environment plugin '" + plan_.env.component->name + "' has an empty observation or action space");
     if (max_steps_ <= 0) throw BadInput("env.max_episode_steps: the environment has no default time limit; set one");
     if (agent_.best_by_eval() && experiment_.eval_freq == 0)
       throw BadInput("agent.best_model = \"eval\" needs evaluations during training: set experiment.eval_freq");
@@ -149,7 +148,8 @@ class Trainer::Impl {
                       experiment_.progress_interval);
     profile_ = Profile();
     while (counters_.t < experiment_.total_timesteps) {
-      const double explore_value = explorer_->value(counters_.t);
+      const double explore_value =
+          call("explorer", plan_.explorer, "value()", [&] { return explorer_->value(counters_.t); });
       const std::int64_t action = act();
       const Step step = step_environment(action);
       const bool truncated = store(action, step);
@@ -174,13 +174,27 @@ class Trainer::Impl {
       throw;  // located by the caller at the offending value
     } catch (const std::exception& e) {
       throw BadInput(std::string(kind) + " plugin '" + role.component->name + "' failed to build: " + e.what());
+    } catch (...) {
+      throw BadInput(std::string(kind) + " plugin '" + role.component->name +
+                     "' failed to build: it threw something that is not a std::exception");
     }
   }
 
-  std::unique_ptr<Environment> build_environment() {
-    return built("environment", plan_.env,
-                 [&] { return factory<EnvironmentFactory>(*plan_.env.component).make(plan_.env.config); });
+  // A call into a plugin at run time: what it throws that is not a std::exception (which names
+  // itself) becomes a RunFailure naming the plugin and the call, never std::terminate.
+  template <class Call>
+  auto call(const char* kind, const Role& role, const char* what, Call f) -> decltype(f()) {
+    try {
+      return f();
+    } catch (const std::exception&) {
+      throw;
+    } catch (...) {
+      plugin_fault(fmt::format("{} plugin '{}' {} threw something that is not a std::exception", kind,
+                               role.component->name, what));
+    }
   }
+
+  std::unique_ptr<Environment> build_environment() { return make_environment(plan_); }
 
   // A network that does not map [B, obs] to [B, n_actions] is refused before training.
   void check_network_output() {
@@ -208,7 +222,7 @@ class Trainer::Impl {
 
   // An environment step, held to the environment's contract.
   Step checked_step(std::int64_t action) {
-    const Step s = env_->step(action);
+    const Step s = call("environment", plan_.env, "step()", [&] { return env_->step(action); });
     check_observation(s.observation, "step()");
     if (!std::isfinite(s.reward))
       plugin_fault(fmt::format("environment plugin '{}' returned a non-finite reward ({})", plan_.env.component->name,
@@ -217,7 +231,7 @@ class Trainer::Impl {
   }
 
   void reset_environment(std::optional<std::uint64_t> seed) {
-    const auto obs = env_->reset(seed);
+    const auto obs = call("environment", plan_.env, "reset()", [&] { return env_->reset(seed); });
     check_observation(obs, "reset()");
     counters_.obs.assign(obs.begin(), obs.end());
   }
@@ -242,13 +256,14 @@ class Trainer::Impl {
 
   // Replays every action since the first reset: deterministic environments end where they were.
   void restore_environment() {
-    env_->reset(plan_.seed());
+    call("environment", plan_.env, "reset()", [&] { return env_->reset(plan_.seed()); });
     std::int64_t length = 0;
     std::span<const float> obs;
     for (const auto action : counters_.actions) {
       const Step s = checked_step(action);
       obs = s.observation;
-      if (s.terminated || ++length >= max_steps_) obs = env_->reset(std::nullopt), length = 0;
+      if (s.terminated || ++length >= max_steps_)
+        obs = call("environment", plan_.env, "reset()", [&] { return env_->reset(std::nullopt); }), length = 0;
     }
     const auto& saved = counters_.obs;
     if (length != counters_.episode_length ||
@@ -264,7 +279,8 @@ class Trainer::Impl {
     const auto timed = profile_.time(Profile::acting);
     q_->resample_noise();
     const QValues q_of_obs = [&] { return q_values(counters_.obs); };
-    const std::int64_t action = explorer_->act(q_of_obs, counters_.t, streams_.explore);
+    const std::int64_t action = call("explorer", plan_.explorer, "act()",
+                                     [&] { return explorer_->act(q_of_obs, counters_.t, streams_.explore); });
     if (action < 0 || action >= n_actions_)
       plugin_fault(fmt::format("explorer plugin '{}' chose action {} of {}", plan_.explorer.component->name, action,
                                n_actions_));
@@ -274,7 +290,7 @@ class Trainer::Impl {
   // Q(s, .) of the online network for the current observation.
   std::span<const float> q_values(std::span<const float> obs) {
     q_->train(!agent_.eval_mode);
-    const auto values = acting_(*q_, obs, agent_.fast_act);
+    const auto values = call("network", plan_.network, "act()", [&] { return acting_(*q_, obs, agent_.fast_act); });
     if (static_cast<std::int64_t>(values.size()) != n_actions_)
       plugin_fault(fmt::format("network plugin '{}' returned {} Q-values for one observation, expected {}",
                                plan_.network.component->name, values.size(), n_actions_));
@@ -296,8 +312,10 @@ class Trainer::Impl {
     c.actions.push_back(static_cast<std::int32_t>(action));
     const bool truncated = c.episode_length >= max_steps_;
     // `terminated`, or a truncation treated as terminal, stops bootstrapping.
-    replay_->add({c.obs, action, s.reward, s.observation,
-                  s.terminated || (truncated && !agent_.bootstrap_on_truncation), truncated});
+    const Transition transition{
+        c.obs,    action, s.reward, s.observation, s.terminated || (truncated && !agent_.bootstrap_on_truncation),
+        truncated};
+    call("replay", plan_.replay, "add()", [&] { replay_->add(transition); });
     c.obs.assign(s.observation.begin(), s.observation.end());
     return truncated;
   }
@@ -339,6 +357,12 @@ class Trainer::Impl {
         stats = gradient_step();
       } catch (const c10::Error& e) {
         plugin_fault(fmt::format("LibTorch failed in update {}: {}", c.update, e.what_without_backtrace()), false);
+      } catch (const std::exception&) {
+        throw;
+      } catch (...) {
+        plugin_fault(fmt::format("network plugin '{}' threw something that is not a std::exception in update {}",
+                                 plan_.network.component->name, c.update),
+                     false);
       }
       const auto timed = profile_.time(Profile::records);
       records.updates.row(fmt::format("{},{},{},{},{}", counters_.update++, c.t, number(stats.loss),
@@ -372,14 +396,18 @@ class Trainer::Impl {
     optimize();
     if (replay_->uses_priorities()) {
       auto td_error = (loss.predicted - td_target).abs().contiguous();
-      replay_->update_priorities(batch_.indices, {td_error.data_ptr<float>(), static_cast<std::size_t>(batch_.size)});
+      call("replay", plan_.replay, "update_priorities()", [&] {
+        replay_->update_priorities(batch_.indices, {td_error.data_ptr<float>(), static_cast<std::size_t>(batch_.size)});
+      });
     }
     return stats;
   }
 
   BatchTensors sample_batch() {
     const auto timed = profile_.time(Profile::replay);
-    replay_->sample(agent_.batch_size, streams_.replay, batch_);
+    call("replay", plan_.replay, "sample()", [&] { replay_->sample(agent_.batch_size, streams_.replay, batch_); });
+    check_batch(batch_, agent_.batch_size, obs_size_, n_actions_, replay_->uses_priorities(),
+                plan_.replay.component->name);
     const auto B = batch_.size;
     return {as_tensor(batch_.observations, B),
             as_tensor(batch_.next_observations, B),
