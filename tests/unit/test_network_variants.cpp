@@ -7,8 +7,10 @@
 #include <nlohmann/json.hpp>
 
 #include "../support/networks.hpp"
+#include "../support/plugins.hpp"
 #include "../support/temp_dir.hpp"
 #include "io/json.hpp"
+#include "train/evaluate.hpp"
 #include "train/model_io.hpp"
 
 using namespace rle;
@@ -193,4 +195,25 @@ TEST_CASE(
   const auto after = torch::randint(1 << 30, {1}).item<std::int64_t>();
   torch::manual_seed(9);
   CHECK(torch::randint(1 << 30, {1}).item<std::int64_t>() == after);
+}
+
+TEST_CASE("greedy evaluation plays a noisy network with its mean weights") {
+  torch::manual_seed(4);
+  auto net = make_network("mlp", {{"noisy", true}});
+  net->resample_noise();
+  auto env = test::make_env("acrobot");
+  const auto noisy_free = [&] {
+    for (const auto& item : net->named_buffers())
+      if (item.key().find("epsilon") != std::string::npos &&
+          torch::count_nonzero(item.value()).item<std::int64_t>() != 0)
+        return false;
+    return true;
+  };
+  CHECK_FALSE(noisy_free());
+  const auto first = engine::evaluate_greedy(*net, *env, "acrobot", 1, 7, 30);
+  CHECK(noisy_free());
+  net->resample_noise();  // new noise: the evaluation drops it again and plays the same episode
+  const auto again = engine::evaluate_greedy(*net, *env, "acrobot", 1, 7, 30);
+  CHECK(noisy_free());
+  CHECK(again[0].max_q == first[0].max_q);
 }
