@@ -4,5 +4,5 @@
 cmake_minimum_required(VERSION 3.25)
 project(my_rle_plugin LANGUAGES CXX)
 
-find_package(rle 0.1 REQUIRED)
+find_package(rle 0.2 REQUIRED)
 rle_add_plugin(NAME my_env SOURCES my_env.cpp)
