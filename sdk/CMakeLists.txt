@@ -24,7 +24,7 @@ install(FILES "${CMAKE_CURRENT_BINARY_DIR}/include/rle/version.hpp" DESTINATION 
 install(EXPORT rleTargets NAMESPACE rle:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/rle)
 configure_package_config_file(cmake/rleConfig.cmake.in "${CMAKE_CURRENT_BINARY_DIR}/rleConfig.cmake"
   INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/rle PATH_VARS RLE_PLUGIN_INSTALL_DIR)
-write_basic_package_version_file("${CMAKE_CURRENT_BINARY_DIR}/rleConfigVersion.cmake" COMPATIBILITY SameMinorVersion)
+write_basic_package_version_file("${CMAKE_CURRENT_BINARY_DIR}/rleConfigVersion.cmake" COMPATIBILITY SameMajorVersion)
 install(FILES "${CMAKE_CURRENT_BINARY_DIR}/rleConfig.cmake" "${CMAKE_CURRENT_BINARY_DIR}/rleConfigVersion.cmake"
   cmake/rlePlugin.cmake DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/rle)
 install(DIRECTORY template/ DESTINATION ${CMAKE_INSTALL_DATADIR}/rle/template)
