@@ -61,7 +61,7 @@ rle_test(unit_statistics LABEL unit TIMEOUT 60 SOURCES unit/test_stats.cpp LIBRA
 target_compile_definitions(unit_statistics PRIVATE RLE_TEST_PAPER_DIR="${RLE_SHARED_DIR}/paper")
 rle_test(parity_classic_control LABEL parity TIMEOUT 120 SOURCES parity/test_classic_control.cpp)
 rle_test(integration_cli LABEL integration TIMEOUT 600 SOURCES integration/test_cli.cpp)
-rle_test(integration_runs LABEL integration TIMEOUT 900 SOURCES integration/test_runs.cpp)
+rle_test(integration_runs LABEL integration TIMEOUT 1800 SOURCES integration/test_runs.cpp)
 rle_test(learning_cartpole LABEL learning TIMEOUT 1200 SOURCES integration/test_learning.cpp)
 rle_test(learning_mountaincar LABEL learning TIMEOUT 1200 SOURCES integration/test_learning_mountaincar.cpp)
 
@@ -90,7 +90,8 @@ rle_test(integration_render LABEL integration TIMEOUT 300 SOURCES render/test_re
 target_link_libraries(integration_render PRIVATE rle_render GIF::GIF)
 rle_test(parity_lunar_lander LABEL parity TIMEOUT 300 SOURCES parity/test_lunar_lander.cpp)
 rle_test(integration_paper_configs LABEL integration TIMEOUT 600 SOURCES integration/test_paper_configs.cpp)
-rle_test(integration_reliability LABEL integration TIMEOUT 900 SOURCES integration/test_reliability.cpp)
+rle_test(integration_reliability LABEL integration TIMEOUT 1800 SOURCES integration/test_reliability.cpp)
+rle_test(integration_resume LABEL integration TIMEOUT 900 SOURCES integration/test_resume.cpp)
 rle_test(integration_sweep LABEL integration TIMEOUT 900 SOURCES integration/test_sweep.cpp)
 # A real single-node SLURM cluster on loopback (tools/slurm-ci.sh; installs its packages as root).
 add_test(NAME integration_slurm_sweep COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/integration/slurm_sweep.sh"

@@ -7,7 +7,7 @@
 #include <fstream>
 
 #include "../support/process.hpp"
-#include "io/tensorboard.hpp"
+#include "../support/resume.hpp"
 
 namespace fs = std::filesystem;
 using rle::test::read_file;
@@ -17,97 +17,18 @@ using rle::test::TempDir;
 
 namespace {
 
-const std::string kConfigs = RLE_TEST_CONFIG_DIR;
+using rle::test::check_identical;
+using rle::test::interrupted_twice;
+using rle::test::kConfigs;
+using rle::test::run_args;
+
 const std::string kHostile = RLE_TEST_HOSTILE_PLUGIN_DIR;
-
-// A run long enough to interrupt (`config` relative to configs/): training every 4 steps from step 100.
-std::vector<std::string> run_args(const std::string& config, const fs::path& out, std::int64_t steps,
-                                  const std::vector<std::string>& extra = {}) {
-  std::vector<std::string> args = {"run",   kConfigs + "/" + config + ".toml",
-                                   "--out", out.string(),
-                                   "--set", "experiment.total_timesteps=" + std::to_string(steps),
-                                   "--set", "agent.learning_starts=100",
-                                   "--set", "agent.train_freq=4",
-                                   "--set", "experiment.eval_episodes=3",
-                                   "--set", "experiment.checkpoint_interval=500"};
-  args.insert(args.end(), extra.begin(), extra.end());
-  return args;
-}
-
-// The summary without its "timing" object, the one part that depends on the machine and the clock.
-std::string summary_without_timing(const fs::path& file) {
-  const std::string s = read_file(file);
-  return s.substr(0, s.find("\"timing\""));
-}
-
-void check_identical(const fs::path& a, const fs::path& b) {
-  for (const char* f : {"config.toml", "episodes.csv", "updates.csv", "eval.csv", "model_best.pt", "model_final.pt"}) {
-    CAPTURE(f);
-    CHECK(read_file(a / f) == read_file(b / f));
-  }
-  CHECK(fs::exists(a / "evals.csv") == fs::exists(b / "evals.csv"));
-  if (fs::exists(a / "evals.csv")) CHECK(read_file(a / "evals.csv") == read_file(b / "evals.csv"));
-  CHECK(summary_without_timing(a / "summary.json") == summary_without_timing(b / "summary.json"));
-  CHECK_FALSE(fs::exists(b / "checkpoint.rle"));  // spent once the run completes
-  // One TensorBoard file, cut back to each checkpoint and continued: the same scalars (wall times
-  // aside) as the uninterrupted run's, none twice.
-  auto scalars = [](const fs::path& run) {
-    std::vector<fs::path> files;
-    for (const auto& e : fs::directory_iterator(run / "tensorboard")) files.push_back(e.path());
-    REQUIRE(files.size() == 1);
-    return rle::engine::read_scalars(files[0]);
-  };
-  const auto expected = scalars(a), got = scalars(b);
-  REQUIRE(got.size() == expected.size());
-  for (std::size_t i = 0; i < got.size(); ++i) {
-    CAPTURE(i);
-    CHECK(got[i].tag == expected[i].tag);
-    CHECK(got[i].step == expected[i].step);
-    CHECK(got[i].value == expected[i].value);
-  }
-}
-
-// Interrupts a run twice and resumes it: `first` seconds after its first periodic checkpoint, then
-// `second` seconds after the resumed run's first checkpoint.
-void interrupted_twice(const std::string& config, std::int64_t steps, double first, double second, int signal,
-                       int expected_code, const std::vector<std::string>& extra = {}) {
-  CAPTURE(config);
-  CAPTURE(signal);
-  TempDir straight, interrupted;
-  REQUIRE(run_engine(run_args(config, straight.path(), steps, extra)).code == 0);
-  const fs::path run = fs::path(config).filename() / "seed_1693526400", a = straight / run, b = interrupted / run;
-
-  const Result r1 =
-      run_engine(run_args(config, interrupted.path(), steps, extra), "", {signal, first, b / "checkpoint.rle"});
-  CAPTURE(r1.err);
-  REQUIRE(r1.code == expected_code);
-  REQUIRE(fs::exists(b / "checkpoint.rle"));
-  const Result r2 = run_engine({"run", "--resume", b.string()}, "", {signal, second, b / "checkpoint.rle"});
-  CAPTURE(r2.err);
-  REQUIRE((r2.code == expected_code || r2.code == 0));
-  if (r2.code != 0) REQUIRE(run_engine({"run", "--resume", b.string()}).code == 0);
-  check_identical(a, b);
-}
 
 }  // namespace
 
 TEST_CASE("SIGINT and SIGTERM checkpoint and exit 130/143; --resume is byte-identical (MLP and TQN)") {
   interrupted_twice("dqn_cartpole", 12000, 0.7, 0.3, SIGINT, 130);
   interrupted_twice("tqn_cartpole", 3000, 0.5, 0.2, SIGTERM, 143);
-}
-
-TEST_CASE("--resume is byte-identical with the DQN family's plugins in use") {
-  // prioritized 3-step replay, a dueling head of noisy layers, the greedy explorer, double DQN
-  interrupted_twice("ablations/rainbow_dqn_acrobot_all", 3000, 0.3, 0.2, SIGINT, 130);
-  interrupted_twice("ablations/rainbow_tqn_acrobot_all", 1500, 0.3, 0.2, SIGINT, 130);
-  interrupted_twice("ablations/dqn_acrobot_boltzmann", 3000, 0.3, 0.2, SIGINT, 130);
-}
-
-TEST_CASE("--resume is byte-identical with greedy evaluations before and after the checkpoints") {
-  // Every 700 steps: evaluations fall between the checkpoints (every 500) and on neither.
-  interrupted_twice("dqn_cartpole", 12000, 0.7, 0.3, SIGINT, 130,
-                    {"--set", "experiment.eval_freq=700", "--set", "experiment.eval_freq_episodes=2", "--set",
-                     "agent.best_model=\"eval\""});
 }
 
 TEST_CASE("kill -9 loses at most checkpoint_interval steps; --resume is byte-identical") {

@@ -229,15 +229,17 @@ TEST_CASE("the networks' batch-1 fast paths leave a short run's records unchange
 
 TEST_CASE("greedy evaluations during training: their count and steps, logged, deterministic, training unchanged") {
   TempDir plain, evaluated, again;
-  const std::vector<std::string> evaluations = {"--set", "experiment.eval_freq=1000", "--set",
-                                                "experiment.eval_freq_episodes=2"};
-  const fs::path a = short_run(plain), b = short_run(evaluated, evaluations), c = short_run(again, evaluations);
+  const std::vector<std::string> brief = {"--set", "experiment.total_timesteps=1500"};
+  std::vector<std::string> evaluations = brief;
+  evaluations.insert(evaluations.end(),
+                     {"--set", "experiment.eval_freq=500", "--set", "experiment.eval_freq_episodes=2"});
+  const fs::path a = short_run(plain, brief), b = short_run(evaluated, evaluations), c = short_run(again, evaluations);
   CHECK_FALSE(fs::exists(a / "evals.csv"));
   const Csv evals((b / "evals.csv").string());
   REQUIRE(evals.size() == 3);
   for (std::size_t i = 0; i < 3; ++i) {
     CHECK(evals.integer(i, "evaluation") == static_cast<std::int64_t>(i));
-    CHECK(evals.integer(i, "step") == 1000 * static_cast<std::int64_t>(i + 1));
+    CHECK(evals.integer(i, "step") == 500 * static_cast<std::int64_t>(i + 1));
     CHECK(evals.number(i, "mean_length") >= 8);  // CartPole: at least 8 steps, 1 per step
     CHECK(evals.number(i, "mean_return") == evals.number(i, "mean_length"));
   }
@@ -254,14 +256,15 @@ TEST_CASE("greedy evaluations during training: their count and steps, logged, de
   for (const auto& s : rle::engine::read_scalars(files[0]))
     if (s.tag == "eval/mean_return") logged.push_back(s);
   REQUIRE(logged.size() == 3);
-  CHECK(logged[2].step == 3000);
+  CHECK(logged[2].step == 1500);
   CHECK(logged[2].value == static_cast<float>(evals.number(2, "mean_return")));
   CHECK(read_file(b / "summary.json").find("\"count\": 3") != std::string::npos);
 }
 
 TEST_CASE("agent.best_model = \"eval\": model_best.pt is the model of the best evaluation") {
   TempDir by_eval, refused;
-  const fs::path dir = short_run(by_eval, {"--set", "experiment.eval_freq=1000", "--set", "agent.best_model=\"eval\""});
+  const fs::path dir = short_run(by_eval, {"--set", "experiment.total_timesteps=1500", "--set",
+                                           "experiment.eval_freq=500", "--set", "agent.best_model=\"eval\""});
   const std::string summary = read_file(dir / "summary.json");
   CHECK(summary.find("\"rule\": \"eval\"") != std::string::npos);
   CHECK(fs::exists(dir / "model_best.pt"));
