@@ -4,12 +4,16 @@ target_include_directories(rle_statistics PUBLIC src)
 target_link_libraries(rle_statistics PUBLIC rle::sdk)
 
 # The engine's parts live in a static library so the tests can link them; cli/ is the command line.
-# The folders are its rooms: setup (config, plugins), train (the DQN), runtime (threads, BLAS,
+# The folders are its rooms: setup (config, plugins), contracts (the plugin boundary: every call into
+# a plugin and every value it returns checked, and `engine check`), train (the DQN), runtime (threads, BLAS,
 # memory), io (files the engine writes and reads) and experiments (sweeps, evaluation, statistics).
 add_library(rle_engine STATIC
+  src/contracts/boundary.cpp src/contracts/components.cpp src/contracts/validate.cpp src/contracts/checklist.cpp
+  src/contracts/check_environment.cpp src/contracts/check_network.cpp src/contracts/check_replay.cpp
+  src/contracts/check_explorer.cpp
   src/setup/config.cpp src/setup/engine_tables.cpp src/setup/load.cpp src/setup/registry.cpp
   src/train/acting.cpp src/train/adam.cpp src/train/checkpoint.cpp src/train/evaluate.cpp src/train/model_io.cpp
-  src/train/contracts.cpp src/train/summary.cpp src/train/td_loss.cpp src/train/trainer.cpp
+  src/train/summary.cpp src/train/td_loss.cpp src/train/trainer.cpp
   src/runtime/blas.cpp src/runtime/block_cache.cpp src/runtime/stop.cpp src/runtime/threads.cpp
   src/io/csv.cpp src/io/files.cpp src/io/json.cpp src/io/progress.cpp src/io/sha256.cpp src/io/tensorboard.cpp
   src/io/utf8.cpp
@@ -60,7 +64,7 @@ add_library(rle_render STATIC src/render/cairo_image.cpp src/render/frame.cpp sr
 target_link_libraries(rle_render PUBLIC rle_engine PkgConfig::cairo PRIVATE GIF::GIF)
 
 add_executable(engine src/cli/main.cpp src/cli/command_line.cpp src/cli/run_commands.cpp src/cli/plugins_command.cpp
-  src/cli/experiment_commands.cpp src/cli/model_commands.cpp)
+  src/cli/experiment_commands.cpp src/cli/model_commands.cpp src/cli/check_command.cpp)
 target_link_libraries(engine PRIVATE rle_engine rle_render fmt::fmt CLI11::CLI11)
 set_target_properties(engine PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 install(TARGETS engine RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

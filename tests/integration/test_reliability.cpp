@@ -86,11 +86,9 @@ TEST_CASE("hostile plugins: a clear error naming the plugin, never a crash") {
   auto hostile = [&](const std::string& table, const std::string& mode, int code, const std::string& needle) {
     CAPTURE(mode);
     TempDir out;
-    const std::string config =
-        table == "env" ? "[env]\nplugin = \"hostile_env\"\nmode = \"" + mode + "\"\n"
-        : table == "replay"
-            ? "[env]\nplugin = \"cartpole\"\n[replay]\nplugin = \"hostile_replay\"\nmode = \"" + mode + "\"\n"
-            : "[env]\nplugin = \"cartpole\"\n[network]\nplugin = \"hostile_net\"\nmode = \"" + mode + "\"\n";
+    const std::string plugin = table == "env" ? "hostile_env" : table == "network" ? "hostile_net" : "hostile_" + table;
+    const std::string config = std::string(table == "env" ? "" : "[env]\nplugin = \"cartpole\"\n") + "[" + table +
+                               "]\nplugin = \"" + plugin + "\"\nmode = \"" + mode + "\"\n";
     const auto file =
         out.write("hostile.toml",
                   "[experiment]\ntotal_timesteps = 200\neval_episodes = 1\n[agent]\nlearning_starts = 10\n" + config);
@@ -107,26 +105,31 @@ TEST_CASE("hostile plugins: a clear error naming the plugin, never a crash") {
   hostile("env", "throw_int", 2,
           "error: environment plugin 'hostile_env' failed to build: it threw something that is not a std::exception");
   hostile("env", "step_throws_int", 1,
-          "error: step 5: environment plugin 'hostile_env' step() threw something that is not a std::exception");
+          "error: step 5: environment plugin 'hostile_env' step() failed: it threw something that is not a "
+          "std::exception");
   hostile("env", "bad_bounds", 2,
           "error: environment plugin 'hostile_env' has an unusable spec: observation low and high have 2 and 2 entries "
           "for a shape of 4 elements");
   hostile("env", "inverted_bounds", 2, "observation low[2] = 2 is not <= high[2] = 1");
-  hostile("replay", "half_batch", 1, "replay plugin 'hostile_replay' returned a batch with size 16, asked for 32");
+  hostile("replay", "half_batch", 1,
+          "error: step 12: replay plugin 'hostile_replay' sample() returned a batch with size 16, asked for 32");
   hostile("replay", "short_rewards", 1,
-          "replay plugin 'hostile_replay' returned a batch with rewards 1 entries, expected 32");
+          "replay plugin 'hostile_replay' sample() returned a batch with rewards 1 entries, expected 32");
   hostile("replay", "discount_7", 1, "returned a batch with discounts[0] = 7, not in [0, 1]");
   hostile("replay", "negative_weight", 1, "returned a batch with weights[3] = -1, not finite and >= 0");
   hostile("replay", "sample_throws_int", 1,
-          "replay plugin 'hostile_replay' sample() threw something that is not a std::exception");
+          "replay plugin 'hostile_replay' sample() failed: it threw something that is not a std::exception");
   hostile("env", "nan_obs", 1,
           "error: step 5: environment plugin 'hostile_env' step() returned a non-finite observation");
-  hostile("env", "nan_reward", 1, "error: step 5: environment plugin 'hostile_env' returned a non-finite reward");
+  hostile("env", "nan_reward", 1,
+          "error: step 5: environment plugin 'hostile_env' step() returned a non-finite reward (nan)");
   hostile("env", "wrong_size", 1, "step() returned 3 observation values, its spec says 4");
   hostile("env", "bad_reset", 1, "reset() returned 2 observation values, its spec says 4");
   hostile("network", "wrong_shape", 2,
-          "network plugin 'hostile_net' maps [2, 4] observations to [2, 3], expected [2, 2]");
+          "error: network plugin 'hostile_net' forward() maps 2 observations to [2, 3], expected [2, 2]");
   hostile("network", "throw", 2, "network plugin 'hostile_net' failed to build: no network today");
+  hostile("explorer", "out_of_range", 1,
+          "error: step 100: explorer plugin 'hostile_explorer' act() chose action 2, not in [0, 2)");
 }
 
 TEST_CASE("empty, random-bytes and truncated files are refused") {

@@ -1,4 +1,5 @@
-// Plugins that break their contracts on purpose, one way per `mode`, for the engine's defences.
+// Plugins that break their contracts on purpose, one way per `mode`, for the engine's defences:
+// the run-time boundary (integration_reliability) and `engine check` (integration_check).
 #include <torch/nn/modules/linear.h>
 
 #include <algorithm>
@@ -7,6 +8,7 @@
 #include <cstdlib>
 
 #include "rle/environment.hpp"
+#include "rle/explorer.hpp"
 #include "rle/network.hpp"
 #include "rle/replay.hpp"
 
@@ -18,7 +20,8 @@ class HostileEnv final : public rle::Environment {
   static rle::Keys keys() {
     return {rle::Key("mode", std::string("none"), "how to misbehave")
                 .one_of({"none", "throw", "throw_int", "step_throws_int", "bad_bounds", "inverted_bounds", "nan_obs",
-                         "nan_reward", "wrong_size", "bad_reset", "abort"}),
+                         "nan_reward", "wrong_size", "bad_reset", "abort", "nondeterministic", "out_of_bounds",
+                         "unseeded_reset"}),
             rle::Key("at_step", std::int64_t{5}, "the step at which to misbehave").min(0)};
   }
   explicit HostileEnv(const rle::ConfigView& config)
@@ -30,14 +33,21 @@ class HostileEnv final : public rle::Environment {
     if (mode_ == "inverted_bounds") spec_.observation.low[2] = 2;
   }
   const rle::EnvSpec& spec() const override { return spec_; }
-  std::span<const float> reset(std::optional<std::uint64_t>) override {
+  std::span<const float> reset(std::optional<std::uint64_t> seed) override {
     obs_.fill(0);
     if (mode_ == "bad_reset") return std::span<const float>(obs_).first(2);
+    // The stream that reset() continues is not the one the seed fixed: a process-wide count.
+    static int resets = 0;
+    if (mode_ == "unseeded_reset" && !seed) obs_[3] = static_cast<float>(++resets % 10) * 0.1f;
     return obs_;
   }
   rle::Step step(std::int64_t action) override {
+    if (action < 0 || action > 1) throw rle::EnvironmentError("Hostile-v0: action out of range");
     const bool now = ++steps_ == at_step_;
     obs_[0] = static_cast<float>(action) * 0.1f;
+    static int calls = 0;  // shared by every instance: two environments drift apart
+    if (mode_ == "nondeterministic") obs_[2] = static_cast<float>(++calls % 7) * 0.1f;
+    if (now && mode_ == "out_of_bounds") obs_[1] = 3;
     if (now && mode_ == "abort") std::abort();
     if (now && mode_ == "step_throws_int") throw 42;
     if (now && mode_ == "nan_obs") obs_[1] = std::nanf("");
@@ -52,19 +62,28 @@ class HostileEnv final : public rle::Environment {
   std::array<float, 4> obs_{};
 };
 
-// A network whose output has the wrong shape, or whose factory throws.
+// A network whose output has the wrong shape, whose factory throws, or whose act() fast path
+// disagrees with its forward().
 class HostileNet final : public rle::QNetwork {
  public:
   static rle::Keys keys() {
-    return {rle::Key("mode", std::string("wrong_shape"), "how to misbehave").one_of({"wrong_shape", "throw"})};
+    return {rle::Key("mode", std::string("wrong_shape"), "how to misbehave")
+                .one_of({"wrong_shape", "throw", "act_disagrees"})};
   }
-  HostileNet(const rle::ConfigView& config, const rle::NetworkContext& context) {
-    if (config.get_string("mode") == "throw") throw std::runtime_error("no network today");
-    fc_ = register_module("fc", torch::nn::Linear(context.observation_size, context.n_actions + 1));
+  HostileNet(const rle::ConfigView& config, const rle::NetworkContext& context) : mode_(config.get_string("mode")) {
+    if (mode_ == "throw") throw std::runtime_error("no network today");
+    fc_ = register_module(
+        "fc", torch::nn::Linear(context.observation_size, context.n_actions + (mode_ == "wrong_shape" ? 1 : 0)));
   }
   torch::Tensor forward(torch::Tensor x) override { return fc_->forward(x); }
+  bool act(std::span<const float>, std::span<float> q_values) override {
+    if (mode_ != "act_disagrees") return false;
+    std::fill(q_values.begin(), q_values.end(), 0.5f);
+    return true;
+  }
 
  private:
+  std::string mode_;
   torch::nn::Linear fc_{nullptr};
 };
 
@@ -74,8 +93,9 @@ class HostileNet final : public rle::QNetwork {
 class HostileReplay final : public rle::ReplayBuffer {
  public:
   static rle::Keys keys() {
-    return {rle::Key("mode", std::string("half_batch"), "how to misbehave")
-                .one_of({"half_batch", "short_rewards", "discount_7", "negative_weight", "sample_throws_int"})};
+    return {
+        rle::Key("mode", std::string("half_batch"), "how to misbehave")
+            .one_of({"half_batch", "short_rewards", "discount_7", "negative_weight", "sample_throws_int", "forgets"})};
   }
   HostileReplay(const rle::ConfigView& config, const rle::ReplayContext& context)
       : mode_(config.get_string("mode")), obs_size_(context.observation_size) {}
@@ -90,11 +110,28 @@ class HostileReplay final : public rle::ReplayBuffer {
     if (mode_ == "short_rewards") batch.rewards.resize(1);
   }
   void save(rle::ByteWriter& out) const override { out.put(size_); }
-  void load(rle::ByteReader& in) override { size_ = in.get<std::int64_t>(); }
+  void load(rle::ByteReader& in) override { size_ = in.get<std::int64_t>() / (mode_ == "forgets" ? 2 : 1); }
 
  private:
   std::string mode_;
   std::int64_t obs_size_, size_ = 0;
+};
+
+// An explorer that chooses an action out of range.
+class HostileExplorer final : public rle::Explorer {
+ public:
+  static rle::Keys keys() {
+    return {rle::Key("mode", std::string("out_of_range"), "how to misbehave").one_of({"out_of_range"})};
+  }
+  HostileExplorer(const rle::ConfigView&, const rle::ExplorerContext& context) : n_actions_(context.n_actions) {}
+  std::int64_t act(const rle::QValues&, std::int64_t step, rle::Generator&) override {
+    return step % 100 == 99 ? n_actions_ : 0;
+  }
+  double value(std::int64_t) const override { return 0; }
+  std::string_view value_name() const override { return "epsilon"; }
+
+ private:
+  std::int64_t n_actions_;
 };
 
 }  // namespace
@@ -102,4 +139,6 @@ class HostileReplay final : public rle::ReplayBuffer {
 RLE_PLUGIN("hostile", "0.0.1",
            rle::environment<HostileEnv>("hostile_env", "0.0.1", "an environment that breaks its contract on purpose"),
            rle::network<HostileNet>("hostile_net", "0.0.1", "a network that breaks its contract on purpose"),
-           rle::replay<HostileReplay>("hostile_replay", "0.0.1", "a replay buffer that breaks its contract on purpose"))
+           rle::replay<HostileReplay>("hostile_replay", "0.0.1", "a replay buffer that breaks its contract on purpose"),
+           rle::explorer<HostileExplorer>("hostile_explorer", "0.0.1",
+                                          "an explorer that breaks its contract on purpose"))

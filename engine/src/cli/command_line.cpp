@@ -212,6 +212,11 @@ CLI::Option* add_repeatable(CLI::App& command, const std::string& name, std::vec
   return command.add_option(name, values, help)->type_name(value_name)->allow_extra_args(false)->take_all();
 }
 
+CLI::Option* add_sets(CLI::App& command, std::vector<std::string>& sets) {
+  return add_repeatable(command, "--set", sets, "TABLE.KEY=VALUE",
+                        "override one config value; VALUE is TOML, or a bare string");
+}
+
 CLI::Option* add_count(CLI::App& command, const std::string& name, std::optional<std::int64_t>& value, std::int64_t min,
                        const std::string& value_name, const std::string& help) {
   const auto set = [&value](const std::int64_t& v) { value = v; };

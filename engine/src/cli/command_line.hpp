@@ -61,6 +61,8 @@ CLI::Option* add_positionals(CLI::App& command, std::vector<T>& values, const st
 }
 // --plugin-path PATH, repeatable.
 CLI::Option* add_plugin_path(CLI::App& command, std::vector<std::filesystem::path>& paths);
+// --set TABLE.KEY=VALUE, repeatable: config overrides, applied in order.
+CLI::Option* add_sets(CLI::App& command, std::vector<std::string>& sets);
 // A repeatable option: each occurrence adds one value.
 CLI::Option* add_repeatable(CLI::App& command, const std::string& name, std::vector<std::string>& values,
                             const std::string& value_name, const std::string& help);

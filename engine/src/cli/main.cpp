@@ -19,6 +19,7 @@ int main(int argc, char** argv) {
     cli::add_plugins_command(command_line);
     cli::add_experiment_commands(command_line);
     cli::add_model_commands(command_line);
+    cli::add_check_command(command_line);
     return command_line.run(argc, argv);
   } catch (const std::exception& e) {
     if (dynamic_cast<const Interrupted*>(&e)) std::cerr << "\n" << e.what() << "\n";

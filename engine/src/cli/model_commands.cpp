@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/commands.hpp"
+#include "contracts/components.hpp"
 #include "errors.hpp"
 #include "io/files.hpp"
 #include "io/json.hpp"

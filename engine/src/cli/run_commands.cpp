@@ -6,12 +6,13 @@
 #include <fmt/format.h>
 
 #include "cli/commands.hpp"
+#include "contracts/boundary.hpp"
+#include "contracts/components.hpp"
 #include "errors.hpp"
 #include "render/frame.hpp"
 #include "rle/environment.hpp"
 #include "runtime/threads.hpp"
 #include "setup/load.hpp"
-#include "train/contracts.hpp"
 #include "train/trainer.hpp"
 
 namespace fs = std::filesystem;
@@ -37,8 +38,7 @@ struct ConfigInput {
 
 void add_config_input(CLI::App& command, ConfigInput& input) {
   add_positionals(command, input.config, "CONFIG");
-  add_repeatable(command, "--set", input.sets, "TABLE.KEY=VALUE",
-                 "override one config value; VALUE is TOML, or a bare string");
+  add_sets(command, input.sets);
   add_count(command, "--seed", input.seed, 0, "N", "override experiment.seed");
 }
 
@@ -132,8 +132,9 @@ int render(const RenderOptions& o) {
   if (!renders(env->spec()))
     throw BadInput("environment plugin '" + plan.env.component->name + "' (" + env->spec().id + ") does not render");
   const std::uint64_t seed = in.seed ? static_cast<std::uint64_t>(*in.seed) : plan.seed();
-  env->reset(seed);
-  write_png(render_frame(*env), o.out);
+  const std::string& name = plan.env.component->name;
+  plugin_call({"environment", name, "reset()"}, [&] { return env->reset(seed); });
+  write_png(plugin_call({"environment", name, "render()"}, [&] { return render_frame(*env); }), o.out);
   std::cout << fmt::format("{} after reset(seed={}) -> {}\n", env->spec().id, seed, o.out);
   return 0;
 }

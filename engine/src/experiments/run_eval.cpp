@@ -1,4 +1,5 @@
 #include "experiments/run_eval.hpp"
+#include "contracts/components.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -15,7 +16,6 @@
 #include "rle/network.hpp"
 #include "setup/config.hpp"
 #include "setup/load.hpp"
-#include "train/contracts.hpp"
 #include "train/model_io.hpp"
 
 namespace fs = std::filesystem;
@@ -61,9 +61,10 @@ RunEvaluation evaluate_run(const fs::path& run_dir, const std::string& model, st
   auto network = make_network(plan, env->spec());
   load_model(*network, run_dir / ("model_" + model + ".pt"));
   const auto max_steps = plan.time_limit(env->spec());
-  RunEvaluation result{env->spec().id, plan.network.component->name,
-                       evaluate_greedy(*network, *env, plan.env.component->name, episodes,
-                                       seed.value_or(eval_seed(plan.seed())), max_steps, /*fast_act=*/true, observer)};
+  RunEvaluation result{
+      env->spec().id, plan.network.component->name,
+      evaluate_greedy(*network, *env, {plan.env.component->name, plan.network.component->name}, episodes,
+                      seed.value_or(eval_seed(plan.seed())), max_steps, /*fast_act=*/true, observer)};
   write_eval_csv(run_dir / ("eval_" + model + ".csv"), result.episodes);
   write_trace_csv(run_dir / ("eval_" + model + "_trace.csv"), result.episodes);
   return result;

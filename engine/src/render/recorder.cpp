@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include "contracts/boundary.hpp"
 #include "errors.hpp"
 #include "render/frame.hpp"
 #include "rle/environment.hpp"
@@ -13,6 +14,7 @@ namespace rle::engine {
 FrameRecorder::FrameRecorder(RecordOptions options) : options_(std::move(options)) {}
 
 void FrameRecorder::begin(const Environment& env, const std::string& env_plugin) {
+  env_plugin_ = env_plugin;
   const EnvSpec& spec = env.spec();
   if (!renders(spec))
     throw BadInput("environment plugin '" + env_plugin + "' (" + spec.id +
@@ -28,7 +30,7 @@ void FrameRecorder::begin(const Environment& env, const std::string& env_plugin)
 
 void FrameRecorder::observe(const Environment& env, std::int64_t episode, std::int64_t step) {
   if (step % options_.every != 0) return;
-  const Frame frame = render_frame(env);
+  const Frame frame = plugin_call({"environment", env_plugin_, "render()"}, [&] { return render_frame(env); });
   if (options_.frames_dir) {
     write_png(frame, *options_.frames_dir / fmt::format("episode_{:03}_step_{:04}.png", episode, step));
     ++pngs_;

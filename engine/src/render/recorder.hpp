@@ -37,6 +37,7 @@ class FrameRecorder final : public EvalObserver {
   RecordOptions options_;
   std::unique_ptr<GifWriter> gif_;
   std::int64_t pngs_ = 0;
+  std::string env_plugin_;  // named when its render() fails
 };
 
 }  // namespace rle::engine

@@ -5,6 +5,7 @@
 #include <functional>
 #include <sstream>
 
+#include "contracts/boundary.hpp"
 #include "errors.hpp"
 #include "io/files.hpp"
 #include "io/sha256.hpp"
@@ -70,14 +71,17 @@ void write_checkpoint(const fs::path& file, const std::string& identity, const T
   ByteWriter out;
   out.put_string(kMagic);
   out.put_string(identity);
-  out.put_string(archive_bytes([&](OutputArchive& a) { state.online.save(a); }));
-  out.put_string(archive_bytes([&](OutputArchive& a) { state.target.save(a); }));
+  const PluginCall save_network{"network", state.plan.network.component->name, "save()"};
+  plugin_call(save_network, [&] {
+    out.put_string(archive_bytes([&](OutputArchive& a) { state.online.save(a); }));
+    out.put_string(archive_bytes([&](OutputArchive& a) { state.target.save(a); }));
+  });
   out.put_string(archive_bytes([&](OutputArchive& a) { state.optimizer.save(a); }));
   const auto torch_rng = at::detail::getDefaultCPUGenerator().get_state();
   out.put_string(archive_bytes([&](OutputArchive& a) { a.write("state", torch_rng); }));
   for (const Generator* g : {&state.explore_stream, &state.replay_stream}) out.put(g->state());
   ByteWriter replay;
-  state.replay.save(replay);
+  plugin_call({"replay", state.plan.replay.component->name, "save()"}, [&] { state.replay.save(replay); });
   out.put_string(replay.bytes());
   state.counters.save(out);
   std::string bytes = out.take();
@@ -96,16 +100,21 @@ void read_checkpoint(const fs::path& file, const std::string& identity, const Tr
   if (const auto written = in.get_string(); written != identity)
     throw BadInput(file.string() + ": written for another config or plugin version; checkpoint: " + written +
                    "; now: " + identity);
-  try {
-    read_networks(in, state);
-  } catch (const c10::Error& e) {
-    throw BadInput(file.string() + ": cannot restore the networks: " + e.what_without_backtrace());
-  }
+  const std::string from = "load() of " + file.string();
+  plugin_call({"network", state.plan.network.component->name, from, Stage::build}, [&] {
+    try {
+      read_networks(in, state);
+    } catch (const c10::Error& e) {
+      throw BadInput(file.string() + ": cannot restore the networks: " + e.what_without_backtrace());
+    }
+  });
   for (Generator* g : {&state.explore_stream, &state.replay_stream}) g->set_state(in.get<Pcg64::State>());
   const std::string replay = in.get_string();
   ByteReader replay_in(replay, file.string() + " (replay)");
-  state.replay.load(replay_in);
-  replay_in.finish();
+  plugin_call({"replay", state.plan.replay.component->name, from, Stage::build}, [&] {
+    state.replay.load(replay_in);
+    replay_in.finish();
+  });
   state.counters.load(in);
   in.finish();
 }

@@ -23,6 +23,7 @@ struct Plan;
 
 // The parts of a training run a checkpoint holds, by reference.
 struct TrainingState {
+  const Plan& plan;  // its plugins, named in errors
   QNetwork& online;
   QNetwork& target;
   Adam& optimizer;

@@ -7,6 +7,8 @@
 
 #include <fmt/format.h>
 
+#include "contracts/boundary.hpp"
+#include "contracts/validate.hpp"
 #include "errors.hpp"
 #include "io/files.hpp"
 #include "rle/environment.hpp"
@@ -15,43 +17,37 @@
 #include "train/acting.hpp"
 
 namespace rle::engine {
-namespace {
 
-void check_observation(std::span<const float> obs, std::int64_t expected, const std::string& env_name, std::int64_t t) {
-  if (static_cast<std::int64_t>(obs.size()) != expected)
-    throw RunFailure(
-        fmt::format("evaluation step {}: environment plugin '{}' returned {} observation values, its spec says {}", t,
-                    env_name, obs.size(), expected));
-  for (float x : obs)
-    if (!std::isfinite(x))
-      throw RunFailure(
-          fmt::format("evaluation step {}: environment plugin '{}' returned a non-finite observation", t, env_name));
-}
-
-}  // namespace
-
-std::vector<EvalEpisode> evaluate_greedy(QNetwork& network, Environment& env, const std::string& env_name,
+std::vector<EvalEpisode> evaluate_greedy(QNetwork& network, Environment& env, const EvalPlugins& names,
                                          std::int64_t episodes, std::uint64_t seed, std::int64_t max_episode_steps,
                                          bool fast_act, EvalObserver* observer) {
-  const auto obs_size = env.spec().observation.size();
+  const std::string& env_name = names.environment;
+  const PluginCall reset{"environment", env_name, "reset() in evaluation"};
+  const PluginCall step{"environment", env_name, "step() in evaluation"};
+  const PluginCall act{"network", names.network, "act() in evaluation"};
+  const EnvSpec spec = plugin_call({"environment", env_name, "spec()"}, [&] { return env.spec(); });
+  const auto obs_size = spec.observation.size();
   std::vector<EvalEpisode> results;
   std::vector<float> obs;
-  ActingQValues q_values(env.spec().action.n);
+  ActingQValues q_values(spec.action.n);
   network.eval();
   network.clear_noise();  // greedy with the mean weights
   if (observer) observer->begin(env, env_name);
   for (std::int64_t e = 0; e < episodes; ++e) {
-    auto first = env.reset(e == 0 ? std::optional<std::uint64_t>(seed) : std::nullopt);
-    check_observation(first, obs_size, env_name, 0);
+    auto first =
+        plugin_call(reset, [&] { return env.reset(e == 0 ? std::optional<std::uint64_t>(seed) : std::nullopt); });
+    require(observation_violation(first, obs_size), reset);
     obs.assign(first.begin(), first.end());
     if (observer) observer->observe(env, e, 0);
     EvalEpisode& episode = results.emplace_back();
     while (true) {
-      const auto values = q_values(network, obs, fast_act);
+      const auto values = plugin_call(act, [&] { return q_values(network, obs, fast_act); });
+      require(q_values_violation(values, spec.action.n), act);
       const auto action = std::max_element(values.begin(), values.end()) - values.begin();
       episode.max_q.push_back(values[action]);
-      const Step s = env.step(action);
-      check_observation(s.observation, obs_size, env_name, episode.length + 1);
+      const Step s = plugin_call(step, [&] { return env.step(action); });
+      require(observation_violation(s.observation, obs_size), step);
+      require(reward_violation(s.reward), step);
       episode.rewards.push_back(s.reward);
       episode.episode_return += s.reward, ++episode.length;
       obs.assign(s.observation.begin(), s.observation.end());

@@ -32,10 +32,15 @@ class EvalObserver {
   virtual void end() = 0;
 };
 
+// The plugins an evaluation calls, for its errors.
+struct EvalPlugins {
+  std::string environment, network;
+};
+
 // The first episode resets with `seed`, the others continue the environment's stream; the
-// network runs in eval mode, without parameter noise. Throws RunFailure if the environment breaks
+// network runs in eval mode, without parameter noise. RunFailure naming the plugin if one breaks
 // its contract.
-std::vector<EvalEpisode> evaluate_greedy(QNetwork& network, Environment& env, const std::string& env_name,
+std::vector<EvalEpisode> evaluate_greedy(QNetwork& network, Environment& env, const EvalPlugins& plugins,
                                          std::int64_t episodes, std::uint64_t seed, std::int64_t max_episode_steps,
                                          bool fast_act = true, EvalObserver* observer = nullptr);
 

@@ -13,7 +13,6 @@
 #include "io/files.hpp"
 #include "rle/environment.hpp"
 #include "rle/network.hpp"
-#include "train/contracts.hpp"
 
 namespace rle::engine {
 namespace {
@@ -33,16 +32,6 @@ std::string shape_text(c10::IntArrayRef shape) {
 }
 
 }  // namespace
-
-std::shared_ptr<QNetwork> make_network(const Plan& plan, const EnvSpec& spec) {
-  auto network = factory<NetworkFactory>(*plan.network.component)
-                     .make(plan.network.config, NetworkContext{spec.observation.size(), spec.action.n});
-  if (parameter_count(*network) == 0)
-    throw BadInput("network plugin '" + plan.network.component->name + "' has no parameters");
-  return network;
-}
-
-std::shared_ptr<QNetwork> make_network(const Plan& plan) { return make_network(plan, make_environment(plan)->spec()); }
 
 std::int64_t parameter_count(QNetwork& network) {
   std::int64_t n = 0;

@@ -1,4 +1,4 @@
-// Networks built from a plan, their model files, and their exchange form.
+// Networks' model files, and their exchange form.
 //
 // Model files (model_best.pt, model_final.pt) are LibTorch archives: what torch::save writes,
 // loadable by LibTorch and by PyTorch's torch.jit.load. For exchange with PyTorch the engine
@@ -12,18 +12,12 @@
 #include <string>
 
 #include "io/json.hpp"
-#include "setup/config.hpp"
 
 namespace rle {
 class QNetwork;
-struct EnvSpec;
 }  // namespace rle
 
 namespace rle::engine {
-
-// The plan's network for the plan's environment (its observation size and action count).
-std::shared_ptr<QNetwork> make_network(const Plan& plan, const EnvSpec& spec);
-std::shared_ptr<QNetwork> make_network(const Plan& plan);  // builds the environment to read its spec
 
 std::int64_t parameter_count(QNetwork& network);
 

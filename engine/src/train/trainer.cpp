@@ -11,6 +11,9 @@
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
+#include "contracts/boundary.hpp"
+#include "contracts/components.hpp"
+#include "contracts/validate.hpp"
 #include "errors.hpp"
 #include "io/csv.hpp"
 #include "io/files.hpp"
@@ -25,7 +28,6 @@
 #include "train/acting.hpp"
 #include "train/adam.hpp"
 #include "train/checkpoint.hpp"
-#include "train/contracts.hpp"
 #include "train/counters.hpp"
 #include "train/evaluate.hpp"
 #include "train/model_io.hpp"
@@ -121,20 +123,14 @@ class Trainer::Impl {
     if (agent_.best_by_eval() && experiment_.eval_freq == 0)
       throw BadInput("agent.best_model = \"eval\" needs evaluations during training: set experiment.eval_freq");
     torch::manual_seed(streams_.network_init);
-    q_ = built("network", plan_.network, [&] { return make_network(plan_, spec_); });
-    q_target_ = built("network", plan_.network, [&] { return make_network(plan_, spec_); });
+    q_ = make_network(plan_, spec_);
+    q_target_ = make_network(plan_, spec_);
     check_network_output();
     update_target(1.0);
     q_target_->train(!agent_.eval_mode);
     optimizer_ = std::make_unique<Adam>(q_->parameters(), agent_.learning_rate, agent_.adam_eps);
-    replay_ = built("replay", plan_.replay, [&] {
-      return factory<ReplayFactory>(*plan_.replay.component)
-          .make(plan_.replay.config, ReplayContext{obs_size_, agent_.gamma, experiment_.total_timesteps});
-    });
-    explorer_ = built("explorer", plan_.explorer, [&] {
-      return factory<ExplorerFactory>(*plan_.explorer.component)
-          .make(plan_.explorer.config, ExplorerContext{experiment_.total_timesteps, n_actions_});
-    });
+    replay_ = make_replay(plan_, ReplayContext{obs_size_, agent_.gamma, experiment_.total_timesteps});
+    explorer_ = make_explorer(plan_, ExplorerContext{experiment_.total_timesteps, n_actions_});
     value_name_ = explorer_->value_name();
   }
 
@@ -148,8 +144,8 @@ class Trainer::Impl {
                       experiment_.progress_interval);
     profile_ = Profile();
     while (counters_.t < experiment_.total_timesteps) {
-      const double explore_value =
-          call("explorer", plan_.explorer, "value()", [&] { return explorer_->value(counters_.t); });
+      step_ = counters_.t + 1;
+      const double explore_value = schedule_value();
       const std::int64_t action = act();
       const Step step = step_environment(action);
       const bool truncated = store(action, step);
@@ -165,68 +161,45 @@ class Trainer::Impl {
   }
 
  private:
-  // A component's factory call; whatever it throws is reported as that plugin's failure.
-  template <class Make>
-  auto built(const char* kind, const Role& role, Make make) -> decltype(make()) {
-    try {
-      return make();
-    } catch (const ConfigError&) {
-      throw;  // located by the caller at the offending value
-    } catch (const std::exception& e) {
-      throw BadInput(std::string(kind) + " plugin '" + role.component->name + "' failed to build: " + e.what());
-    } catch (...) {
-      throw BadInput(std::string(kind) + " plugin '" + role.component->name +
-                     "' failed to build: it threw something that is not a std::exception");
-    }
+  // A call into the plugin of `role` while taking the current step.
+  template <class Call>
+  decltype(auto) call(std::string_view kind, const Role& role, std::string_view what, Call f) {
+    return plugin_call(site(kind, role, what), f);
+  }
+  PluginCall site(std::string_view kind, const Role& role, std::string_view what) const {
+    return {kind, role.component->name, what, Stage::run, step_};
   }
 
-  // A call into a plugin at run time: what it throws that is not a std::exception (which names
-  // itself) becomes a RunFailure naming the plugin and the call, never std::terminate.
-  template <class Call>
-  auto call(const char* kind, const Role& role, const char* what, Call f) -> decltype(f()) {
-    try {
-      return f();
-    } catch (const std::exception&) {
-      throw;
-    } catch (...) {
-      plugin_fault(fmt::format("{} plugin '{}' {} threw something that is not a std::exception", kind,
-                               role.component->name, what));
-    }
+  double schedule_value() {
+    const double value = call("explorer", plan_.explorer, "value()", [&] { return explorer_->value(counters_.t); });
+    require(schedule_violation(value), site("explorer", plan_.explorer, "value()"));
+    return value;
   }
 
   std::unique_ptr<Environment> build_environment() { return make_environment(plan_); }
+  EvalPlugins eval_plugins() const { return {plan_.env.component->name, plan_.network.component->name}; }
 
   // A network that does not map [B, obs] to [B, n_actions] is refused before training.
   void check_network_output() {
     torch::NoGradGuard no_grad;
-    const auto out = q_->forward(torch::zeros({2, obs_size_}));
-    if (out.dim() != 2 || out.size(0) != 2 || out.size(1) != n_actions_)
-      throw BadInput(fmt::format("network plugin '{}' maps [2, {}] observations to [{}], expected [2, {}]",
-                                 plan_.network.component->name, obs_size_, fmt::join(out.sizes(), ", "), n_actions_));
+    const PluginCall forward{"network", plan_.network.component->name, "forward()", Stage::build};
+    const auto out = plugin_call(forward, [&] { return q_->forward(torch::zeros({2, obs_size_})); });
+    require(output_violation(out.sizes(), 2, n_actions_), forward);
   }
 
-  // `during_step`: the fault happened while taking step t + 1 (t counts the steps already taken).
-  [[noreturn]] void plugin_fault(const std::string& what, bool during_step = true) const {
-    throw RunFailure(fmt::format("step {}: {}", counters_.t + (during_step ? 1 : 0), what));
+  [[noreturn]] void plugin_fault(const std::string& what) const {
+    throw RunFailure(fmt::format("step {}: {}", step_, what));
   }
 
   void check_observation(std::span<const float> obs, const char* call) const {
-    if (static_cast<std::int64_t>(obs.size()) != obs_size_)
-      plugin_fault(fmt::format("environment plugin '{}' {} returned {} observation values, its spec says {}",
-                               plan_.env.component->name, call, obs.size(), obs_size_));
-    for (float x : obs)
-      if (!std::isfinite(x))
-        plugin_fault(fmt::format("environment plugin '{}' {} returned a non-finite observation",
-                                 plan_.env.component->name, call));
+    require(observation_violation(obs, obs_size_), site("environment", plan_.env, call));
   }
 
   // An environment step, held to the environment's contract.
   Step checked_step(std::int64_t action) {
     const Step s = call("environment", plan_.env, "step()", [&] { return env_->step(action); });
     check_observation(s.observation, "step()");
-    if (!std::isfinite(s.reward))
-      plugin_fault(fmt::format("environment plugin '{}' returned a non-finite reward ({})", plan_.env.component->name,
-                               s.reward));
+    require(reward_violation(s.reward), site("environment", plan_.env, "step()"));
     return s;
   }
 
@@ -281,9 +254,7 @@ class Trainer::Impl {
     const QValues q_of_obs = [&] { return q_values(counters_.obs); };
     const std::int64_t action = call("explorer", plan_.explorer, "act()",
                                      [&] { return explorer_->act(q_of_obs, counters_.t, streams_.explore); });
-    if (action < 0 || action >= n_actions_)
-      plugin_fault(fmt::format("explorer plugin '{}' chose action {} of {}", plan_.explorer.component->name, action,
-                               n_actions_));
+    require(action_violation(action, n_actions_), site("explorer", plan_.explorer, "act()"));
     return action;
   }
 
@@ -291,11 +262,7 @@ class Trainer::Impl {
   std::span<const float> q_values(std::span<const float> obs) {
     q_->train(!agent_.eval_mode);
     const auto values = call("network", plan_.network, "act()", [&] { return acting_(*q_, obs, agent_.fast_act); });
-    if (static_cast<std::int64_t>(values.size()) != n_actions_)
-      plugin_fault(fmt::format("network plugin '{}' returned {} Q-values for one observation, expected {}",
-                               plan_.network.component->name, values.size(), n_actions_));
-    for (float v : values)
-      if (!std::isfinite(v)) plugin_fault("non-finite Q-value while acting");
+    require(q_values_violation(values, n_actions_), site("network", plan_.network, "act()"));
     return values;
   }
 
@@ -352,18 +319,8 @@ class Trainer::Impl {
     if (c.t < agent_.learning_starts || c.t % agent_.train_freq != 0) return;
     const std::int64_t n = agent_.gradient_steps < 0 ? agent_.train_freq : agent_.gradient_steps;
     for (std::int64_t g = 0; g < n; ++g) {
-      UpdateStats stats;
-      try {
-        stats = gradient_step();
-      } catch (const c10::Error& e) {
-        plugin_fault(fmt::format("LibTorch failed in update {}: {}", c.update, e.what_without_backtrace()), false);
-      } catch (const std::exception&) {
-        throw;
-      } catch (...) {
-        plugin_fault(fmt::format("network plugin '{}' threw something that is not a std::exception in update {}",
-                                 plan_.network.component->name, c.update),
-                     false);
-      }
+      const std::string what = fmt::format("update {}", c.update);
+      const UpdateStats stats = call("network", plan_.network, what, [&] { return gradient_step(); });
       const auto timed = profile_.time(Profile::records);
       records.updates.row(fmt::format("{},{},{},{},{}", counters_.update++, c.t, number(stats.loss),
                                       number(stats.q_mean), number(explore_value)));
@@ -387,10 +344,10 @@ class Trainer::Impl {
         ++counters_.skipped_updates;
         return stats;
       }
-      plugin_fault(fmt::format("non-finite TD loss ({}) or Q-value ({}) in update {}; the run stopped, its last "
-                               "checkpoint kept (agent.skip_nonfinite_updates = true skips such updates instead)",
-                               stats.loss, stats.q_mean, counters_.update),
-                   /*during_step=*/false);
+      plugin_fault(
+          fmt::format("non-finite TD loss ({}) or Q-value ({}) in update {}; the run stopped, its last "
+                      "checkpoint kept (agent.skip_nonfinite_updates = true skips such updates instead)",
+                      stats.loss, stats.q_mean, counters_.update));
     }
     backward(loss.loss);
     optimize();
@@ -406,8 +363,8 @@ class Trainer::Impl {
   BatchTensors sample_batch() {
     const auto timed = profile_.time(Profile::replay);
     call("replay", plan_.replay, "sample()", [&] { replay_->sample(agent_.batch_size, streams_.replay, batch_); });
-    check_batch(batch_, agent_.batch_size, obs_size_, n_actions_, replay_->uses_priorities(),
-                plan_.replay.component->name);
+    require(batch_violation(batch_, {agent_.batch_size, obs_size_, n_actions_, replay_->uses_priorities()}),
+            site("replay", plan_.replay, "sample()"));
     const auto B = batch_.size;
     return {as_tensor(batch_.observations, B),
             as_tensor(batch_.next_observations, B),
@@ -465,7 +422,7 @@ class Trainer::Impl {
     const auto timed = profile_.time(Profile::evaluation);
     Counters& c = counters_;
     if (!eval_env_) eval_env_ = build_environment();
-    const auto episodes = evaluate_greedy(*q_, *eval_env_, plan_.env.component->name, experiment_.eval_freq_episodes,
+    const auto episodes = evaluate_greedy(*q_, *eval_env_, eval_plugins(), experiment_.eval_freq_episodes,
                                           training_eval_seed(plan_.seed(), c.evaluations), max_steps_, agent_.fast_act);
     double mean = 0, square = 0, length = 0;
     for (const auto& e : episodes)
@@ -504,7 +461,7 @@ class Trainer::Impl {
   }
 
   TrainingState state() {
-    return {*q_, *q_target_, *optimizer_, streams_.explore, streams_.replay, *replay_, counters_};
+    return {plan_, *q_, *q_target_, *optimizer_, streams_.explore, streams_.replay, *replay_, counters_};
   }
 
   double segment_seconds() const { return std::chrono::duration<double>(Clock::now() - segment_start_).count(); }
@@ -550,8 +507,8 @@ class Trainer::Impl {
     c.train_seconds += segment_seconds();
     save_model(*q_, run_dir / "model_final.pt");
     auto eval_env = build_environment();
-    const auto eval = evaluate_greedy(*q_, *eval_env, plan_.env.component->name, experiment_.eval_episodes,
-                                      streams_.eval_env_seed, max_steps_, agent_.fast_act);
+    const auto eval = evaluate_greedy(*q_, *eval_env, eval_plugins(), experiment_.eval_episodes, streams_.eval_env_seed,
+                                      max_steps_, agent_.fast_act);
     write_eval_csv(run_dir / "eval.csv", eval);
     write_summary(run_dir / "summary.json",
                   {plan_, spec_, c, parameter_count(*q_), eval, streams_.eval_env_seed, threads_, profile_});
@@ -581,6 +538,7 @@ class Trainer::Impl {
   Counters counters_;
   Profile profile_;
   Clock::time_point segment_start_;
+  std::int64_t step_ = 0;  // the environment step being taken (counters_.t + 1), 0 before the first
 };
 
 Trainer::Trainer(Plan plan, int threads) : impl_(std::make_unique<Impl>(std::move(plan), threads)) {}
