@@ -68,6 +68,10 @@ rle_test(learning_mountaincar LABEL learning TIMEOUT 1200 SOURCES integration/te
 add_test(NAME integration_sdk_template
   COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/integration/sdk_template.sh" "${PROJECT_BINARY_DIR}" "${PROJECT_SOURCE_DIR}")
 set_tests_properties(integration_sdk_template PROPERTIES LABELS integration TIMEOUT 900)
+# docs/plugins.md's tutorial, run from a clean directory against a scratch installed prefix.
+add_test(NAME integration_tutorial
+  COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/integration/tutorial.sh" "${PROJECT_BINARY_DIR}" "${PROJECT_SOURCE_DIR}")
+set_tests_properties(integration_tutorial PROPERTIES LABELS integration TIMEOUT 600)
 # The C++ style (.clang-format) of the directories tools/format covers.
 add_test(NAME format COMMAND "${PROJECT_SOURCE_DIR}/tools/format" --check)
 set_tests_properties(format PROPERTIES LABELS format TIMEOUT 120)
