@@ -212,7 +212,8 @@ Outcome state_round_trip(const Plan& plan) {
   a.reset(kSeed);
   std::vector<float> obs_a, obs_b;
   for (int t = 0; t < 10; ++t)
-    if (a.step(static_cast<std::int64_t>(actions.below(a.spec().action.n)), obs_a).terminated) a.reset(std::nullopt);
+    if (a.step(static_cast<std::int64_t>(actions.below(a.spec().action.n)), obs_a).terminated)
+      obs_a = a.reset(std::nullopt);
   const std::string name = plan.env.component->name;
   const auto state = plugin_call({"environment", name, "state()"}, [&] { return a.raw().state(); });
   if (state.empty()) return {Verdict::skip, "state() is not offered"};
@@ -227,7 +228,7 @@ Outcome state_round_trip(const Plan& plan) {
   } catch (...) {
     rethrow_from_plugin(set);
   }
-  if (std::vector<float>(restored.begin(), restored.end()) != obs_a)
+  if (!std::equal(restored.begin(), restored.end(), obs_a.begin(), obs_a.end()))
     return {Verdict::fail, "set_state(state()) returns another observation than the state's"};
   for (int t = 0; t < 50; ++t) {
     const auto action = static_cast<std::int64_t>(actions.below(a.spec().action.n));
