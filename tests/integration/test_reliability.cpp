@@ -91,7 +91,9 @@ TEST_CASE("hostile plugins: a clear error naming the plugin, never a crash") {
                                "]\nplugin = \"" + plugin + "\"\nmode = \"" + mode + "\"\n";
     const auto file =
         out.write("hostile.toml",
-                  "[experiment]\ntotal_timesteps = 200\neval_episodes = 1\n[agent]\nlearning_starts = 10\n" + config);
+                  "[experiment]\ntotal_timesteps = 200\neval_episodes = 1\ncheckpoint_interval = 100\n[agent]\n"
+                  "learning_starts = 10\n" +
+                      config);
     const Result r = run_engine({"run", file.string(), "--plugin-path", kHostile, "--out", (out / "runs").string()});
     CAPTURE(r.err);
     CHECK(r.code == code);
@@ -130,6 +132,49 @@ TEST_CASE("hostile plugins: a clear error naming the plugin, never a crash") {
   hostile("network", "throw", 2, "network plugin 'hostile_net' failed to build: no network today");
   hostile("explorer", "out_of_range", 1,
           "error: step 100: explorer plugin 'hostile_explorer' act() chose action 2, not in [0, 2)");
+  // Past the four found from outside: every other call and value.
+  hostile("explorer", "nan_value", 1,
+          "error: step 51: explorer plugin 'hostile_explorer' value() returned a schedule value of nan");
+  hostile("explorer", "bad_name", 2,
+          "error: explorer plugin 'hostile_explorer' value_name() names its schedule value 'eps,ilon', not 1 to 64 "
+          "letters, digits or _ (a CSV column)");
+  hostile("network", "noise_throws_int", 1,
+          "error: step 1: network plugin 'hostile_net' resample_noise() failed: it threw something that is not a "
+          "std::exception");
+  hostile("replay", "save_throws_int", 1,
+          "error: step 100: replay plugin 'hostile_replay' save() failed: it threw something that is not a "
+          "std::exception");
+}
+
+TEST_CASE("calls outside the training loop name the plugin too: evaluation, checkpoint restore") {
+  TempDir out;
+  const auto file =
+      out.write("h.toml",
+                "[experiment]\nname = \"h\"\ntotal_timesteps = 100000\neval_episodes = 1\n"
+                "checkpoint_interval = 100\n[agent]\nlearning_starts = 10\n[env]\nplugin = \"hostile_env\"\n"
+                "[replay]\nplugin = \"hostile_replay\"\nmode = \"load_throws\"\n");
+  const fs::path dir = out / "runs" / "h" / "seed_0";
+  const std::vector<std::string> run = {"run",   file.string(),           "--plugin-path", kHostile,
+                                        "--out", (out / "runs").string(), "--seed",        "0"};
+  REQUIRE(run_engine(run, "", {SIGINT, 0.0, dir / "checkpoint.rle"}).code == 130);
+  Result r = run_engine({"run", "--resume", dir.string(), "--plugin-path", kHostile});
+  CAPTURE(r.err);
+  CHECK(r.code == 2);
+  CHECK(r.err.find("error: replay plugin 'hostile_replay' load() of " + (dir / "checkpoint.rle").string() +
+                   " failed: these bytes are not mine") != std::string::npos);
+  CHECK(r.err_lines().size() == 1);
+
+  std::string config = read_file(dir / "config.toml");
+  const auto mode = config.find("mode = \"none\"");
+  REQUIRE(mode != std::string::npos);
+  config.replace(mode, 13, "mode = \"step_throws_int\"");
+  std::ofstream(dir / "config.toml") << config;
+  r = run_engine({"eval", dir.string(), "--model", "best", "--plugin-path", kHostile});
+  CAPTURE(r.err);
+  CHECK(r.code == 1);
+  CHECK(r.err.find("error: environment plugin 'hostile_env' step() in evaluation failed: it threw something that is "
+                   "not a std::exception") != std::string::npos);
+  CHECK(r.err_lines().size() == 1);
 }
 
 TEST_CASE("empty, random-bytes and truncated files are refused") {

@@ -68,7 +68,7 @@ class HostileNet final : public rle::QNetwork {
  public:
   static rle::Keys keys() {
     return {rle::Key("mode", std::string("wrong_shape"), "how to misbehave")
-                .one_of({"wrong_shape", "throw", "act_disagrees"})};
+                .one_of({"wrong_shape", "throw", "act_disagrees", "noise_throws_int"})};
   }
   HostileNet(const rle::ConfigView& config, const rle::NetworkContext& context) : mode_(config.get_string("mode")) {
     if (mode_ == "throw") throw std::runtime_error("no network today");
@@ -76,6 +76,9 @@ class HostileNet final : public rle::QNetwork {
         "fc", torch::nn::Linear(context.observation_size, context.n_actions + (mode_ == "wrong_shape" ? 1 : 0)));
   }
   torch::Tensor forward(torch::Tensor x) override { return fc_->forward(x); }
+  void resample_noise() override {
+    if (mode_ == "noise_throws_int") throw 42;
+  }
   bool act(std::span<const float>, std::span<float> q_values) override {
     if (mode_ != "act_disagrees") return false;
     std::fill(q_values.begin(), q_values.end(), 0.5f);
@@ -93,9 +96,9 @@ class HostileNet final : public rle::QNetwork {
 class HostileReplay final : public rle::ReplayBuffer {
  public:
   static rle::Keys keys() {
-    return {
-        rle::Key("mode", std::string("half_batch"), "how to misbehave")
-            .one_of({"half_batch", "short_rewards", "discount_7", "negative_weight", "sample_throws_int", "forgets"})};
+    return {rle::Key("mode", std::string("half_batch"), "how to misbehave")
+                .one_of({"half_batch", "short_rewards", "discount_7", "negative_weight", "sample_throws_int", "forgets",
+                         "save_throws_int", "load_throws"})};
   }
   HostileReplay(const rle::ConfigView& config, const rle::ReplayContext& context)
       : mode_(config.get_string("mode")), obs_size_(context.observation_size) {}
@@ -109,28 +112,38 @@ class HostileReplay final : public rle::ReplayBuffer {
     if (mode_ == "negative_weight") batch.weights[3] = -1;
     if (mode_ == "short_rewards") batch.rewards.resize(1);
   }
-  void save(rle::ByteWriter& out) const override { out.put(size_); }
-  void load(rle::ByteReader& in) override { size_ = in.get<std::int64_t>() / (mode_ == "forgets" ? 2 : 1); }
+  void save(rle::ByteWriter& out) const override {
+    if (mode_ == "save_throws_int") throw 42;
+    out.put(size_);
+  }
+  void load(rle::ByteReader& in) override {
+    if (mode_ == "load_throws") throw std::runtime_error("these bytes are not mine");
+    size_ = in.get<std::int64_t>() / (mode_ == "forgets" ? 2 : 1);
+  }
 
  private:
   std::string mode_;
   std::int64_t obs_size_, size_ = 0;
 };
 
-// An explorer that chooses an action out of range.
+// An explorer that chooses an action out of range, logs a NaN, or names its value so that it
+// cannot be a CSV column.
 class HostileExplorer final : public rle::Explorer {
  public:
   static rle::Keys keys() {
-    return {rle::Key("mode", std::string("out_of_range"), "how to misbehave").one_of({"out_of_range"})};
+    return {rle::Key("mode", std::string("out_of_range"), "how to misbehave")
+                .one_of({"out_of_range", "nan_value", "bad_name"})};
   }
-  HostileExplorer(const rle::ConfigView&, const rle::ExplorerContext& context) : n_actions_(context.n_actions) {}
+  HostileExplorer(const rle::ConfigView& config, const rle::ExplorerContext& context)
+      : mode_(config.get_string("mode")), n_actions_(context.n_actions) {}
   std::int64_t act(const rle::QValues&, std::int64_t step, rle::Generator&) override {
-    return step % 100 == 99 ? n_actions_ : 0;
+    return mode_ == "out_of_range" && step % 100 == 99 ? n_actions_ : 0;
   }
-  double value(std::int64_t) const override { return 0; }
-  std::string_view value_name() const override { return "epsilon"; }
+  double value(std::int64_t step) const override { return mode_ == "nan_value" && step == 50 ? std::nan("") : 0; }
+  std::string_view value_name() const override { return mode_ == "bad_name" ? "eps,ilon" : "epsilon"; }
 
  private:
+  std::string mode_;
   std::int64_t n_actions_;
 };
 

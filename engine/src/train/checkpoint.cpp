@@ -71,7 +71,8 @@ void write_checkpoint(const fs::path& file, const std::string& identity, const T
   ByteWriter out;
   out.put_string(kMagic);
   out.put_string(identity);
-  const PluginCall save_network{"network", state.plan.network.component->name, "save()"};
+  const std::int64_t step = state.counters.t;  // the checkpoint is written at the end of this step
+  const PluginCall save_network{"network", state.plan.network.component->name, "save()", Stage::run, step};
   plugin_call(save_network, [&] {
     out.put_string(archive_bytes([&](OutputArchive& a) { state.online.save(a); }));
     out.put_string(archive_bytes([&](OutputArchive& a) { state.target.save(a); }));
@@ -81,7 +82,8 @@ void write_checkpoint(const fs::path& file, const std::string& identity, const T
   out.put_string(archive_bytes([&](OutputArchive& a) { a.write("state", torch_rng); }));
   for (const Generator* g : {&state.explore_stream, &state.replay_stream}) out.put(g->state());
   ByteWriter replay;
-  plugin_call({"replay", state.plan.replay.component->name, "save()"}, [&] { state.replay.save(replay); });
+  plugin_call({"replay", state.plan.replay.component->name, "save()", Stage::run, step},
+              [&] { state.replay.save(replay); });
   out.put_string(replay.bytes());
   state.counters.save(out);
   std::string bytes = out.take();

@@ -31,7 +31,7 @@ std::vector<EvalEpisode> evaluate_greedy(QNetwork& network, Environment& env, co
   std::vector<float> obs;
   ActingQValues q_values(spec.action.n);
   network.eval();
-  network.clear_noise();  // greedy with the mean weights
+  plugin_call({"network", names.network, "clear_noise()"}, [&] { network.clear_noise(); });  // the mean weights
   if (observer) observer->begin(env, env_name);
   for (std::int64_t e = 0; e < episodes; ++e) {
     auto first =

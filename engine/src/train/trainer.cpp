@@ -131,7 +131,9 @@ class Trainer::Impl {
     optimizer_ = std::make_unique<Adam>(q_->parameters(), agent_.learning_rate, agent_.adam_eps);
     replay_ = make_replay(plan_, ReplayContext{obs_size_, agent_.gamma, experiment_.total_timesteps});
     explorer_ = make_explorer(plan_, ExplorerContext{experiment_.total_timesteps, n_actions_});
-    value_name_ = explorer_->value_name();
+    value_name_ = explorer_->value_name();  // checked by make_explorer
+    uses_priorities_ = plugin_call({"replay", plan_.replay.component->name, "uses_priorities()", Stage::build},
+                                   [&] { return replay_->uses_priorities(); });
   }
 
   std::int64_t max_episode_steps() const { return max_steps_; }
@@ -250,7 +252,7 @@ class Trainer::Impl {
   // parameter noise acts with new noise at every step.
   std::int64_t act() {
     const auto timed = profile_.time(Profile::acting);
-    q_->resample_noise();
+    call("network", plan_.network, "resample_noise()", [&] { q_->resample_noise(); });
     const QValues q_of_obs = [&] { return q_values(counters_.obs); };
     const std::int64_t action = call("explorer", plan_.explorer, "act()",
                                      [&] { return explorer_->act(q_of_obs, counters_.t, streams_.explore); });
@@ -351,7 +353,7 @@ class Trainer::Impl {
     }
     backward(loss.loss);
     optimize();
-    if (replay_->uses_priorities()) {
+    if (uses_priorities_) {
       auto td_error = (loss.predicted - td_target).abs().contiguous();
       call("replay", plan_.replay, "update_priorities()", [&] {
         replay_->update_priorities(batch_.indices, {td_error.data_ptr<float>(), static_cast<std::size_t>(batch_.size)});
@@ -363,7 +365,7 @@ class Trainer::Impl {
   BatchTensors sample_batch() {
     const auto timed = profile_.time(Profile::replay);
     call("replay", plan_.replay, "sample()", [&] { replay_->sample(agent_.batch_size, streams_.replay, batch_); });
-    require(batch_violation(batch_, {agent_.batch_size, obs_size_, n_actions_, replay_->uses_priorities()}),
+    require(batch_violation(batch_, {agent_.batch_size, obs_size_, n_actions_, uses_priorities_}),
             site("replay", plan_.replay, "sample()"));
     const auto B = batch_.size;
     return {as_tensor(batch_.observations, B),
@@ -534,6 +536,7 @@ class Trainer::Impl {
   std::unique_ptr<ReplayBuffer> replay_;
   std::unique_ptr<Explorer> explorer_;
   std::string value_name_;  // what the explorer's schedule is called: "epsilon"
+  bool uses_priorities_ = false;
   Batch batch_;
   Counters counters_;
   Profile profile_;
