@@ -171,6 +171,32 @@ TEST_CASE("bootstrap CIs: contain the estimate, shrink with more runs, fixed by 
   CHECK(iqm_alone.upper == narrow[1].upper);
 }
 
+TEST_CASE("bootstrap CIs are the same for any number of threads, and report their progress") {
+  const auto scores = uniform_scores(40, 3, 13);
+  const Metric metrics[] = {Metric::median, Metric::iqm, Metric::mean, Metric::optimality_gap};
+  std::vector<std::size_t> seen;
+  stats::BootstrapOptions one{.reps = 2300, .seed = 5};
+  one.progress = [&](std::size_t done, std::size_t reps) {
+    CHECK(reps == 2300);
+    seen.push_back(done);
+  };
+  const auto serial = stats::interval_estimates(scores, metrics, one);
+  CHECK(seen == std::vector<std::size_t>{500, 1000, 1500, 2000, 2300});  // blocks of 500, the last one short
+  for (const int jobs : {2, 3, 8}) {
+    CAPTURE(jobs);
+    const auto parallel = stats::interval_estimates(scores, metrics, {.reps = 2300, .seed = 5, .jobs = jobs});
+    for (std::size_t k = 0; k < 4; ++k) {
+      CHECK(parallel[k].lower == serial[k].lower);
+      CHECK(parallel[k].upper == serial[k].upper);
+    }
+    const auto x = uniform_scores(20, 3, 14);
+    const auto a = stats::probability_of_improvement_interval(x, scores, {.reps = 1200, .seed = 2, .jobs = jobs});
+    const auto b = stats::probability_of_improvement_interval(x, scores, {.reps = 1200, .seed = 2});
+    CHECK(a.lower == b.lower);
+    CHECK(a.upper == b.upper);
+  }
+}
+
 TEST_CASE("bootstrap CIs of degenerate data have zero width") {
   // Each task's runs all equal, or a single run per task: every resample is the data itself.
   const auto constant = ScoreMatrix::from_runs({{0.3, 0.7}, {0.3, 0.7}, {0.3, 0.7}});

@@ -193,6 +193,9 @@ draws them).)",
   add_repeatable(command, "--tau", o->taus, "ENV=T", "target score of an environment (default: " + taus + ")");
   add_count(command, "--reps", options.reps, 1, "N", "bootstrap replications");
   add_count(command, "--seed", options.seed, 0, "S", "seed of the bootstrap");
+  options.jobs = allowed_cores();
+  add_count(command, "--jobs", options.jobs, 1, "N",
+            "threads for the bootstrap (default: the cores this process may use); the numbers are the same for any N");
   command.add_option("--score", options.score, "the standard protocol's model")
       ->type_name("final|best")
       ->check(one_of_final_best())

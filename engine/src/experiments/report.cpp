@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <numeric>
 #include <set>
 
@@ -14,6 +15,7 @@
 #include "experiments/stats.hpp"
 #include "io/files.hpp"
 #include "io/json.hpp"
+#include "io/progress.hpp"
 
 namespace fs = std::filesystem;
 
@@ -177,12 +179,26 @@ bool compared(const ReportOptions& options, const std::string& x, const std::str
   return listed(x) && listed(y);
 }
 
+// Bootstrap options of one statistic: --reps (at most `max_reps`), --seed, --jobs threads, and a
+// progress line naming `what` while it takes longer than a few seconds.
+stats::BootstrapOptions bootstrap(const ReportOptions& options, const std::string& what,
+                                  std::size_t max_reps = std::numeric_limits<std::size_t>::max()) {
+  stats::BootstrapOptions b{std::min(options.reps, max_reps), 0.95, options.seed, options.jobs};
+  b.progress = [what, line = std::shared_ptr<Progress>(), last = std::size_t{0}](std::size_t done,
+                                                                                 std::size_t reps) mutable {
+    if (!line || done < last) line = std::make_shared<Progress>("report: " + what, reps, 10.0, "replication", 1);
+    last = done;
+    if (done == reps) line->finish();
+    else if (line->due()) line->show(static_cast<std::int64_t>(done));
+  };
+  return b;
+}
+
 void paper_protocol(const std::map<Key, std::vector<RunData>>& data, const ReportOptions& options, Writer& w) {
   std::printf(
       "Protocol: paper (each seed's training scores resampled to the network's longest episode count, "
       "normalised by that network's own minimum; rliable's runs = episodes, tasks = seeds)\n%s\n",
       header(w).c_str());
-  const stats::BootstrapOptions boot{options.reps, 0.95, options.seed};
   w.json.begin_array("paper");
   std::map<std::string, std::map<std::string, ScoreMatrix>> by_env;
   for (const auto& [key, runs] : data) {
@@ -193,7 +209,8 @@ void paper_protocol(const std::map<Key, std::vector<RunData>>& data, const Repor
       if (!r.episode_returns.empty()) seeds.push_back(r.episode_returns);
     if (seeds.empty()) continue;
     const auto network = stats::paper::network_scores(seeds, tau);
-    const auto estimates = stats::interval_estimates(network.scores, kMetrics, boot);
+    const std::string what = fmt::format("paper {} {}", env, algorithm);
+    const auto estimates = stats::interval_estimates(network.scores, kMetrics, bootstrap(options, what));
     print_aggregates("paper", env, algorithm, estimates, w,
                      fmt::format("min {} tau {} max_len {} seeds {}", network.min, tau, network.max_len, seeds.size()));
     w.json.field("min", network.min).field("tau", tau).field("max_len", static_cast<std::int64_t>(network.max_len));
@@ -201,12 +218,11 @@ void paper_protocol(const std::map<Key, std::vector<RunData>>& data, const Repor
     by_env[env][algorithm] = network.scores;
 
     const auto points = stats::paper::sample_efficiency_points(seeds, tau, 11);
-    const auto curve = stats::sample_efficiency_curve(points, boot);
+    const auto curve = stats::sample_efficiency_curve(points, bootstrap(options, what + " sample efficiency"));
     for (std::size_t i = 0; i < curve.size(); ++i)
       w.efficiency += fmt::format("paper,{},{},{},{},{},{},{},training\n", env, algorithm, i, i / 10.0, curve[i].point,
                                   curve[i].lower, curve[i].upper);
-    write_profile("paper", env, algorithm, network.scores,
-                  {std::min<std::size_t>(options.reps, 2000), 0.95, options.seed}, w);
+    write_profile("paper", env, algorithm, network.scores, bootstrap(options, what + " profile", 2000), w);
 
     // The paper's score-vs-episode curve: the mean over seeds of the resampled sequences, with a
     // rolling average over max_len / 10 episodes.
@@ -228,7 +244,10 @@ void paper_protocol(const std::map<Key, std::vector<RunData>>& data, const Repor
     for (const auto& [x, sx] : algorithms)
       for (const auto& [y, sy] : algorithms)
         if (compared(options, x, y))
-          write_improvement("paper", env, x, y, stats::probability_of_improvement_interval(sx, sy, boot), w);
+          write_improvement("paper", env, x, y,
+                            stats::probability_of_improvement_interval(
+                                sx, sy, bootstrap(options, fmt::format("paper {} P({} > {})", env, x, y))),
+                            w);
   w.json.end_array();
 }
 
@@ -329,8 +348,7 @@ ScoreMatrix standard_scope(const StandardData& d, const Scope& scope, const std:
   const auto estimates = stats::interval_estimates(m, kMetrics, boot);
   print_aggregates("standard", scope.name, experiment, estimates, w, fmt::format("runs {}; {}", n, normalisation));
   w.json.field("runs", static_cast<std::int64_t>(n)).field("normalisation", normalisation).end_object();
-  write_profile("standard", scope.name, experiment, m, {std::min<std::size_t>(options.reps, 2000), 0.95, options.seed},
-                w);
+  write_profile("standard", scope.name, experiment, m, bootstrap(options, "standard profile", 2000), w);
   write_sample_efficiency(d, scope, experiment, n, options, boot, w);
   return m;
 }
@@ -342,7 +360,7 @@ void standard_protocol(const std::map<Key, std::vector<RunData>>& data, const Re
       "\nProtocol: standard (one score per run: mean greedy return of its %s model; runs = seeds, tasks = "
       "environments; per-environment minimum shared by all experiments)\n%s\n",
       options.score.c_str(), header(w).c_str());
-  const stats::BootstrapOptions boot{options.reps, 0.95, options.seed};
+  const stats::BootstrapOptions boot = bootstrap(options, "standard");
   const std::vector<Scope> scopes = standard_scopes(d);
   std::map<std::string, std::map<std::string, ScoreMatrix>> matrices;  // scope -> experiment -> scores
   w.json.begin_array("standard");

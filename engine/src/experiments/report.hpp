@@ -23,6 +23,7 @@ struct ReportOptions {
   std::map<std::string, double> tau;          // per environment; defaults: the paper's targets
   std::size_t reps = 50'000;
   std::uint64_t seed = 0;
+  int jobs = 1;  // threads for the bootstrap; the numbers do not depend on it
   std::filesystem::path out = "report";
   std::string score = "final";       // standard protocol: the eval of model_final (eval.csv) or model_best
   std::vector<std::string> compare;  // the experiments whose pairs get P(X > Y); empty: every pair

@@ -1,10 +1,13 @@
 #include "experiments/stats.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <mutex>
 #include <numeric>
 #include <stdexcept>
 #include <string>
+#include <thread>
 
 #include "rle/random.hpp"
 
@@ -112,18 +115,44 @@ std::vector<TaskComparison> compare_tasks(const ScoreMatrix& x, const ScoreMatri
   return tasks;
 }
 
-// Percentile bootstrap: `replicate(generator, out)` writes one replication of every statistic; the
-// CI of statistic k is the pair of percentiles of its reps values.
-template <class Replicate>
+// Replications per generator stream: the threads' unit of work.
+constexpr std::size_t kBlock = 500;
+
+// Percentile bootstrap: `make_replicate()` gives a function, with scratch of its own, that writes
+// one replication of every statistic from a generator; the CI of statistic k is the pair of
+// percentiles of its reps values. Block b of replications draws from stream (seed, {stream, b}),
+// so the numbers are the same whatever the number of threads (options.jobs) computing the blocks.
+template <class MakeReplicate>
 std::vector<IntervalEstimate> percentile_intervals(const std::vector<double>& points, const BootstrapOptions& options,
-                                                   Generator& generator, Replicate&& replicate) {
+                                                   std::uint32_t stream, MakeReplicate&& make_replicate) {
   require(options.reps > 0, "reps must be positive");
   require(options.confidence > 0 && options.confidence < 1, "confidence must be in (0, 1)");
-  const std::size_t num_statistics = points.size(), reps = options.reps;
-  std::vector<double> replications(num_statistics * reps), out(num_statistics);
-  for (std::size_t rep = 0; rep < reps; ++rep) {
-    replicate(generator, std::span<double>(out));
-    for (std::size_t k = 0; k < num_statistics; ++k) replications[k * reps + rep] = out[k];
+  const std::size_t num_statistics = points.size(), reps = options.reps, blocks = (reps + kBlock - 1) / kBlock;
+  std::vector<double> replications(num_statistics * reps);
+  std::atomic<std::size_t> next_block{0};
+  std::mutex progress_mutex;
+  std::size_t done = 0;
+  const auto work = [&] {
+    auto replicate = make_replicate();
+    std::vector<double> out(num_statistics);
+    for (std::size_t b; (b = next_block++) < blocks;) {
+      Generator generator(SeedSequence(options.seed, {stream, static_cast<std::uint32_t>(b)}));
+      const std::size_t begin = b * kBlock, end = std::min(reps, begin + kBlock);
+      for (std::size_t rep = begin; rep < end; ++rep) {
+        replicate(generator, std::span<double>(out));
+        for (std::size_t k = 0; k < num_statistics; ++k) replications[k * reps + rep] = out[k];
+      }
+      if (options.progress) {
+        const std::lock_guard lock(progress_mutex);
+        options.progress(done += end - begin, reps);
+      }
+    }
+  };
+  {
+    std::vector<std::jthread> helpers;
+    for (std::size_t t = 1; t < std::min<std::size_t>(std::max(options.jobs, 1), blocks); ++t)
+      helpers.emplace_back(work);
+    work();
   }
   const double tail = 100 * (1 - options.confidence) / 2;
   std::vector<IntervalEstimate> estimates;
@@ -143,7 +172,7 @@ void stratified_draws(std::size_t num_runs, std::size_t num_tasks, Generator& ge
 }
 
 std::vector<IntervalEstimate> aggregate_intervals(const ScoreMatrix& scores, std::span<const Metric> metrics,
-                                                  const BootstrapOptions& options, double gamma, Generator& generator) {
+                                                  const BootstrapOptions& options, double gamma, std::uint32_t stream) {
   require_scores(scores);
   std::vector<double> points;
   for (Metric m : metrics) points.push_back(aggregate(scores, m, gamma));
@@ -153,31 +182,32 @@ std::vector<IntervalEstimate> aggregate_intervals(const ScoreMatrix& scores, std
   const std::size_t runs = scores.num_runs(), tasks = scores.num_tasks(), total = runs * tasks;
   const auto values = scores.values();
   const SortedPool pool(wants_iqm ? values : std::span<const double>{});
-  std::vector<std::uint32_t> counts(pool.sorted.size());
-  std::vector<double> task_means(tasks), scratch(tasks);
-  return percentile_intervals(points, options, generator, [&](Generator& g, std::span<double> out) {
-    std::fill(task_means.begin(), task_means.end(), 0.0);
-    double clipped_sum = 0;  // of min(score, gamma), for the optimality gap
-    stratified_draws(runs, tasks, g, [&](std::size_t task, std::size_t cell) {
-      task_means[task] += values[cell];
-      if (wants_gap) clipped_sum += std::min(values[cell], gamma);
-      if (wants_iqm) ++counts[pool.position[cell]];
-    });
-    for (double& m : task_means) m /= static_cast<double>(runs);
-    for (std::size_t k = 0; k < metrics.size(); ++k) {
-      switch (metrics[k]) {
-        case Metric::mean:
-          out[k] = std::accumulate(task_means.begin(), task_means.end(), 0.0) / static_cast<double>(tasks);
-          break;
-        case Metric::median:
-          scratch = task_means;  // median_of reorders
-          out[k] = median_of(scratch);
-          break;
-        case Metric::iqm: out[k] = pool.trimmed_mean(counts, total); break;
-        case Metric::optimality_gap: out[k] = gamma - clipped_sum / static_cast<double>(total); break;
+  return percentile_intervals(points, options, stream, [&] {
+    return [&, counts = std::vector<std::uint32_t>(pool.sorted.size()), task_means = std::vector<double>(tasks),
+            scratch = std::vector<double>(tasks)](Generator& g, std::span<double> out) mutable {
+      std::fill(task_means.begin(), task_means.end(), 0.0);
+      double clipped_sum = 0;  // of min(score, gamma), for the optimality gap
+      stratified_draws(runs, tasks, g, [&](std::size_t task, std::size_t cell) {
+        task_means[task] += values[cell];
+        if (wants_gap) clipped_sum += std::min(values[cell], gamma);
+        if (wants_iqm) ++counts[pool.position[cell]];
+      });
+      for (double& m : task_means) m /= static_cast<double>(runs);
+      for (std::size_t k = 0; k < metrics.size(); ++k) {
+        switch (metrics[k]) {
+          case Metric::mean:
+            out[k] = std::accumulate(task_means.begin(), task_means.end(), 0.0) / static_cast<double>(tasks);
+            break;
+          case Metric::median:
+            scratch = task_means;  // median_of reorders
+            out[k] = median_of(scratch);
+            break;
+          case Metric::iqm: out[k] = pool.trimmed_mean(counts, total); break;
+          case Metric::optimality_gap: out[k] = gamma - clipped_sum / static_cast<double>(total); break;
+        }
       }
-    }
-    if (wants_iqm) std::fill(counts.begin(), counts.end(), 0u);
+      if (wants_iqm) std::fill(counts.begin(), counts.end(), 0u);
+    };
   });
 }
 
@@ -291,8 +321,7 @@ double percentile(std::span<double> values, double q) {
 
 std::vector<IntervalEstimate> interval_estimates(const ScoreMatrix& scores, std::span<const Metric> metrics,
                                                  const BootstrapOptions& options, double gamma) {
-  Generator generator(options.seed);
-  return aggregate_intervals(scores, metrics, options, gamma, generator);
+  return aggregate_intervals(scores, metrics, options, gamma, 0);
 }
 
 IntervalEstimate interval_estimate(const ScoreMatrix& scores, Metric metric, const BootstrapOptions& options,
@@ -303,27 +332,28 @@ IntervalEstimate interval_estimate(const ScoreMatrix& scores, Metric metric, con
 IntervalEstimate probability_of_improvement_interval(const ScoreMatrix& x, const ScoreMatrix& y,
                                                      const BootstrapOptions& options) {
   const auto tasks = compare_tasks(x, y);
-  std::vector<std::uint32_t> x_count, y_count;
-  Generator generator(options.seed);
-  const auto replicate = [&](Generator& g, std::span<double> out) {
-    double sum = 0;
-    for (const auto& task : tasks) {
-      x_count.assign(task.num_values, 0), y_count.assign(task.num_values, 0);
-      for (std::size_t k = 0; k < task.x_value.size(); ++k) ++x_count[task.x_value[g.below(task.x_value.size())]];
-      for (std::size_t k = 0; k < task.y_value.size(); ++k) ++y_count[task.y_value[g.below(task.y_value.size())]];
-      sum += task.improvement(x_count, y_count);
-    }
-    out[0] = sum / static_cast<double>(tasks.size());
+  const auto make_replicate = [&] {
+    return [&, x_count = std::vector<std::uint32_t>(), y_count = std::vector<std::uint32_t>()](
+               Generator& g, std::span<double> out) mutable {
+      double sum = 0;
+      for (const auto& task : tasks) {
+        x_count.assign(task.num_values, 0), y_count.assign(task.num_values, 0);
+        for (std::size_t k = 0; k < task.x_value.size(); ++k) ++x_count[task.x_value[g.below(task.x_value.size())]];
+        for (std::size_t k = 0; k < task.y_value.size(); ++k) ++y_count[task.y_value[g.below(task.y_value.size())]];
+        sum += task.improvement(x_count, y_count);
+      }
+      out[0] = sum / static_cast<double>(tasks.size());
+    };
   };
-  return percentile_intervals({probability_of_improvement(x, y)}, options, generator, replicate)[0];
+  return percentile_intervals({probability_of_improvement(x, y)}, options, 0, make_replicate)[0];
 }
 
 std::vector<IntervalEstimate> sample_efficiency_curve(std::span<const ScoreMatrix> points,
                                                       const BootstrapOptions& options) {
-  Generator generator(options.seed);
   constexpr Metric iqm[] = {Metric::iqm};
   std::vector<IntervalEstimate> curve;
-  for (const auto& scores : points) curve.push_back(aggregate_intervals(scores, iqm, options, 1.0, generator)[0]);
+  for (std::size_t i = 0; i < points.size(); ++i)
+    curve.push_back(aggregate_intervals(points[i], iqm, options, 1.0, static_cast<std::uint32_t>(i))[0]);
   return curve;
 }
 
@@ -344,20 +374,21 @@ std::vector<IntervalEstimate> performance_profile(const ScoreMatrix& scores, std
 
   const std::size_t runs = scores.num_runs(), tasks = scores.num_tasks();
   const double total = static_cast<double>(runs * tasks);
-  std::vector<std::uint32_t> histogram(taus.size() + 1);
-  std::vector<double> above(taus.size());  // above[k]: the fraction of scores above sorted_taus[k]
-  const auto replicate = [&](Generator& g, std::span<double> out) {
-    std::fill(histogram.begin(), histogram.end(), 0u);
-    stratified_draws(runs, tasks, g, [&](std::size_t, std::size_t cell) { ++histogram[bin[cell]]; });
-    double count = 0;
-    for (std::size_t k = taus.size(); k-- > 0;) {
-      count += histogram[k + 1];
-      above[k] = count / total;
-    }
-    for (std::size_t i = 0; i < taus.size(); ++i) out[i] = above[rank[i]];
+  const auto make_replicate = [&] {
+    // above[k]: the fraction of scores above sorted_taus[k]
+    return [&, histogram = std::vector<std::uint32_t>(taus.size() + 1), above = std::vector<double>(taus.size())](
+               Generator& g, std::span<double> out) mutable {
+      std::fill(histogram.begin(), histogram.end(), 0u);
+      stratified_draws(runs, tasks, g, [&](std::size_t, std::size_t cell) { ++histogram[bin[cell]]; });
+      double count = 0;
+      for (std::size_t k = taus.size(); k-- > 0;) {
+        count += histogram[k + 1];
+        above[k] = count / total;
+      }
+      for (std::size_t i = 0; i < taus.size(); ++i) out[i] = above[rank[i]];
+    };
   };
-  Generator generator(options.seed);
-  return percentile_intervals(run_score_distribution(scores, taus), options, generator, replicate);
+  return percentile_intervals(run_score_distribution(scores, taus), options, 0, make_replicate);
 }
 
 namespace paper {

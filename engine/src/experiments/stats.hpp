@@ -6,6 +6,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <span>
 #include <vector>
 
@@ -62,7 +63,10 @@ double percentile(std::span<double> values, double q);
 struct BootstrapOptions {
   std::size_t reps = 50000;  // rliable's get_interval_estimates default (its profiles use 2000)
   double confidence = 0.95;  // CI = the (1 - c) / 2 and (1 + c) / 2 quantiles of the replications
-  std::uint64_t seed = 0;    // the replications draw from rle::Generator(seed)
+  std::uint64_t seed = 0;    // replication block b draws from rle::Generator(SeedSequence(seed, {stream, b}))
+  int jobs = 1;              // threads computing the replications; the numbers do not depend on it
+  // Called after each block of replications (from one thread at a time) with how many are done.
+  std::function<void(std::size_t done, std::size_t reps)> progress = nullptr;
 };
 
 struct IntervalEstimate {

@@ -24,6 +24,7 @@
 #include "io/json.hpp"
 #include "io/sha256.hpp"
 #include "runtime/stop.hpp"
+#include "runtime/threads.hpp"
 #include "setup/config.hpp"
 #include "setup/load.hpp"
 
@@ -438,7 +439,7 @@ int sweep(const SweepOptions& options) {
   const Expansion expansion = expand(options, points, seeds);
   const auto& runs = expansion.runs;
   fs::create_directories(options.out / "logs");
-  const int cores = std::max(1u, std::thread::hardware_concurrency());
+  const int cores = allowed_cores();
   const int threads = std::max(1, cores / options.jobs);
 
   const Manifest manifest{options, seeds, expansion, threads, now_iso()};

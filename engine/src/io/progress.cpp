@@ -2,35 +2,37 @@
 
 #include <unistd.h>
 
-#include <cmath>
 #include <cstdio>
 
 #include <fmt/format.h>
 
 namespace rle::engine {
 
-Progress::Progress(std::string label, std::int64_t total_steps, double interval_seconds)
+Progress::Progress(std::string label, std::int64_t total, double interval_seconds, std::string unit, int check_every)
     : label_(std::move(label)),
-      total_(total_steps),
+      unit_(std::move(unit)),
+      total_(total),
       interval_(interval_seconds),
+      check_every_(check_every),
       tty_(::isatty(STDERR_FILENO) == 1),
       start_(Clock::now()),
       last_(start_) {}
 
-void Progress::update(std::int64_t step, double mean_recent_return, double explore_value,
-                      const std::string& value_name) {
-  if (step % 256 != 0) return;
+bool Progress::due() {
+  if (++calls_ % check_every_ != 0) return false;
   const auto now = Clock::now();
-  const double since_last = std::chrono::duration<double>(now - last_).count();
-  if (since_last < (tty_ ? 0.25 : interval_)) return;
+  if (std::chrono::duration<double>(now - last_).count() < (tty_ ? 0.25 : interval_)) return false;
   last_ = now;
-  const double elapsed = std::chrono::duration<double>(now - start_).count();
-  const double rate = elapsed > 0 ? static_cast<double>(step) / elapsed : 0;
-  const double eta = rate > 0 ? static_cast<double>(total_ - step) / rate : 0;
-  const std::string ret = std::isnan(mean_recent_return) ? "-" : fmt::format("{:.1f}", mean_recent_return);
+  return true;
+}
+
+void Progress::show(std::int64_t done, std::string_view detail) {
+  const double elapsed = std::chrono::duration<double>(Clock::now() - start_).count();
+  const double rate = elapsed > 0 ? static_cast<double>(done) / elapsed : 0;
+  const double eta = rate > 0 ? static_cast<double>(total_ - done) / rate : 0;
   const std::string line =
-      fmt::format("{} step {}/{} ({:.0f}%)  {:.0f} steps/s  return {}  {} {:.3f}  ETA {:.0f}s", label_, step, total_,
-                  100.0 * step / total_, rate, ret, value_name, explore_value, eta);
+      fmt::format("{} {} {}/{} ({:.0f}%)  {:.0f} {}s/s{}{}  ETA {:.0f}s", label_, unit_, done, total_,
+                  100.0 * done / total_, rate, unit_, detail.empty() ? "" : "  ", detail, eta);
   if (tty_) {
     std::fprintf(stderr, "\r%s\x1b[K", line.c_str());
     drawn_ = true;

@@ -1,7 +1,10 @@
 #include "runtime/threads.hpp"
 
+#include <algorithm>
+
 #include <dlfcn.h>
 #include <malloc.h>
+#include <sched.h>
 
 #include <ATen/Parallel.h>
 
@@ -19,6 +22,12 @@ void configure_torch(int threads) {
   // Debian's LibTorch calls the system BLAS; OpenBLAS keeps its own thread pool.
   using SetThreads = void (*)(int);
   if (auto set = reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"))) set(threads);
+}
+
+int allowed_cores() {
+  cpu_set_t set;
+  if (sched_getaffinity(0, sizeof(set), &set) != 0) return 1;
+  return std::max(1, CPU_COUNT(&set));
 }
 
 }  // namespace rle::engine

@@ -8,4 +8,7 @@ namespace rle::engine {
 // from the block cache (runtime/block_cache.hpp). Call once, before any network is built.
 void configure_torch(int threads);
 
+// The cores this process may run on (its CPU affinity, as taskset and SLURM set it), at least 1.
+int allowed_cores();
+
 }  // namespace rle::engine

@@ -157,7 +157,7 @@ class Trainer::Impl {
       if (evaluation_due()) evaluate(*records, run_dir);
       if (const int signal = stop_requested()) stop(signal, *records, progress, run_dir);
       if (checkpoint_due()) checkpoint(*records, run_dir);
-      progress.update(counters_.t, mean_recent_return(), explore_value, value_name_);
+      if (progress.due()) progress.show(counters_.t, progress_detail(explore_value));
     }
     finish(*records, progress, run_dir);
   }
@@ -493,6 +493,13 @@ class Trainer::Impl {
     throw Interrupted(signal, fmt::format("stopped by signal {} at step {}: checkpoint written; continue with "
                                           "engine run --resume {}",
                                           signal, counters_.t, run_dir.string()));
+  }
+
+  // The progress line's "return -123.4  epsilon 0.050": the mean of the last 20 episodes' returns.
+  std::string progress_detail(double explore_value) const {
+    const double mean = mean_recent_return();
+    return fmt::format("return {}  {} {:.3f}", std::isnan(mean) ? "-" : fmt::format("{:.1f}", mean), value_name_,
+                       explore_value);
   }
 
   double mean_recent_return() const {
