@@ -174,10 +174,29 @@ TEST_CASE("engine eval is deterministic for a seed and writes returns and a Q-va
     for (std::size_t i = 0; i < e.size(); ++i)
       sum += e.number(i, "return"), best = std::max(best, e.number(i, "return"));
   }
-  char row[128];
-  std::snprintf(row, sizeof row, "%-16s %-10s %5d %10.2f %10.2f   %12s %12s", "CartPole-v1", "DQN", 2, sum / 40, best,
-                "77.54", "281.00");  // the paper's configs are labelled DQN and TQN
-  CHECK(table.out.find(row) != std::string::npos);
+  char row[128], tail[128];
+  std::snprintf(row, sizeof row, "%-16s %-10s %5d %10.2f ", "CartPole-v1", "DQN", 2, sum / 40);
+  std::snprintf(tail, sizeof tail, " %10.2f   %12s %12s", best, "77.54", "281.00");  // labelled DQN and TQN
+  const auto at = table.out.find(row);
+  REQUIRE(at != std::string::npos);
+  const std::string line = table.out.substr(at, table.out.find('\n', at) - at);
+  CHECK(line.find(tail) != std::string::npos);
+  // R_mean's CI over the two runs: between their means, around R_mean.
+  double lower = 0, upper = 0;
+  REQUIRE(std::sscanf(line.c_str() + line.find('['), "[%lf, %lf]", &lower, &upper) == 2);
+  CHECK(lower <= sum / 40 + 0.005);
+  CHECK(sum / 40 - 0.005 <= upper);
+  CHECK(lower < upper);
+
+  // --model final plays model_final.pt: the episodes the run's own final evaluation played.
+  const Result final_table = run_engine({"table", out.path().string(), "--model", "final"});
+  CAPTURE(final_table.err);
+  REQUIRE(final_table.code == 0);
+  CHECK(final_table.out.find("each run's final model") != std::string::npos);
+  const Csv played((out / "dqn_cartpole" / "seed_1693526400" / "eval_final.csv").string());
+  const Csv at_the_end((out / "dqn_cartpole" / "seed_1693526400" / "eval.csv").string());
+  REQUIRE(played.size() == at_the_end.size());
+  for (std::size_t i = 0; i < played.size(); ++i) CHECK(played.at(i, "return") == at_the_end.at(i, "return"));
   const Result missing = run_engine({"eval", (out / "nowhere").string()});
   CHECK(missing.code == 2);
   CHECK(missing.err.find("not a run directory") != std::string::npos);

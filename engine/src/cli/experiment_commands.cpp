@@ -54,13 +54,14 @@ int eval(const EvalOptions& o) {
 struct TableOptions {
   std::vector<std::string> sweep_dir;
   std::int64_t episodes = 20;
+  std::string model = "best";
   std::vector<fs::path> plugin_paths;
 };
 
 int table(const TableOptions& o) {
   if (o.sweep_dir.size() != 1) throw BadInput("engine table: expected one SWEEP_DIR; see engine table --help");
   configure_torch(1);
-  print_table(o.sweep_dir[0], o.episodes, o.plugin_paths);
+  print_table(o.sweep_dir[0], o.episodes, o.model, o.plugin_paths);
   return 0;
 }
 
@@ -158,12 +159,17 @@ void add_table(CommandLine& cli) {
   CLI::App& command =
       cli.add("table", "the paper's Table 2: every run's best model, 20 greedy episodes each",
               R"(The paper's Table 2 as it computed it: every finished run below SWEEP_DIR plays greedy episodes
-with its best model (model_best.pt); per environment and experiment, R_mean is the mean return
-over all those episodes and R_best the best one, printed beside the paper's values. Runs that
-already have eval_best.csv with the right number of episodes are not played again.)",
+with its best model (model_best.pt; --model final: model_final.pt); per environment and
+experiment, R_mean is the mean return over all those episodes, with a 95% percentile-bootstrap
+CI over runs, and R_best the best one, printed beside the paper's values. Runs that already have
+eval_MODEL.csv with the right number of episodes are not played again.)",
               o, table);
   add_positionals(command, o->sweep_dir, "SWEEP_DIR");
   add_count(command, "--episodes", o->episodes, 1, "N", "episodes per run (the paper played 20)");
+  command.add_option("--model", o->model, "the model each run plays")
+      ->type_name("best|final")
+      ->check(one_of_final_best())
+      ->capture_default_str();
   add_plugin_path(command, o->plugin_paths);
 }
 

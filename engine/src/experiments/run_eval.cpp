@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "errors.hpp"
+#include "experiments/stats.hpp"
 #include "io/files.hpp"
 #include "io/json.hpp"
 #include "rle/environment.hpp"
@@ -35,7 +36,15 @@ constexpr PaperRow kPaperTable[] = {
     {"CartPole-v1", "TQN", 38.03, 500},        {"LunarLander-v2", "TQN", 46.3, 322.74},
 };
 
-// eval_best.csv of a run, if it holds `episodes` episodes.
+constexpr std::size_t kTableReps = 10'000;
+
+double mean_of(const std::vector<double>& values) {
+  double sum = 0;
+  for (double v : values) sum += v;
+  return sum / static_cast<double>(values.size());
+}
+
+// eval_MODEL.csv of a run, if it holds `episodes` episodes.
 std::optional<std::vector<double>> cached_returns(const fs::path& file, std::int64_t episodes) {
   std::ifstream in(file);
   if (!in) return std::nullopt;
@@ -76,7 +85,8 @@ std::string experiment_label(const Json& summary) {
   return network == "mlp" ? "DQN" : network == "tqn" ? "TQN" : network;
 }
 
-void print_table(const fs::path& sweep_dir, std::int64_t episodes, const std::vector<fs::path>& plugin_paths) {
+void print_table(const fs::path& sweep_dir, std::int64_t episodes, const std::string& model,
+                 const std::vector<fs::path>& plugin_paths) {
   if (!fs::is_directory(sweep_dir)) throw BadInput(sweep_dir.string() + ": no such directory");
   std::vector<fs::path> run_dirs;
   for (const auto& e : fs::recursive_directory_iterator(sweep_dir))
@@ -86,7 +96,7 @@ void print_table(const fs::path& sweep_dir, std::int64_t episodes, const std::ve
 
   struct Group {
     std::vector<double> returns;
-    int runs = 0;
+    std::vector<std::vector<double>> run_means;  // one row per run: its mean return (stats::ScoreMatrix)
   };
   std::map<std::pair<std::string, std::string>, Group> groups;
   for (const auto& dir : run_dirs) {
@@ -94,22 +104,24 @@ void print_table(const fs::path& sweep_dir, std::int64_t episodes, const std::ve
     const Json summary = parse_json(read_file(file), file);
     std::pair<std::string, std::string> key;
     read_json(file, [&] { key = {summary.at("env").get<std::string>(), experiment_label(summary)}; });
-    auto returns = cached_returns(dir / "eval_best.csv", episodes);
+    auto returns = cached_returns(dir / ("eval_" + model + ".csv"), episodes);
     if (!returns) {
       returns.emplace();
-      for (const auto& e : evaluate_run(dir, "best", episodes, std::nullopt, plugin_paths).episodes)
+      for (const auto& e : evaluate_run(dir, model, episodes, std::nullopt, plugin_paths).episodes)
         returns->push_back(e.episode_return);
     }
     auto& group = groups[key];
     group.returns.insert(group.returns.end(), returns->begin(), returns->end());
-    ++group.runs;
+    group.run_means.push_back({mean_of(*returns)});
   }
-  std::printf("Table 2: greedy play of each run's best model, %lld episodes per run\n",
-              static_cast<long long>(episodes));
+  std::printf(
+      "Table 2: greedy play of each run's %s model, %lld episodes per run; R_mean's 95%% CI: percentile "
+      "bootstrap over runs (%zu replications, seed 0)\n",
+      model.c_str(), static_cast<long long>(episodes), kTableReps);
   std::size_t width = 10;  // "EXPERIMENT"
   for (const auto& [key, group] : groups) width = std::max(width, key.second.size());
-  std::printf("%-16s %-*s %5s %10s %10s   %12s %12s\n", "ENV", static_cast<int>(width), "EXPERIMENT", "RUNS", "R_mean",
-              "R_best", "paper R_mean", "paper R_best");
+  std::printf("%-16s %-*s %5s %10s %21s %10s   %12s %12s\n", "ENV", static_cast<int>(width), "EXPERIMENT", "RUNS",
+              "R_mean", "R_mean 95% CI", "R_best", "paper R_mean", "paper R_best");
   for (const auto& [key, group] : groups) {
     double sum = 0, best = -INFINITY;
     for (double r : group.returns) sum += r, best = std::max(best, r);
@@ -117,9 +129,13 @@ void print_table(const fs::path& sweep_dir, std::int64_t episodes, const std::ve
     for (const auto& row : kPaperTable)
       if (key.first == row.env && key.second == row.experiment)
         paper_mean = fmt::format("{:.2f}", row.mean), paper_best = fmt::format("{:.2f}", row.best);
-    std::printf("%-16s %-*s %5d %10.2f %10.2f   %12s %12s\n", key.first.c_str(), static_cast<int>(width),
-                key.second.c_str(), group.runs, sum / group.returns.size(), best, paper_mean.c_str(),
-                paper_best.c_str());
+    // Every run plays the same number of episodes, so R_mean is the mean of the runs' means.
+    const auto ci = stats::interval_estimate(stats::ScoreMatrix::from_runs(group.run_means), stats::Metric::mean,
+                                             {.reps = kTableReps, .seed = 0});
+    const std::string interval = fmt::format("[{:.2f}, {:.2f}]", ci.lower, ci.upper);
+    std::printf("%-16s %-*s %5zu %10.2f %21s %10.2f   %12s %12s\n", key.first.c_str(), static_cast<int>(width),
+                key.second.c_str(), group.run_means.size(), sum / group.returns.size(), interval.c_str(), best,
+                paper_mean.c_str(), paper_best.c_str());
   }
 }
 

@@ -29,9 +29,10 @@ RunEvaluation evaluate_run(const std::filesystem::path& run_dir, const std::stri
 std::string experiment_label(const Json& summary);
 
 // Table 2 as the paper computed it: every run under `sweep_dir` plays `episodes` greedy
-// episodes with its best model; per (environment, network): R_mean over all episodes and
-// R_best, printed beside the paper's values. Reuses eval_best.csv files already written.
-void print_table(const std::filesystem::path& sweep_dir, std::int64_t episodes,
+// episodes with its `model` ("best", the paper's, or "final"); per (environment, experiment):
+// R_mean over all episodes with a bootstrap CI over runs, and R_best, printed beside the paper's
+// values. Reuses eval_MODEL.csv files already written.
+void print_table(const std::filesystem::path& sweep_dir, std::int64_t episodes, const std::string& model,
                  const std::vector<std::filesystem::path>& plugin_paths);
 
 }  // namespace rle::engine

@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# tools/reproduce end to end on short runs (2 seeds, 3,000 steps, 500 bootstrap replications): every
+# file it promises, with the rows it should have; run again, it skips the finished runs and
+# writes the same tables.
+set -euo pipefail
+build_dir=$1
+source_dir=$2
+out=$(mktemp -d)
+trap 'rm -rf "$out"' EXIT
+reproduce() {
+  RLE_BUILD_DIR="$build_dir" "$source_dir/tools/reproduce" --out "$out" --seeds 2 --reps 500 \
+    --set experiment.total_timesteps=3000 --set experiment.eval_freq=1000 "$@" > "$out/log" 2>&1 ||
+    { cat "$out/log"; exit 1; }
+}
+fail() { echo "tools/reproduce: $1"; exit 1; }
+reproduce
+grep -q "^projected: " "$out/estimate.txt" || fail "no estimate"
+for model in best final; do
+  for env in Acrobot-v1 CartPole-v1 LunarLander-v2; do
+    for net in DQN TQN; do
+      grep -Eq "^$env +$net +2 " "$out/table2_$model.txt" || fail "table2_$model.txt has no row of 2 runs of $env $net"
+    done
+  done
+done
+rows() { echo $(($(wc -l < "$1") - 1)); }
+(($(rows "$out/best_model_rules.csv") == 12)) || fail "best_model_rules.csv: not 12 runs"
+(($(rows "$out/cartpole_seeds.csv") == 4)) || fail "cartpole_seeds.csv: not 4 runs"
+(($(rows "$out/lunarlander_episodes.csv") == 160)) || fail "lunarlander_episodes.csv: not 4 runs x 2 models x 20 episodes"
+for f in report/report.json paper_logs_report/report.json figures/aggregates_paper.png; do
+  test -s "$out/$f" || fail "no $f"
+done
+cp "$out/table2_best.txt" "$out/table2_first.txt"
+reproduce
+grep -q "skipped (already done)" "$out/log" || fail "the second call did not skip the finished runs"
+cmp -s "$out/table2_best.txt" "$out/table2_first.txt" || fail "the second call wrote another table"
+echo "tools/reproduce: every file, the same tables again: ok"
