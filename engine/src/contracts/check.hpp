@@ -4,6 +4,7 @@
 // property fails. Gymnasium's check_env and SB3's env_checker do this for Python environments.
 #pragma once
 
+#include <cstdint>
 #include <functional>
 #include <iosfwd>
 #include <string>
@@ -12,6 +13,10 @@
 #include "setup/config.hpp"
 
 namespace rle::engine {
+
+// Every check draws its actions, observations and generators from streams of this seed, so a
+// check gives the same lines every time.
+inline constexpr std::uint64_t kCheckSeed = 12345;
 
 enum class Verdict { pass, warn, skip, info, fail };
 

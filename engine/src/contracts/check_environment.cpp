@@ -18,7 +18,6 @@
 namespace rle::engine {
 namespace {
 
-constexpr std::uint64_t kSeed = 12345;
 constexpr std::int64_t kEpisodeCap = 1000;  // steps per episode when the spec sets no time limit
 // Gymnasium's environments whose own observations leave their declared box (LunarLander's
 // positions and speeds while it flies off): a warning for these, a failure for any other.
@@ -91,13 +90,13 @@ Outcome spec(const Plan& plan) {
 // Observations finite, of the spec's size and inside its bounds, over episodes of random actions.
 Outcome observations(const Plan& plan, double& steps_per_second) {
   Probe probe(plan);
-  Generator actions(kSeed);
+  Generator actions(kCheckSeed);
   const Box& box = probe.spec().observation;
   std::int64_t steps = 0, outside = 0;
   std::string first;
   const auto start = std::chrono::steady_clock::now();
   for (int e = 0; e < 10 && steps < 20'000; ++e) {
-    const Played p = probe.episode(e == 0 ? std::optional(kSeed) : std::nullopt, actions);
+    const Played p = probe.episode(e == 0 ? std::optional(kCheckSeed) : std::nullopt, actions);
     steps += static_cast<std::int64_t>(p.rewards.size());
     for (std::size_t t = 0; t < p.observations.size(); ++t)
       for (std::size_t i = 0; i < box.low.size(); ++i) {
@@ -122,25 +121,25 @@ Outcome observations(const Plan& plan, double& steps_per_second) {
 
 Outcome same_episode(const Plan& plan) {
   Probe a(plan), b(plan);
-  Generator actions_a(kSeed), actions_b(kSeed);
+  Generator actions_a(kCheckSeed), actions_b(kCheckSeed);
   for (int e = 0; e < 3; ++e) {
-    const std::optional<std::uint64_t> seed = e == 0 ? std::optional(kSeed) : std::nullopt;
+    const std::optional<std::uint64_t> seed = e == 0 ? std::optional(kCheckSeed) : std::nullopt;
     const Played pa = a.episode(seed, actions_a), pb = b.episode(seed, actions_b);
     if (pa != pb)
       return {Verdict::fail, fmt::format("two environments given reset(seed={}) and the same actions differ in "
                                          "episode {}: not deterministic given its seed and actions",
-                                         kSeed, e)};
+                                         kCheckSeed, e)};
   }
   return {Verdict::pass, "3 episodes identical bit for bit in two environments"};
 }
 
 Outcome reset_after_seed(const Plan& plan) {
   Probe a(plan), b(plan);
-  a.reset(kSeed);
+  a.reset(kCheckSeed);
   const auto first = a.reset(std::nullopt);
-  a.reset(kSeed);
+  a.reset(kCheckSeed);
   const auto again = a.reset(std::nullopt);
-  b.reset(kSeed);
+  b.reset(kCheckSeed);
   const auto other = b.reset(std::nullopt);
   if (first != again || first != other)
     return {Verdict::fail,
@@ -164,15 +163,15 @@ Outcome seeds_differ(const Plan& plan) {
 std::optional<std::string> refusal_of(const Plan& plan, std::int64_t action, bool after_termination) {
   Probe probe(plan);
   if (after_termination) {
-    Generator actions(kSeed);
+    Generator actions(kCheckSeed);
     bool ended = false;
     for (int e = 0; e < 10 && !ended; ++e) {
-      const Played p = probe.episode(e == 0 ? std::optional(kSeed) : std::nullopt, actions);
+      const Played p = probe.episode(e == 0 ? std::optional(kCheckSeed) : std::nullopt, actions);
       ended = !p.terminated.empty() && p.terminated.back();
     }
     if (!ended) return "no episode of random actions terminated";
   } else {
-    probe.reset(kSeed);
+    probe.reset(kCheckSeed);
   }
   try {
     probe.raw().step(action);
@@ -208,8 +207,8 @@ Outcome after_termination(const Plan& plan) {
 
 Outcome state_round_trip(const Plan& plan) {
   Probe a(plan), b(plan);
-  Generator actions(kSeed);
-  a.reset(kSeed);
+  Generator actions(kCheckSeed);
+  a.reset(kCheckSeed);
   std::vector<float> obs_a, obs_b;
   for (int t = 0; t < 10; ++t)
     if (a.step(static_cast<std::int64_t>(actions.below(a.spec().action.n)), obs_a).terminated)
@@ -217,7 +216,7 @@ Outcome state_round_trip(const Plan& plan) {
   const std::string name = plan.env.component->name;
   const auto state = plugin_call({"environment", name, "state()"}, [&] { return a.raw().state(); });
   if (state.empty()) return {Verdict::skip, "state() is not offered"};
-  b.reset(kSeed + 1);
+  b.reset(kCheckSeed + 1);
   const PluginCall set{"environment", name, "set_state()"};
   std::span<const float> restored;
   try {

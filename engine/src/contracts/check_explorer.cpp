@@ -13,8 +13,6 @@
 namespace rle::engine {
 namespace {
 
-constexpr std::uint64_t kSeed = 12345;
-
 class Probe {
  public:
   explicit Probe(const Plan& plan) : name_(plan.explorer.component->name) {
@@ -60,7 +58,7 @@ std::vector<std::int64_t> steps_of(std::int64_t total, int count) {
 
 Outcome actions_in_range(const Plan& plan) {
   Probe probe(plan);
-  Generator rng(kSeed), q(kSeed + 1);
+  Generator rng(kCheckSeed), q(kCheckSeed + 1);
   std::vector<std::int64_t> chosen(static_cast<std::size_t>(probe.n_actions()));
   for (const auto step : steps_of(probe.total(), 2000)) ++chosen[static_cast<std::size_t>(probe.act(step, rng, q))];
   const auto used = std::count_if(chosen.begin(), chosen.end(), [](std::int64_t n) { return n > 0; });
@@ -78,7 +76,7 @@ Outcome schedule(const Plan& plan) {
 Outcome same_generator(const Plan& plan) {
   Probe probe(plan);
   for (const auto step : steps_of(probe.total(), 50)) {
-    Generator a(kSeed + static_cast<std::uint64_t>(step)), b = a, qa(kSeed), qb(kSeed);
+    Generator a(kCheckSeed + static_cast<std::uint64_t>(step)), b = a, qa(kCheckSeed), qb(kCheckSeed);
     const bool same_action = probe.act(step, a, qa) == probe.act(step, b, qb);
     if (!same_action || a.state().state != b.state().state || a.state().increment != b.state().increment)
       return {Verdict::fail, fmt::format("at step {} the same generator state and Q-values give different actions or "

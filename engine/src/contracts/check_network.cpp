@@ -24,15 +24,13 @@ namespace fs = std::filesystem;
 namespace rle::engine {
 namespace {
 
-constexpr std::uint64_t kSeed = 12345;
-
 // The plan's network for the plan's environment, each call at the boundary.
 class Probe {
  public:
   explicit Probe(const Plan& plan) : name_(plan.network.component->name) {
     const EnvSpec spec = make_environment(plan)->spec();
     obs_size_ = spec.observation.size(), n_actions_ = spec.action.n;
-    torch::manual_seed(kSeed);
+    torch::manual_seed(kCheckSeed);
     net_ = make_network(plan, spec);
   }
 
@@ -119,7 +117,7 @@ Outcome act_agrees(const Plan& plan) {
     for (int i = 0; i < 8; ++i) {
       const auto obs = probe.observations(1).contiguous();
       const std::span<const float> values(obs.data_ptr<float>(), static_cast<std::size_t>(probe.obs_size()));
-      torch::manual_seed(kSeed + i);
+      torch::manual_seed(kCheckSeed + i);
       std::vector<float> fast(static_cast<std::size_t>(probe.n_actions()));
       const bool has_fast = plugin_call(probe.call("act()"), [&] {
         c10::InferenceMode inference;
@@ -127,7 +125,7 @@ Outcome act_agrees(const Plan& plan) {
       });
       if (!has_fast) continue;
       const float after_act = torch::rand({1}).item<float>();
-      torch::manual_seed(kSeed + i);
+      torch::manual_seed(kCheckSeed + i);
       const auto slow = acting(probe.net(), values, /*fast=*/false);
       const float after_forward = torch::rand({1}).item<float>();
       const char* mode = train ? "train" : "eval";

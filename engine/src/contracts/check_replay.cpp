@@ -15,7 +15,6 @@
 namespace rle::engine {
 namespace {
 
-constexpr std::uint64_t kSeed = 12345;
 constexpr std::int64_t kFed = 300;  // transitions added before sampling
 constexpr std::int64_t kBatch = 32;
 
@@ -90,7 +89,7 @@ Outcome batches(const Plan& plan, const Context& c) {
   probe.feed(kFed);
   const std::int64_t size = probe.size();
   if (size < 1 || size > kFed) return {Verdict::fail, fmt::format("size() is {} after {} add() calls", size, kFed)};
-  Generator rng(kSeed);
+  Generator rng(kCheckSeed);
   for (const std::int64_t b : {std::int64_t{1}, kBatch, std::int64_t{128}}) probe.sample(b, rng);
   return {Verdict::pass, fmt::format("batches of 1, {} and 128 from {} transitions: sizes, fields, discounts in "
                                      "[0, 1], weights finite and >= 0",
@@ -100,7 +99,7 @@ Outcome batches(const Plan& plan, const Context& c) {
 Outcome same_generator(const Plan& plan, const Context& c) {
   Probe probe(plan, c.replay, c.n_actions);
   probe.feed(kFed);
-  Generator a(kSeed), b(kSeed);
+  Generator a(kCheckSeed), b(kCheckSeed);
   for (int i = 0; i < 5; ++i)
     if (!same(probe.sample(kBatch, a), probe.sample(kBatch, b)))
       return {Verdict::fail, "two samples from the same generator state differ"};
@@ -129,7 +128,7 @@ Outcome capacity(const Plan& plan, const Context& c) {
   // Multi-step buffers store a transition some steps after its first observation, so the test
   // asks only that nothing from before the last wrap-around is sampled, and no more than
   // buffer_size different transitions.
-  Generator rng(kSeed);
+  Generator rng(kCheckSeed);
   const float dropped = static_cast<float>(probe.fed() - 2 * kCapacity);
   std::set<float> sampled;
   for (int i = 0; i < 20; ++i) {
@@ -154,7 +153,7 @@ Outcome priorities(const Plan& plan, const Context& c) {
   Probe probe(plan, c.replay, c.n_actions);
   if (!probe.raw().uses_priorities()) return {Verdict::skip, "the buffer does not use priorities"};
   probe.feed(kFed);
-  Generator rng(kSeed), td(kSeed + 1);
+  Generator rng(kCheckSeed), td(kCheckSeed + 1);
   for (int i = 0; i < 20; ++i) probe.reprioritise(probe.sample(kBatch, rng), td);
   return {Verdict::pass, "20 rounds of update_priorities() then sample() give valid batches"};
 }
@@ -162,7 +161,7 @@ Outcome priorities(const Plan& plan, const Context& c) {
 Outcome save_load(const Plan& plan, const Context& c) {
   Probe a(plan, c.replay, c.n_actions), b(plan, c.replay, c.n_actions);
   a.feed(kFed);
-  Generator rng(kSeed), td(kSeed + 1);
+  Generator rng(kCheckSeed), td(kCheckSeed + 1);
   if (a.raw().uses_priorities())
     for (int i = 0; i < 5; ++i) a.reprioritise(a.sample(kBatch, rng), td);
   ByteWriter out;
@@ -177,7 +176,7 @@ Outcome save_load(const Plan& plan, const Context& c) {
     if (a.size() != b.size())
       return {Verdict::fail, fmt::format("size() is {} after load(), {} saved", b.size(), a.size())};
     for (int i = 0; i < 5; ++i) {
-      Generator ga(kSeed + 10 * round + i), gb = ga;
+      Generator ga(kCheckSeed + 10 * round + i), gb = ga;
       if (!same(a.sample(kBatch, ga), b.sample(kBatch, gb)))
         return {Verdict::fail, round == 0 ? "a loaded buffer samples other batches than the saved one"
                                           : "after the same add() calls, a loaded buffer samples other batches "
