@@ -36,7 +36,7 @@ endfunction()
 # Adds the CTest test check_<name>: `engine check` on rle_<name>.so (every component it provides),
 # with the config's values (CONFIG, relative to the calling directory) and overrides (SET, each
 # passed as --set). It runs the engine of the installed package (rle_ENGINE, set by
-# find_package(rle)); inside rle's own tree, where there is no package, the engine built there.
+# find_package(rle)); rle's own tree tests its plugins with integration_check instead.
 function(rle_add_plugin_test)
   cmake_parse_arguments(CHECK "" "NAME;CONFIG" "SET" ${ARGN})
   if(NOT CHECK_NAME)
@@ -45,15 +45,11 @@ function(rle_add_plugin_test)
   if(NOT TARGET rle_${CHECK_NAME})
     message(FATAL_ERROR "rle_add_plugin_test: no plugin ${CHECK_NAME} (rle_add_plugin(NAME ${CHECK_NAME} ...) first)")
   endif()
-  if(rle_ENGINE)
-    set(engine "${rle_ENGINE}")
-  elseif(TARGET engine)
-    set(engine "$<TARGET_FILE:engine>")
-  else()
+  if(NOT rle_ENGINE)
     message(FATAL_ERROR "rle_add_plugin_test: no engine (find_package(rle) sets rle_ENGINE)")
   endif()
   set(plugin "$<TARGET_FILE:rle_${CHECK_NAME}>")
-  set(command "${engine}" check "${plugin}" --plugin-path "${plugin}")
+  set(command "${rle_ENGINE}" check "${plugin}" --plugin-path "${plugin}")
   if(CHECK_CONFIG)
     cmake_path(ABSOLUTE_PATH CHECK_CONFIG BASE_DIRECTORY "${CMAKE_CURRENT_SOURCE_DIR}")
     list(APPEND command --config "${CHECK_CONFIG}")
