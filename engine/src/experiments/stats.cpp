@@ -46,20 +46,19 @@ double median_of(std::span<double> values) {
 // scipy.stats.trim_mean's cut: lowercut = int(proportion * n) values off each end.
 std::size_t lower_cut(std::size_t n) { return static_cast<std::size_t>(kIqmCut * static_cast<double>(n)); }
 
-// Every cell's scores pooled in ascending order, and each cell's place in that order: the trimmed
-// mean of a resample is then a walk over multiplicities, with no sort per replication.
+// The distinct scores of every cell in ascending order, and each cell's place among them: the
+// trimmed mean of a resample is then a walk over the multiplicities of distinct values, with no
+// sort per replication (training scores repeat: CartPole's 67,720 are 493 distinct values).
 struct SortedPool {
   std::vector<double> sorted;
   std::vector<std::uint32_t> position;  // position[cell] in `sorted`, cells as in ScoreMatrix::values()
 
-  explicit SortedPool(std::span<const double> values) : sorted(values.size()), position(values.size()) {
-    std::vector<std::uint32_t> order(values.size());
-    std::iota(order.begin(), order.end(), 0u);
-    std::sort(order.begin(), order.end(), [&](auto a, auto b) { return values[a] < values[b]; });
-    for (std::size_t i = 0; i < order.size(); ++i) {
-      sorted[i] = values[order[i]];
-      position[order[i]] = static_cast<std::uint32_t>(i);
-    }
+  explicit SortedPool(std::span<const double> values) : sorted(values.begin(), values.end()) {
+    std::sort(sorted.begin(), sorted.end());
+    sorted.erase(std::unique(sorted.begin(), sorted.end()), sorted.end());
+    for (double v : values)
+      position.push_back(
+          static_cast<std::uint32_t>(std::lower_bound(sorted.begin(), sorted.end(), v) - sorted.begin()));
   }
 
   // The trimmed mean of a multiset that holds sorted[i] counts[i] times, `total` values in all.
@@ -256,11 +255,13 @@ double aggregate_median(const ScoreMatrix& scores) {
 
 double aggregate_iqm(const ScoreMatrix& scores) {
   require_scores(scores);
-  std::vector<double> sorted(scores.values().begin(), scores.values().end());
-  std::sort(sorted.begin(), sorted.end());
-  const std::size_t low = lower_cut(sorted.size()), high = sorted.size() - low;
-  const auto kept_begin = sorted.begin() + static_cast<std::ptrdiff_t>(low);
-  const auto kept_end = sorted.begin() + static_cast<std::ptrdiff_t>(high);
+  // Selection, not a sort: the values ranked low..high-1 are those between two partitions.
+  std::vector<double> v(scores.values().begin(), scores.values().end());
+  const std::size_t low = lower_cut(v.size()), high = v.size() - low;
+  const auto kept_begin = v.begin() + static_cast<std::ptrdiff_t>(low);
+  const auto kept_end = v.begin() + static_cast<std::ptrdiff_t>(high);
+  std::nth_element(v.begin(), kept_begin, v.end());
+  if (kept_end != v.end()) std::nth_element(kept_begin, kept_end, v.end());
   return std::accumulate(kept_begin, kept_end, 0.0) / static_cast<double>(high - low);
 }
 
