@@ -138,6 +138,8 @@ TEST_CASE("hostile plugins: a clear error naming the plugin, never a crash") {
   hostile("explorer", "bad_name", 2,
           "error: explorer plugin 'hostile_explorer' value_name() names its schedule value 'eps,ilon', not 1 to 64 "
           "letters, digits or _ (a CSV column)");
+  hostile("network", "batch_shape", 1,
+          "error: step 12: network plugin 'hostile_net' forward() maps 32 observations to [32, 3], expected [32, 2]");
   hostile("network", "noise_throws_int", 1,
           "error: step 1: network plugin 'hostile_net' resample_noise() failed: it threw something that is not a "
           "std::exception");

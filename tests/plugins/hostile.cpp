@@ -1,6 +1,7 @@
 // Plugins that break their contracts on purpose, one way per `mode`, for the engine's defences:
 // the run-time boundary (integration_reliability) and `engine check` (integration_check).
 #include <torch/nn/modules/linear.h>
+#include <torch/torch.h>
 
 #include <algorithm>
 #include <array>
@@ -68,14 +69,17 @@ class HostileNet final : public rle::QNetwork {
  public:
   static rle::Keys keys() {
     return {rle::Key("mode", std::string("wrong_shape"), "how to misbehave")
-                .one_of({"wrong_shape", "throw", "act_disagrees", "noise_throws_int"})};
+                .one_of({"wrong_shape", "throw", "act_disagrees", "noise_throws_int", "batch_shape"})};
   }
   HostileNet(const rle::ConfigView& config, const rle::NetworkContext& context) : mode_(config.get_string("mode")) {
     if (mode_ == "throw") throw std::runtime_error("no network today");
     fc_ = register_module(
         "fc", torch::nn::Linear(context.observation_size, context.n_actions + (mode_ == "wrong_shape" ? 1 : 0)));
   }
-  torch::Tensor forward(torch::Tensor x) override { return fc_->forward(x); }
+  torch::Tensor forward(torch::Tensor x) override {
+    auto q = fc_->forward(x);  // batch_shape: right when acting and for the rows checked at build time
+    return mode_ == "batch_shape" && x.size(0) > 2 ? torch::cat({q, q.narrow(1, 0, 1)}, 1) : q;
+  }
   void resample_noise() override {
     if (mode_ == "noise_throws_int") throw 42;
   }

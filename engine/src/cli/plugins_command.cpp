@@ -7,6 +7,7 @@
 
 #include "cli/command_line.hpp"
 #include "cli/commands.hpp"
+#include "contracts/components.hpp"
 #include "errors.hpp"
 #include "setup/registry.hpp"
 
@@ -30,7 +31,7 @@ void describe(const Registry& registry, const std::string& name) {
   for (const Component* c : found) {
     std::cout << fmt::format("{} plugin '{}' {}: {}\n  file: {} (plugin {} {})\n", kind_name(c->kind), c->name,
                              c->version, c->description, c->file.string(), c->plugin, c->plugin_version);
-    const Keys keys = c->factory->keys();
+    const Keys keys = keys_of(*c);
     std::cout << (keys.empty() ? "  keys: none\n" : "  keys:\n");
     for (const auto& k : keys) {
       const std::string constraint = k.constraint();

@@ -112,7 +112,7 @@ std::optional<Plan> with_capacity(const Plan& plan, std::int64_t capacity) {
   if (!given.contains("buffer_size")) return std::nullopt;
   given["buffer_size"] = capacity;
   Plan small = plan;
-  small.replay.config = ConfigView(plan.replay.config.table(), plan.replay.component->factory->keys(), given);
+  small.replay.config = ConfigView(plan.replay.config.table(), keys_of(*plan.replay.component), given);
   return small;
 }
 

@@ -23,6 +23,11 @@ auto build(std::string_view kind, const Role& role, const Context&... context) {
 
 }  // namespace
 
+Keys keys_of(const Component& component) {
+  return plugin_call({kind_name(component.kind), component.name, "keys()", Stage::build},
+                     [&] { return component.factory->keys(); });
+}
+
 std::unique_ptr<Environment> make_environment(const Plan& plan) {
   auto env = build<EnvironmentFactory>("environment", plan.env);
   const PluginCall spec{"environment", plan.env.component->name, "", Stage::build};

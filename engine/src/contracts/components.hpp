@@ -18,6 +18,9 @@ struct NetworkContext;
 
 namespace rle::engine {
 
+// The keys a component declares (BadInput naming it if keys() throws).
+Keys keys_of(const Component& component);
+
 // With its spec checked (spec_violation).
 std::unique_ptr<Environment> make_environment(const Plan& plan);
 // For the spec's observation size and action count; BadInput if it has no parameters.

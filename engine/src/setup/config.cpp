@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <set>
 
+#include "contracts/components.hpp"
 #include "errors.hpp"
 #include "io/utf8.hpp"
 #include "rle/environment.hpp"
@@ -255,7 +256,7 @@ const Component& component_of(const RoleTable& role, const RawConfig& config, co
 // Binds a role's table: the plugin's keys to the component, and in [env] the engine's time limit.
 void bind_role(const RoleTable& role, const RawConfig& config, const Registry& registry, Plan& plan) {
   const Component& component = component_of(role, config, registry);
-  const Keys plugin_keys = component.factory->keys();
+  const Keys plugin_keys = keys_of(component);
   const Keys engine_keys = role.kind == Kind::environment ? env_limits_table().keys() : Keys{};
   std::map<std::string, Entry> for_plugin, for_engine;
   std::vector<std::string> known = names_of(plugin_keys);

@@ -376,15 +376,24 @@ class Trainer::Impl {
             as_tensor(batch_.weights, B).view({B})};
   }
 
+  // A forward pass of a training batch, its shape held to [B, n_actions] (a network may get it
+  // right for the two rows checked when it was built and wrong for a batch).
+  torch::Tensor forward(QNetwork& network, const torch::Tensor& observations) {
+    auto out = network.forward(observations);
+    require(output_violation(out.sizes(), observations.size(0), n_actions_),
+            site("network", plan_.network, "forward()"));
+    return out;
+  }
+
   // y = r + discount * Q_target(s', a*), without autograd: no backward pass reads it.
   torch::Tensor td_targets(const BatchTensors& b) {
     const auto timed = profile_.time(Profile::target_forward);
     c10::InferenceMode no_grad;
-    auto next_q_target = q_target_->forward(b.next_observations);
+    auto next_q_target = forward(*q_target_, b.next_observations);
     torch::Tensor next_q;
     if (agent_.double_q) {
       q_->train(!agent_.eval_mode);
-      auto best = q_->forward(b.next_observations).argmax(1, /*keepdim=*/true);
+      auto best = forward(*q_, b.next_observations).argmax(1, /*keepdim=*/true);
       next_q = next_q_target.gather(1, best).squeeze(1);
     } else {
       next_q = std::get<0>(next_q_target.max(1));
@@ -396,7 +405,7 @@ class Trainer::Impl {
   Loss forward_loss(const BatchTensors& b, const torch::Tensor& td_target) {
     const auto timed = profile_.time(Profile::forward);
     q_->train();
-    const auto q_all = q_->forward(b.observations);
+    const auto q_all = forward(*q_, b.observations);
     auto predicted = q_all.detach().gather(1, b.actions).squeeze(1);
     auto loss = td_loss(q_all, predicted, b.actions, td_target, b.weights, agent_.huber());
     const UpdateStats stats{loss.item<float>(), predicted.mean().item<float>()};
