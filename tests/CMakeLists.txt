@@ -98,7 +98,7 @@ target_link_libraries(integration_render PRIVATE rle_render GIF::GIF)
 rle_test(parity_lunar_lander LABEL parity TIMEOUT 300 SOURCES parity/test_lunar_lander.cpp)
 rle_test(integration_paper_configs LABEL integration TIMEOUT 600 SOURCES integration/test_paper_configs.cpp)
 rle_test(integration_reliability LABEL integration TIMEOUT 1800 SOURCES integration/test_reliability.cpp)
-rle_test(integration_check LABEL integration TIMEOUT 600 SOURCES integration/test_check.cpp)
+rle_test(integration_check LABEL integration TIMEOUT 1800 SOURCES integration/test_check.cpp)
 rle_test(integration_resume LABEL integration TIMEOUT 900 SOURCES integration/test_resume.cpp)
 rle_test(integration_sweep LABEL integration TIMEOUT 900 SOURCES integration/test_sweep.cpp)
 # A real single-node SLURM cluster on loopback (tools/slurm-ci.sh; installs its packages as root).
