@@ -1,7 +1,18 @@
 // LunarLander-v2 (discrete), a port of Gymnasium 0.29.1's lunar_lander.py onto Debian's Box2D
 // 2.4.1. Gymnasium runs Box2D 2.3, so trajectories agree closely but not bit for bit (see the
 // README); the random draws (terrain, initial force, per-step dispersion) are Gymnasium's exactly.
+// Built with RLE_BOX2D_23 against Box2D 2.3's sources (tools/box2d23), the same file is the plugin
+// lunar_lander_box2d23, Gymnasium's physics, which docs/reproduction.md uses to measure the
+// difference the physics makes.
+#ifdef RLE_BOX2D_23
+#include <Box2D/Box2D.h>
+#define RLE_LUNAR_LANDER "lunar_lander_box2d23"
+#define RLE_LUNAR_LANDER_PHYSICS "Box2D 2.3"
+#else
 #include <box2d/box2d.h>
+#define RLE_LUNAR_LANDER "lunar_lander"
+#define RLE_LUNAR_LANDER_PHYSICS "Box2D 2.4.1"
+#endif
 
 #include <array>
 #include <cmath>
@@ -24,6 +35,15 @@ constexpr std::array<std::array<double, 2>, 6> LANDER_POLY{
     {{-14, +17}, {-17, 0}, {-17, -10}, {+17, -10}, {+17, 0}, {+14, +17}}};
 
 b2Vec2 vec(double x, double y) { return {static_cast<float>(x), static_cast<float>(y)}; }
+
+// Box2D 2.4 renamed the two-sided edge's setter.
+void set_edge(b2EdgeShape& edge, b2Vec2 a, b2Vec2 b) {
+#ifdef RLE_BOX2D_23
+  edge.Set(a, b);
+#else
+  edge.SetTwoSided(a, b);
+#endif
+}
 
 // A point of the world in the frame: Gymnasium draws metres times SCALE with y upwards, then flips;
 // pygame.draw.aalines keeps fractions of a pixel, its other calls here take whole pixels.
@@ -338,13 +358,13 @@ class LunarLander final : public rle::Environment {
     b2BodyDef moon_def;
     b2Body* moon = world.CreateBody(&moon_def);
     b2EdgeShape bottom;
-    bottom.SetTwoSided(vec(0, 0), vec(W, 0));
+    set_edge(bottom, vec(0, 0), vec(W, 0));
     b2FixtureDef bottom_fixture;  // default friction 0.2, as pybox2d's shapes= argument
     bottom_fixture.shape = &bottom;
     moon->CreateFixture(&bottom_fixture);
     for (int i = 0; i < CHUNKS - 1; ++i) {
       b2EdgeShape edge;
-      edge.SetTwoSided(vec(terrain_[i][0], terrain_[i][1]), vec(terrain_[i + 1][0], terrain_[i + 1][1]));
+      set_edge(edge, vec(terrain_[i][0], terrain_[i][1]), vec(terrain_[i + 1][0], terrain_[i + 1][1]));
       b2FixtureDef fixture;
       fixture.shape = &edge;
       fixture.density = 0;
@@ -402,6 +422,7 @@ class LunarLander final : public rle::Environment {
 
 }  // namespace
 
-RLE_PLUGIN("lunar_lander", "1.1.0",
-           rle::environment<LunarLander>("lunar_lander", "1.1.0",
-                                         "LunarLander-v2, discrete: land on the pad (Gymnasium on Box2D 2.4.1)"))
+RLE_PLUGIN(RLE_LUNAR_LANDER, "1.1.0",
+           rle::environment<LunarLander>(
+               RLE_LUNAR_LANDER, "1.1.0",
+               "LunarLander-v2, discrete: land on the pad (Gymnasium on " RLE_LUNAR_LANDER_PHYSICS ")"))
