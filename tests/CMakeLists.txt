@@ -75,6 +75,9 @@ set_tests_properties(integration_tutorial PROPERTIES LABELS integration TIMEOUT 
 # The C++ style (.clang-format) of the directories tools/format covers.
 add_test(NAME format COMMAND "${PROJECT_SOURCE_DIR}/tools/format" --check)
 set_tests_properties(format PROPERTIES LABELS format TIMEOUT 120)
+add_test(NAME integration_lunar_physics
+  COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/integration/lunar_physics.sh" "${PROJECT_BINARY_DIR}" "${RLE_SHARED_DIR}")
+set_tests_properties(integration_lunar_physics PROPERTIES LABELS integration TIMEOUT 300)
 add_test(NAME integration_reproduce
   COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/integration/reproduce.sh" "${PROJECT_BINARY_DIR}" "${PROJECT_SOURCE_DIR}")
 set_tests_properties(integration_reproduce PROPERTIES LABELS integration TIMEOUT 900)

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "../../plugins/env/lunar_lander/heuristic.hpp"
 #include "../support/csv.hpp"
 #include "../support/plugins.hpp"
 
@@ -43,23 +44,6 @@ double compare_until_contact(const Csv& csv, std::size_t first, std::size_t end,
     CHECK(s.terminated == (csv.integer(row, "terminated") == 1));
   }
   return worst;
-}
-
-// gymnasium.envs.box2d.lunar_lander.heuristic, discrete actions.
-std::int64_t heuristic(std::span<const float> s) {
-  double angle_targ = s[0] * 0.5 + s[2] * 1.0;  // angle should point towards the centre
-  angle_targ = std::clamp(angle_targ, -0.4, 0.4);
-  const double hover_targ = 0.55 * std::abs(s[0]);  // target height grows with the horizontal offset
-  double angle_todo = (angle_targ - s[4]) * 0.5 - s[5] * 1.0;
-  double hover_todo = (hover_targ - s[1]) * 0.5 - s[3] * 0.5;
-  if (s[6] != 0 || s[7] != 0) {  // legs have contact
-    angle_todo = 0;
-    hover_todo = -s[3] * 0.5;
-  }
-  if (hover_todo > std::abs(angle_todo) && hover_todo > 0.05) return 2;
-  if (angle_todo < -0.05) return 3;
-  if (angle_todo > +0.05) return 1;
-  return 0;
 }
 
 template <class Policy>
@@ -144,11 +128,12 @@ TEST_CASE("LunarLander: seeded episodes within 1e-2 up to the first contact") {
 }
 
 TEST_CASE("LunarLander: Gymnasium's heuristic controller averages within 10 of 237 over 1,000 episodes") {
-  const double heuristic_mean = mean_return(1000, heuristic);
+  const double heuristic_mean = mean_return(1000, rle::lunar_lander::heuristic);
   rle::Generator rng(0);
   const double random_mean = mean_return(1000, [&](std::span<const float>) { return std::int64_t(rng.below(4)); });
-  MESSAGE("heuristic mean return " << heuristic_mean << " (Gymnasium on Box2D 2.3: 237.2; a 2.4.1 port: 237.5)");
-  MESSAGE("uniform random mean return " << random_mean << " (Box2D 2.3: about -182; a 2.4.1 port: about -201)");
+  // Box2D 2.3's for the same seeds and actions: docs/reproduction.md (tools/lunar_physics).
+  MESSAGE("heuristic mean return " << heuristic_mean << " (Box2D 2.3: 243.18; another 2.4.1 port: 237.5)");
+  MESSAGE("uniform random mean return " << random_mean << " (Box2D 2.3: -181.59; another 2.4.1 port: about -201)");
   CHECK(std::abs(heuristic_mean - 237) <= 10);
   CHECK(std::abs(random_mean - -201) <= 25);
 }

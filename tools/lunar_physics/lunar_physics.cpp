@@ -1,0 +1,264 @@
+// How a LunarLander plugin's physics behaves, as CSV rows, for docs/reproduction.md:
+//   replay:   Gymnasium's reference episodes (recorded on Box2D 2.3) replayed action for action:
+//             how many leading steps are bit-identical, the largest observation difference before
+//             the first contact, and when and how each episode ends, the reference's and ours;
+//   policies: uniform random actions and Gymnasium's heuristic controller, N seeded episodes each:
+//             return, length, first leg contact and how the episode ends.
+// An episode ends "rest" (the lander asleep: +100), "crash" (the body touches: -100), "outside"
+// (|x| >= 1: -100), "limit" (the time limit) or, in a replay, "open" (not ended when the
+// reference's rows stop). Figures only; tools/reproduce runs it, integration_lunar_physics tests it.
+#include <fmt/format.h>
+#include <CLI/CLI.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "../../plugins/env/lunar_lander/heuristic.hpp"
+#include "../../tests/support/csv.hpp"
+#include "errors.hpp"
+#include "rle/environment.hpp"
+#include "rle/random.hpp"
+#include "setup/registry.hpp"
+
+using rle::test::Csv;
+
+namespace {
+
+struct Options {
+  std::string env = "lunar_lander";
+  std::vector<std::filesystem::path> plugin_paths;
+  std::filesystem::path out;
+};
+
+std::unique_ptr<rle::Environment> make(const Options& options, const rle::engine::Registry& registry) {
+  const auto& component = registry.find(rle::engine::Kind::environment, options.env);
+  return rle::engine::factory<rle::EnvironmentFactory>(component).make(
+      rle::ConfigView("environment", component.factory->keys(), {}));
+}
+
+bool contact(std::span<const float> obs) { return obs[6] != 0 || obs[7] != 0; }
+
+// How a step that ended an episode ended, from its reward and observation (Gymnasium's rewards:
+// -100 for a crash or leaving the screen, +100 for coming to rest, which overrides).
+std::string ending(const rle::Step& s) {
+  if (s.reward == 100) return "rest";
+  return std::abs(s.observation[0]) >= 1 ? "outside" : "crash";
+}
+
+// One episode as the rows of a reference file give it: their actions, observations and flags.
+struct Reference {
+  std::string source, id;
+  std::optional<std::uint64_t> reset_seed;  // nullopt: reset() continues the generator
+  std::vector<std::int64_t> actions;        // actions[t] for t >= 1
+  std::vector<std::vector<float>> obs;      // obs[t]
+  std::vector<double> rewards;
+  std::vector<bool> terminated, truncated;
+};
+
+std::vector<float> observation(const Csv& csv, std::size_t row) {
+  std::vector<float> obs(8);
+  for (int i = 0; i < 8; ++i) obs[i] = static_cast<float>(csv.number(row, "obs_" + std::to_string(i)));
+  return obs;
+}
+
+// The episodes of `csv`, each from its t = 0 row; `reset_seed(first_row)` says how it was reset.
+template <class ResetSeed, class Id>
+std::vector<Reference> episodes(const Csv& csv, const std::string& source, ResetSeed reset_seed, Id id) {
+  std::vector<Reference> out;
+  for (std::size_t row = 0; row < csv.size(); ++row) {
+    if (csv.integer(row, "t") == 0) {
+      out.push_back({source, id(row), reset_seed(row), {-1}, {observation(csv, row)}, {0}, {false}, {false}});
+      continue;
+    }
+    auto& e = out.back();
+    e.actions.push_back(csv.integer(row, "action"));
+    e.obs.push_back(observation(csv, row));
+    e.rewards.push_back(csv.number(row, "reward"));
+    e.terminated.push_back(csv.integer(row, "terminated") == 1);
+    e.truncated.push_back(csv.integer(row, "truncated") == 1);
+  }
+  return out;
+}
+
+std::string reference_ending(const Reference& e) {
+  const auto last = e.obs.size() - 1;
+  if (e.terminated[last]) return e.rewards[last] == 100 ? "rest" : std::abs(e.obs[last][0]) >= 1 ? "outside" : "crash";
+  return e.truncated[last] ? "limit" : "open";
+}
+
+std::string first_contact(const std::vector<std::vector<float>>& obs) {
+  for (std::size_t t = 0; t < obs.size(); ++t)
+    if (contact(obs[t])) return std::to_string(t);
+  return "";
+}
+
+// The output file, written beside its path and renamed onto it when complete, so that a failed
+// call leaves no file and an earlier one whole.
+class Output {
+ public:
+  explicit Output(std::filesystem::path path) : path_(std::move(path)), part_(path_.string() + ".part"), out_(part_) {
+    if (!out_) throw rle::engine::BadInput("cannot write " + path_.string());
+  }
+  ~Output() {
+    if (!committed_) std::filesystem::remove(part_);
+  }
+  std::ofstream& operator*() { return out_; }
+  void commit() {
+    out_.close();
+    if (!out_) throw std::runtime_error("cannot write " + path_.string());
+    std::filesystem::rename(part_, path_);
+    committed_ = true;
+  }
+
+ private:
+  std::filesystem::path path_, part_;
+  std::ofstream out_;
+  bool committed_ = false;
+};
+
+int replay(const Options& options, const std::filesystem::path& reference) {
+  for (const char* file : {"lunarlander_cases.csv", "lunarlander_trajectories.csv", "lunarlander_seeded.csv"})
+    if (!std::filesystem::is_regular_file(reference / file))
+      throw rle::engine::BadInput("no " + (reference / file).string() +
+                                  " (the reference folder holds lunarlander_*.csv)");
+  const rle::engine::Registry registry(rle::engine::plugin_search_path(options.plugin_paths, {}));
+  auto env = make(options, registry);
+  Output output(options.out);
+  auto& out = *output;
+  std::vector<Reference> all;
+  {
+    const Csv cases((reference / "lunarlander_cases.csv").string());
+    const Csv steps((reference / "lunarlander_trajectories.csv").string());
+    std::map<std::string, std::uint64_t> seeds;
+    for (std::size_t c = 0; c < cases.size(); ++c)
+      seeds[cases.at(c, "case_id")] = cases.unsigned_integer(c, "reset_seed");
+    auto cases_episodes = episodes(
+        steps, "trajectories",
+        [&](std::size_t row) -> std::optional<std::uint64_t> { return seeds.at(steps.at(row, "case_id")); },
+        [&](std::size_t row) { return steps.at(row, "case_id"); });
+    all.insert(all.end(), cases_episodes.begin(), cases_episodes.end());
+    const Csv seeded((reference / "lunarlander_seeded.csv").string());
+    auto seeded_episodes = episodes(
+        seeded, "seeded",
+        [&](std::size_t row) -> std::optional<std::uint64_t> {
+          if (seeded.integer(row, "episode") != 0) return std::nullopt;
+          return seeded.unsigned_integer(row, "seed");
+        },
+        [&](std::size_t row) { return seeded.at(row, "seed") + ":" + seeded.at(row, "episode"); });
+    all.insert(all.end(), seeded_episodes.begin(), seeded_episodes.end());
+  }
+  out << "physics,source,episode,reference_steps,reference_end,reference_first_contact,steps,end,first_contact,"
+         "identical_rows,max_obs_diff_before_contact\n";
+  for (const auto& e : all) {
+    if (e.reset_seed) env = make(options, registry);
+    const auto reset = env->reset(e.reset_seed);
+    std::vector<std::vector<float>> obs{{reset.begin(), reset.end()}};
+    std::size_t identical = obs[0] == e.obs[0] ? 1 : 0;
+    bool same = identical == 1, touched = contact(e.obs[0]);
+    double worst = 0;
+    auto compare = [&](std::size_t t) {
+      if (touched) return;
+      for (int i = 0; i < 8; ++i) worst = std::max(worst, double(std::abs(obs[t][i] - e.obs[t][i])));
+    };
+    compare(0);
+    std::optional<std::size_t> ended;
+    std::string end = "open";
+    // Every reference action is played, also after ours ended: each step draws from the
+    // generator that the next reset() continues.
+    for (std::size_t t = 1; t < e.obs.size(); ++t) {
+      const auto s = env->step(e.actions[t]);
+      obs.emplace_back(s.observation.begin(), s.observation.end());
+      same = same && obs[t] == e.obs[t] && s.reward == e.rewards[t] && s.terminated == e.terminated[t];
+      identical += same;
+      touched = touched || contact(e.obs[t]);
+      compare(t);
+      if (!ended && s.terminated) ended = t, end = ending(s);
+      if (!ended && e.truncated[t]) ended = t, end = "limit";
+    }
+    out << fmt::format("{},{},{},{},{},{},{},{},{},{},{:.9g}\n", options.env, e.source, e.id, e.obs.size() - 1,
+                       reference_ending(e), first_contact(e.obs), ended ? std::to_string(*ended) : "", end,
+                       first_contact(obs), identical, worst);
+  }
+  output.commit();
+  return 0;
+}
+
+int policies(const Options& options, std::uint64_t count, std::uint64_t seed, int limit) {
+  const rle::engine::Registry registry(rle::engine::plugin_search_path(options.plugin_paths, {}));
+  make(options, registry);  // an unknown plugin fails before the output exists
+  Output output(options.out);
+  auto& out = *output;
+  out << "physics,policy,seed,return,length,end,first_contact\n";
+  for (const std::string policy : {"random", "heuristic"}) {
+    auto env = make(options, registry);
+    rle::Generator rng(seed);  // the random policy's one stream across its episodes
+    for (std::uint64_t episode = 0; episode < count; ++episode) {
+      const auto reset = env->reset(seed + episode);
+      std::vector<float> obs(reset.begin(), reset.end());
+      double total = 0;
+      int t = 0;
+      std::string end = "limit", touched;
+      while (t < limit) {
+        const auto action =
+            policy == "random" ? static_cast<std::int64_t>(rng.below(4)) : rle::lunar_lander::heuristic(obs);
+        const auto s = env->step(action);
+        ++t;
+        total += s.reward;
+        obs.assign(s.observation.begin(), s.observation.end());
+        if (touched.empty() && contact(obs)) touched = std::to_string(t);
+        if (s.terminated) {
+          end = ending(s);
+          break;
+        }
+      }
+      out << fmt::format("{},{},{},{:.17g},{},{},{}\n", options.env, policy, seed + episode, total, t, end, touched);
+    }
+  }
+  output.commit();
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app("How a LunarLander plugin's physics behaves, as CSV rows (tools/lunar_physics)");
+  app.require_subcommand(1);
+  Options options;
+  auto common = [&](CLI::App* command) {
+    command->add_option("--env", options.env, "the environment plugin (default: lunar_lander)");
+    command->add_option("--plugin-path", options.plugin_paths, "a plugin file or directory searched first");
+    command->add_option("--out", options.out, "the CSV file to write")->required();
+  };
+  std::filesystem::path reference;
+  auto* replay_command = app.add_subcommand("replay", "replay Gymnasium's reference episodes");
+  replay_command->add_option("reference", reference, "the reference folder (lunarlander_*.csv)")->required();
+  common(replay_command);
+  std::uint64_t count = 1000, seed = 0;
+  int limit = 1000;
+  auto* policies_command = app.add_subcommand("policies", "random and heuristic episodes");
+  policies_command->add_option("--episodes", count, "episodes per policy (reset seeds SEED, SEED+1, ...)");
+  policies_command->add_option("--seed", seed, "the first reset seed and the random policy's seed");
+  policies_command->add_option("--limit", limit, "the time limit (Gymnasium's default: 1000)")
+      ->check(CLI::PositiveNumber);
+  common(policies_command);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    if (e.get_exit_code() == 0) return app.exit(e);
+    std::fprintf(stderr, "lunar_physics: %s\n", e.what());
+    return 2;
+  }
+  try {
+    return replay_command->parsed() ? replay(options, reference) : policies(options, count, seed, limit);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "lunar_physics: %s\n", e.what());
+    return rle::engine::exit_code(e);
+  }
+}
