@@ -26,6 +26,11 @@ rows() { echo $(($(wc -l < "$1") - 1)); }
 (($(rows "$out/best_model_rules.csv") == 12)) || fail "best_model_rules.csv: not 12 runs"
 (($(rows "$out/cartpole_seeds.csv") == 4)) || fail "cartpole_seeds.csv: not 4 runs"
 (($(rows "$out/lunarlander_episodes.csv") == 160)) || fail "lunarlander_episodes.csv: not 4 runs x 2 models x 20 episodes"
+(($(rows "$out/lunarlander_training.csv") == 4)) || fail "lunarlander_training.csv: not 4 runs"
+(($(rows "$out/lunarlander_replay.csv") == 14)) || fail "lunarlander_replay.csv: not 14 reference episodes"
+(($(rows "$out/lunarlander_policies.csv") == 2000)) || fail "lunarlander_policies.csv: not 2 policies x 1,000 episodes"
+grep -Eq "^lunar_lander +heuristic " "$out/lunarlander_physics.txt" || fail "lunarlander_physics.txt: no heuristic row"
+grep -q "^all,12," "$out/timing.csv" || fail "timing.csv: no row of all 12 runs"
 for f in report/report.json paper_logs_report/report.json figures/aggregates_paper.png; do
   test -s "$out/$f" || fail "no $f"
 done
@@ -33,4 +38,6 @@ cp "$out/table2_best.txt" "$out/table2_first.txt"
 reproduce
 grep -q "skipped (already done)" "$out/log" || fail "the second call did not skip the finished runs"
 cmp -s "$out/table2_best.txt" "$out/table2_first.txt" || fail "the second call wrote another table"
+if "$source_dir/tools/reproduce" --out "$out/x" --box2d23 "$out" > "$out/log" 2>&1; then fail "--box2d23 without Box2D 2.3 ran"; fi
+grep -q "not Box2D 2.3's source folder" "$out/log" && test ! -e "$out/x" || fail "--box2d23 without Box2D 2.3: $(cat "$out/log")"
 echo "tools/reproduce: every file, the same tables again: ok"
