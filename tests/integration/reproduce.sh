@@ -30,6 +30,7 @@ rows() { echo $(($(wc -l < "$1") - 1)); }
 (($(rows "$out/lunarlander_replay.csv") == 14)) || fail "lunarlander_replay.csv: not 14 reference episodes"
 (($(rows "$out/lunarlander_policies.csv") == 2000)) || fail "lunarlander_policies.csv: not 2 policies x 1,000 episodes"
 grep -Eq "^lunar_lander +heuristic " "$out/lunarlander_physics.txt" || fail "lunarlander_physics.txt: no heuristic row"
+(($(rows "$out/curves_vs_paper.csv") == 6)) || fail "curves_vs_paper.csv: not the 6 curves the paper has"
 grep -q "^all,12," "$out/timing.csv" || fail "timing.csv: no row of all 12 runs"
 for f in report/report.json paper_logs_report/report.json figures/aggregates_paper.png; do
   test -s "$out/$f" || fail "no $f"
