@@ -47,6 +47,7 @@ bad "no $out/none/lunarlander_cases.csv" replay "$out/none" --out "$out/x.csv"
 cp "$out/policies.csv" "$out/policies.before"
 bad "lunar_landr" policies --env lunar_landr --out "$out/policies.csv"
 cmp -s "$out/policies.csv" "$out/policies.before" || fail "a failed call changed the file it was given"
+bad "environment plugin 'cartpole' is no LunarLander: 4 observations and 2 actions" replay "$reference" --env cartpole --out "$out/x.csv"
 bad "cannot write $out/no/x.csv" policies --out "$out/no/x.csv"
 bad "--out is required" policies
 test ! -e "$out/x.csv" && test -z "$(ls "$out" | grep part)" || fail "a failed call wrote a file"

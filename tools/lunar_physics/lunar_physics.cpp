@@ -22,6 +22,9 @@
 
 #include "../../plugins/env/lunar_lander/heuristic.hpp"
 #include "../../tests/support/csv.hpp"
+#include "contracts/boundary.hpp"
+#include "contracts/components.hpp"
+#include "contracts/validate.hpp"
 #include "errors.hpp"
 #include "rle/environment.hpp"
 #include "rle/random.hpp"
@@ -37,19 +40,52 @@ struct Options {
   std::filesystem::path out;
 };
 
-std::unique_ptr<rle::Environment> make(const Options& options, const rle::engine::Registry& registry) {
-  const auto& component = registry.find(rle::engine::Kind::environment, options.env);
-  return rle::engine::factory<rle::EnvironmentFactory>(component).make(
-      rle::ConfigView("environment", component.factory->keys(), {}));
-}
+using namespace rle::engine;
+
+// The environment plugin, called through the engine's boundary and held to its checks, as a run
+// would: whatever it throws or returns wrong ends the tool with one line naming it.
+class Lander {
+ public:
+  Lander(const Options& options, const Registry& registry) : name_(options.env) {
+    const auto& component = registry.find(Kind::environment, name_);
+    const PluginCall build{"environment", name_, "", Stage::build};
+    env_ = plugin_call(build, [&] {
+      return factory<rle::EnvironmentFactory>(component).make(rle::ConfigView("env", keys_of(component), {}));
+    });
+    if (!env_) refuse("failed to build: its factory returned nothing", build);
+    const auto& spec = plugin_call(build, [&]() -> const rle::EnvSpec& { return env_->spec(); });
+    require(spec_violation(spec), build);
+    if (spec.observation.size() != 8 || spec.action.n != 4)
+      refuse(fmt::format("is no LunarLander: {} observations and {} actions, not 8 and 4", spec.observation.size(),
+                         spec.action.n),
+             build);
+  }
+  std::span<const float> reset(std::optional<std::uint64_t> seed) {
+    const PluginCall call{"environment", name_, "reset()"};
+    const auto obs = plugin_call(call, [&] { return env_->reset(seed); });
+    require(observation_violation(obs, 8), call);
+    return obs;
+  }
+  rle::Step step(std::int64_t action, std::int64_t t) {
+    const PluginCall call{"environment", name_, "step()", Stage::run, t};
+    const auto s = plugin_call(call, [&] { return env_->step(action); });
+    require(observation_violation(s.observation, 8), call);
+    require(reward_violation(s.reward), call);
+    return s;
+  }
+
+ private:
+  std::string name_;
+  std::unique_ptr<rle::Environment> env_;
+};
 
 bool contact(std::span<const float> obs) { return obs[6] != 0 || obs[7] != 0; }
 
 // How a step that ended an episode ended, from its reward and observation (Gymnasium's rewards:
 // -100 for a crash or leaving the screen, +100 for coming to rest, which overrides).
-std::string ending(const rle::Step& s) {
-  if (s.reward == 100) return "rest";
-  return std::abs(s.observation[0]) >= 1 ? "outside" : "crash";
+std::string ending(double reward, std::span<const float> obs) {
+  if (reward == 100) return "rest";
+  return std::abs(obs[0]) >= 1 ? "outside" : "crash";
 }
 
 // One episode as the rows of a reference file give it: their actions, observations and flags.
@@ -89,7 +125,7 @@ std::vector<Reference> episodes(const Csv& csv, const std::string& source, Reset
 
 std::string reference_ending(const Reference& e) {
   const auto last = e.obs.size() - 1;
-  if (e.terminated[last]) return e.rewards[last] == 100 ? "rest" : std::abs(e.obs[last][0]) >= 1 ? "outside" : "crash";
+  if (e.terminated[last]) return ending(e.rewards[last], e.obs[last]);
   return e.truncated[last] ? "limit" : "open";
 }
 
@@ -104,7 +140,7 @@ std::string first_contact(const std::vector<std::vector<float>>& obs) {
 class Output {
  public:
   explicit Output(std::filesystem::path path) : path_(std::move(path)), part_(path_.string() + ".part"), out_(part_) {
-    if (!out_) throw rle::engine::BadInput("cannot write " + path_.string());
+    if (!out_) throw BadInput("cannot write " + path_.string());
   }
   ~Output() {
     if (!committed_) std::filesystem::remove(part_);
@@ -126,10 +162,9 @@ class Output {
 int replay(const Options& options, const std::filesystem::path& reference) {
   for (const char* file : {"lunarlander_cases.csv", "lunarlander_trajectories.csv", "lunarlander_seeded.csv"})
     if (!std::filesystem::is_regular_file(reference / file))
-      throw rle::engine::BadInput("no " + (reference / file).string() +
-                                  " (the reference folder holds lunarlander_*.csv)");
-  const rle::engine::Registry registry(rle::engine::plugin_search_path(options.plugin_paths, {}));
-  auto env = make(options, registry);
+      throw BadInput("no " + (reference / file).string() + " (the reference folder holds lunarlander_*.csv)");
+  const Registry registry(plugin_search_path(options.plugin_paths, {}));
+  auto env = std::make_unique<Lander>(options, registry);
   Output output(options.out);
   auto& out = *output;
   std::vector<Reference> all;
@@ -157,7 +192,7 @@ int replay(const Options& options, const std::filesystem::path& reference) {
   out << "physics,source,episode,reference_steps,reference_end,reference_first_contact,steps,end,first_contact,"
          "identical_rows,max_obs_diff_before_contact\n";
   for (const auto& e : all) {
-    if (e.reset_seed) env = make(options, registry);
+    if (e.reset_seed) env = std::make_unique<Lander>(options, registry);
     const auto reset = env->reset(e.reset_seed);
     std::vector<std::vector<float>> obs{{reset.begin(), reset.end()}};
     std::size_t identical = obs[0] == e.obs[0] ? 1 : 0;
@@ -173,13 +208,13 @@ int replay(const Options& options, const std::filesystem::path& reference) {
     // Every reference action is played, also after ours ended: each step draws from the
     // generator that the next reset() continues.
     for (std::size_t t = 1; t < e.obs.size(); ++t) {
-      const auto s = env->step(e.actions[t]);
+      const auto s = env->step(e.actions[t], static_cast<std::int64_t>(t));
       obs.emplace_back(s.observation.begin(), s.observation.end());
       same = same && obs[t] == e.obs[t] && s.reward == e.rewards[t] && s.terminated == e.terminated[t];
       identical += same;
       touched = touched || contact(e.obs[t]);
       compare(t);
-      if (!ended && s.terminated) ended = t, end = ending(s);
+      if (!ended && s.terminated) ended = t, end = ending(s.reward, s.observation);
       if (!ended && e.truncated[t]) ended = t, end = "limit";
     }
     out << fmt::format("{},{},{},{},{},{},{},{},{},{},{:.9g}\n", options.env, e.source, e.id, e.obs.size() - 1,
@@ -191,16 +226,16 @@ int replay(const Options& options, const std::filesystem::path& reference) {
 }
 
 int policies(const Options& options, std::uint64_t count, std::uint64_t seed, int limit) {
-  const rle::engine::Registry registry(rle::engine::plugin_search_path(options.plugin_paths, {}));
-  make(options, registry);  // an unknown plugin fails before the output exists
+  const Registry registry(plugin_search_path(options.plugin_paths, {}));
+  const Lander probe(options, registry);  // a plugin that cannot be used fails before the output exists
   Output output(options.out);
   auto& out = *output;
   out << "physics,policy,seed,return,length,end,first_contact\n";
   for (const std::string policy : {"random", "heuristic"}) {
-    auto env = make(options, registry);
+    Lander env(options, registry);
     rle::Generator rng(seed);  // the random policy's one stream across its episodes
     for (std::uint64_t episode = 0; episode < count; ++episode) {
-      const auto reset = env->reset(seed + episode);
+      const auto reset = env.reset(seed + episode);
       std::vector<float> obs(reset.begin(), reset.end());
       double total = 0;
       int t = 0;
@@ -208,13 +243,12 @@ int policies(const Options& options, std::uint64_t count, std::uint64_t seed, in
       while (t < limit) {
         const auto action =
             policy == "random" ? static_cast<std::int64_t>(rng.below(4)) : rle::lunar_lander::heuristic(obs);
-        const auto s = env->step(action);
-        ++t;
+        const auto s = env.step(action, ++t);
         total += s.reward;
         obs.assign(s.observation.begin(), s.observation.end());
         if (touched.empty() && contact(obs)) touched = std::to_string(t);
         if (s.terminated) {
-          end = ending(s);
+          end = ending(s.reward, s.observation);
           break;
         }
       }
