@@ -47,6 +47,9 @@ bad "no $out/none/lunarlander_cases.csv" replay "$out/none" --out "$out/x.csv"
 cp "$out/policies.csv" "$out/policies.before"
 bad "lunar_landr" policies --env lunar_landr --out "$out/policies.csv"
 cmp -s "$out/policies.csv" "$out/policies.before" || fail "a failed call changed the file it was given"
+mkdir "$out/reference" && cp "$reference"/lunarlander_*.csv "$out/reference" && chmod u+w "$out/reference"/*
+sed -i 2d "$out/reference/lunarlander_trajectories.csv"  # an episode without its t = 0 row
+bad "$out/reference/lunarlander_trajectories.csv is no LunarLander reference file" replay "$out/reference" --out "$out/x.csv"
 bad "environment plugin 'cartpole' is no LunarLander: 4 observations and 2 actions" replay "$reference" --env cartpole --out "$out/x.csv"
 bad "cannot write $out/no/x.csv" policies --out "$out/no/x.csv"
 bad "--out is required" policies

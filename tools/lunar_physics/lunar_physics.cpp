@@ -113,6 +113,8 @@ std::vector<Reference> episodes(const Csv& csv, const std::string& source, Reset
       out.push_back({source, id(row), reset_seed(row), {-1}, {observation(csv, row)}, {0}, {false}, {false}});
       continue;
     }
+    if (out.empty() || csv.integer(row, "t") != static_cast<long long>(out.back().obs.size()))
+      throw std::runtime_error("row " + std::to_string(row + 2) + " does not continue an episode");
     auto& e = out.back();
     e.actions.push_back(csv.integer(row, "action"));
     e.obs.push_back(observation(csv, row));
@@ -121,6 +123,44 @@ std::vector<Reference> episodes(const Csv& csv, const std::string& source, Reset
     e.truncated.push_back(csv.integer(row, "truncated") == 1);
   }
   return out;
+}
+
+// `read` of one reference file; a file that does not parse is bad input naming it.
+template <class Read>
+auto read_reference(const std::filesystem::path& file, Read read) {
+  try {
+    return read(Csv(file.string()));
+  } catch (const std::exception& e) {
+    throw BadInput(file.string() + " is no LunarLander reference file: " + e.what());
+  }
+}
+
+// Gymnasium's reference episodes: the cases (reset with their reset_seed) and the seeded episodes
+// (episode 0 reset with its seed, episode 1 continuing the generator).
+std::vector<Reference> reference_episodes(const std::filesystem::path& folder) {
+  const auto seeds = read_reference(folder / "lunarlander_cases.csv", [](const Csv& cases) {
+    std::map<std::string, std::uint64_t> seeds;
+    for (std::size_t c = 0; c < cases.size(); ++c)
+      seeds[cases.at(c, "case_id")] = cases.unsigned_integer(c, "reset_seed");
+    return seeds;
+  });
+  auto all = read_reference(folder / "lunarlander_trajectories.csv", [&](const Csv& steps) {
+    return episodes(
+        steps, "trajectories",
+        [&](std::size_t row) -> std::optional<std::uint64_t> { return seeds.at(steps.at(row, "case_id")); },
+        [&](std::size_t row) { return steps.at(row, "case_id"); });
+  });
+  const auto seeded = read_reference(folder / "lunarlander_seeded.csv", [](const Csv& csv) {
+    return episodes(
+        csv, "seeded",
+        [&](std::size_t row) -> std::optional<std::uint64_t> {
+          if (csv.integer(row, "episode") != 0) return std::nullopt;
+          return csv.unsigned_integer(row, "seed");
+        },
+        [&](std::size_t row) { return csv.at(row, "seed") + ":" + csv.at(row, "episode"); });
+  });
+  all.insert(all.end(), seeded.begin(), seeded.end());
+  return all;
 }
 
 std::string reference_ending(const Reference& e) {
@@ -163,32 +203,11 @@ int replay(const Options& options, const std::filesystem::path& reference) {
   for (const char* file : {"lunarlander_cases.csv", "lunarlander_trajectories.csv", "lunarlander_seeded.csv"})
     if (!std::filesystem::is_regular_file(reference / file))
       throw BadInput("no " + (reference / file).string() + " (the reference folder holds lunarlander_*.csv)");
+  const auto all = reference_episodes(reference);
   const Registry registry(plugin_search_path(options.plugin_paths, {}));
   auto env = std::make_unique<Lander>(options, registry);
   Output output(options.out);
   auto& out = *output;
-  std::vector<Reference> all;
-  {
-    const Csv cases((reference / "lunarlander_cases.csv").string());
-    const Csv steps((reference / "lunarlander_trajectories.csv").string());
-    std::map<std::string, std::uint64_t> seeds;
-    for (std::size_t c = 0; c < cases.size(); ++c)
-      seeds[cases.at(c, "case_id")] = cases.unsigned_integer(c, "reset_seed");
-    auto cases_episodes = episodes(
-        steps, "trajectories",
-        [&](std::size_t row) -> std::optional<std::uint64_t> { return seeds.at(steps.at(row, "case_id")); },
-        [&](std::size_t row) { return steps.at(row, "case_id"); });
-    all.insert(all.end(), cases_episodes.begin(), cases_episodes.end());
-    const Csv seeded((reference / "lunarlander_seeded.csv").string());
-    auto seeded_episodes = episodes(
-        seeded, "seeded",
-        [&](std::size_t row) -> std::optional<std::uint64_t> {
-          if (seeded.integer(row, "episode") != 0) return std::nullopt;
-          return seeded.unsigned_integer(row, "seed");
-        },
-        [&](std::size_t row) { return seeded.at(row, "seed") + ":" + seeded.at(row, "episode"); });
-    all.insert(all.end(), seeded_episodes.begin(), seeded_episodes.end());
-  }
   out << "physics,source,episode,reference_steps,reference_end,reference_first_contact,steps,end,first_contact,"
          "identical_rows,max_obs_diff_before_contact\n";
   for (const auto& e : all) {
