@@ -53,5 +53,5 @@ bad "$out/reference/lunarlander_trajectories.csv is no LunarLander reference fil
 bad "environment plugin 'cartpole' is no LunarLander: 4 observations and 2 actions" replay "$reference" --env cartpole --out "$out/x.csv"
 bad "cannot write $out/no/x.csv" policies --out "$out/no/x.csv"
 bad "--out is required" policies
-test ! -e "$out/x.csv" && test -z "$(ls "$out" | grep part)" || fail "a failed call wrote a file"
+test ! -e "$out/x.csv" && test -z "$(ls "$out" | grep "part\|tmp")" || fail "a failed call wrote a file"
 echo "lunar_physics: replay, policies and bad input: ok"

@@ -13,7 +13,6 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <map>
 #include <memory>
 #include <optional>
@@ -26,6 +25,7 @@
 #include "contracts/components.hpp"
 #include "contracts/validate.hpp"
 #include "errors.hpp"
+#include "io/files.hpp"
 #include "rle/environment.hpp"
 #include "rle/random.hpp"
 #include "setup/registry.hpp"
@@ -175,29 +175,13 @@ std::string first_contact(const std::vector<std::vector<float>>& obs) {
   return "";
 }
 
-// The output file, written beside its path and renamed onto it when complete, so that a failed
-// call leaves no file and an earlier one whole.
-class Output {
- public:
-  explicit Output(std::filesystem::path path) : path_(std::move(path)), part_(path_.string() + ".part"), out_(part_) {
-    if (!out_) throw BadInput("cannot write " + path_.string());
-  }
-  ~Output() {
-    if (!committed_) std::filesystem::remove(part_);
-  }
-  std::ofstream& operator*() { return out_; }
-  void commit() {
-    out_.close();
-    if (!out_) throw std::runtime_error("cannot write " + path_.string());
-    std::filesystem::rename(part_, path_);
-    committed_ = true;
-  }
-
- private:
-  std::filesystem::path path_, part_;
-  std::ofstream out_;
-  bool committed_ = false;
-};
+// A bad output path fails before any work; the file itself is written whole at the end
+// (write_file_atomic), so a failed call leaves an earlier one as it was.
+void check_output(const std::filesystem::path& path) {
+  const std::filesystem::path folder = path.has_parent_path() ? path.parent_path() : ".";
+  if (!std::filesystem::is_directory(folder))
+    throw BadInput("cannot write " + path.string() + ": no folder " + folder.string());
+}
 
 int replay(const Options& options, const std::filesystem::path& reference) {
   for (const char* file : {"lunarlander_cases.csv", "lunarlander_trajectories.csv", "lunarlander_seeded.csv"})
@@ -206,10 +190,10 @@ int replay(const Options& options, const std::filesystem::path& reference) {
   const auto all = reference_episodes(reference);
   const Registry registry(plugin_search_path(options.plugin_paths, {}));
   auto env = std::make_unique<Lander>(options, registry);
-  Output output(options.out);
-  auto& out = *output;
-  out << "physics,source,episode,reference_steps,reference_end,reference_first_contact,steps,end,first_contact,"
-         "identical_rows,max_obs_diff_before_contact\n";
+  check_output(options.out);
+  std::string out =
+      "physics,source,episode,reference_steps,reference_end,reference_first_contact,steps,end,first_contact,"
+      "identical_rows,max_obs_diff_before_contact\n";
   for (const auto& e : all) {
     if (e.reset_seed) env = std::make_unique<Lander>(options, registry);
     const auto reset = env->reset(e.reset_seed);
@@ -236,20 +220,19 @@ int replay(const Options& options, const std::filesystem::path& reference) {
       if (!ended && s.terminated) ended = t, end = ending(s.reward, s.observation);
       if (!ended && e.truncated[t]) ended = t, end = "limit";
     }
-    out << fmt::format("{},{},{},{},{},{},{},{},{},{},{:.9g}\n", options.env, e.source, e.id, e.obs.size() - 1,
+    out += fmt::format("{},{},{},{},{},{},{},{},{},{},{:.9g}\n", options.env, e.source, e.id, e.obs.size() - 1,
                        reference_ending(e), first_contact(e.obs), ended ? std::to_string(*ended) : "", end,
                        first_contact(obs), identical, worst);
   }
-  output.commit();
+  write_file_atomic(options.out, out);
   return 0;
 }
 
 int policies(const Options& options, std::uint64_t count, std::uint64_t seed, int limit) {
   const Registry registry(plugin_search_path(options.plugin_paths, {}));
   const Lander probe(options, registry);  // a plugin that cannot be used fails before the output exists
-  Output output(options.out);
-  auto& out = *output;
-  out << "physics,policy,seed,return,length,end,first_contact\n";
+  check_output(options.out);
+  std::string out = "physics,policy,seed,return,length,end,first_contact\n";
   for (const std::string policy : {"random", "heuristic"}) {
     Lander env(options, registry);
     rle::Generator rng(seed);  // the random policy's one stream across its episodes
@@ -271,10 +254,10 @@ int policies(const Options& options, std::uint64_t count, std::uint64_t seed, in
           break;
         }
       }
-      out << fmt::format("{},{},{},{:.17g},{},{},{}\n", options.env, policy, seed + episode, total, t, end, touched);
+      out += fmt::format("{},{},{},{:.17g},{},{},{}\n", options.env, policy, seed + episode, total, t, end, touched);
     }
   }
-  output.commit();
+  write_file_atomic(options.out, out);
   return 0;
 }
 
