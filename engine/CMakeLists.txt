@@ -3,6 +3,13 @@ add_library(rle_statistics STATIC src/experiments/stats.cpp)
 target_include_directories(rle_statistics PUBLIC src)
 target_link_libraries(rle_statistics PUBLIC rle::sdk)
 
+# io/: the files the engine writes and reads (records, run directories, JSON, hashes, TensorBoard),
+# without LibTorch: the statistics' tests and the tools read run directories through it.
+add_library(rle_io STATIC src/io/csv.cpp src/io/files.cpp src/io/json.cpp src/io/progress.cpp src/io/run_files.cpp
+  src/io/sha256.cpp src/io/tensorboard.cpp src/io/utf8.cpp)
+target_include_directories(rle_io PUBLIC src)
+target_link_libraries(rle_io PUBLIC rle::sdk fmt::fmt nlohmann_json::nlohmann_json PRIVATE OpenSSL::Crypto)
+
 # The engine's parts live in a static library so the tests can link them; cli/ is the command line.
 # The folders are its rooms: setup (config, plugins), contracts (the plugin boundary: every call into
 # a plugin and every value it returns checked, and `engine check`), train (the DQN), runtime (threads, BLAS,
@@ -15,13 +22,11 @@ add_library(rle_engine STATIC
   src/train/acting.cpp src/train/adam.cpp src/train/checkpoint.cpp src/train/evaluate.cpp src/train/model_io.cpp
   src/train/summary.cpp src/train/td_loss.cpp src/train/trainer.cpp
   src/runtime/blas.cpp src/runtime/block_cache.cpp src/runtime/stop.cpp src/runtime/threads.cpp
-  src/io/csv.cpp src/io/files.cpp src/io/json.cpp src/io/progress.cpp src/io/sha256.cpp src/io/tensorboard.cpp
-  src/io/utf8.cpp
   src/experiments/report.cpp src/experiments/run_eval.cpp src/experiments/sweep.cpp)
 target_include_directories(rle_engine PUBLIC src)
 # sqrt of the (never negative) second moments vectorizes only without errno.
 set_source_files_properties(src/train/adam.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)
-target_link_libraries(rle_engine PUBLIC rle::sdk rle_statistics nlohmann_json::nlohmann_json PRIVATE ${TORCH_LIBRARIES} fmt::fmt Boost::filesystem
+target_link_libraries(rle_engine PUBLIC rle::sdk rle_io rle_statistics PRIVATE ${TORCH_LIBRARIES} fmt::fmt Boost::filesystem
   OpenSSL::Crypto ${CMAKE_DL_LIBS})
 
 # toml++ 3.3.0 (Debian 12) reaches __builtin_unreachable() in is_non_ascii_horizontal_whitespace()

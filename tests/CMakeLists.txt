@@ -57,7 +57,7 @@ rle_test(unit_sdk LABEL unit TIMEOUT 60 SOURCES unit/test_random.cpp unit/test_c
 rle_test(unit_engine LABEL unit TIMEOUT 120 SOURCES unit/test_engine_config.cpp unit/test_components.cpp
   unit/test_rainbow_components.cpp unit/test_tensorboard.cpp unit/test_io.cpp)
 # The statistics linked alone: that they build without LibTorch is part of the test.
-rle_test(unit_statistics LABEL unit TIMEOUT 60 SOURCES unit/test_stats.cpp LIBRARIES rle_statistics)
+rle_test(unit_statistics LABEL unit TIMEOUT 60 SOURCES unit/test_stats.cpp LIBRARIES rle_statistics rle_io)
 target_compile_definitions(unit_statistics PRIVATE RLE_TEST_PAPER_DIR="${RLE_SHARED_DIR}/paper")
 rle_test(parity_classic_control LABEL parity TIMEOUT 120 SOURCES parity/test_classic_control.cpp)
 rle_test(integration_cli LABEL integration TIMEOUT 600 SOURCES integration/test_cli.cpp)

@@ -3,7 +3,6 @@
 
 #include <filesystem>
 
-#include "../support/csv.hpp"
 #include "../support/process.hpp"
 
 namespace fs = std::filesystem;

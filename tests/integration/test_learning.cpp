@@ -8,10 +8,10 @@
 
 #include <algorithm>
 
-#include "../support/csv.hpp"
 #include "../support/process.hpp"
+#include "io/csv.hpp"
 
-using rle::test::Csv;
+using Csv = rle::engine::CsvTable;
 using rle::test::run_engine;
 using rle::test::TempDir;
 

@@ -5,10 +5,10 @@
 // policy never reaches the goal (-200).
 #include <doctest/doctest.h>
 
-#include "../support/csv.hpp"
 #include "../support/process.hpp"
+#include "io/csv.hpp"
 
-using rle::test::Csv;
+using Csv = rle::engine::CsvTable;
 using rle::test::run_engine;
 using rle::test::TempDir;
 

@@ -6,10 +6,10 @@
 #include <cmath>
 #include <filesystem>
 
-#include "../support/csv.hpp"
 #include "../support/process.hpp"
+#include "io/csv.hpp"
 
-using rle::test::Csv;
+using Csv = rle::engine::CsvTable;
 using rle::test::read_file;
 using rle::test::run_engine;
 using rle::test::TempDir;

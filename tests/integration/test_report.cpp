@@ -3,11 +3,11 @@
 
 #include <filesystem>
 
-#include "../support/csv.hpp"
 #include "../support/process.hpp"
+#include "io/csv.hpp"
 
 namespace fs = std::filesystem;
-using rle::test::Csv;
+using Csv = rle::engine::CsvTable;
 using rle::test::read_file;
 using rle::test::Result;
 using rle::test::run_engine;

@@ -3,12 +3,12 @@
 
 #include <filesystem>
 
-#include "../support/csv.hpp"
 #include "../support/process.hpp"
+#include "io/run_files.hpp"
 #include "io/tensorboard.hpp"
 
 namespace fs = std::filesystem;
-using rle::test::Csv;
+using namespace rle::engine;
 using rle::test::read_file;
 using rle::test::run_engine;
 using rle::test::TempDir;
@@ -31,7 +31,7 @@ fs::path short_run(const TempDir& out, std::vector<std::string> extra = {}) {
   REQUIRE(r.code == 0);
   fs::path dir;
   for (const auto& e : fs::recursive_directory_iterator(out.path()))
-    if (e.path().filename() == "summary.json") dir = e.path().parent_path();
+    if (e.path().filename() == RunFiles::kSummary) dir = e.path().parent_path();
   REQUIRE(!dir.empty());
   return dir;
 }
@@ -40,41 +40,80 @@ fs::path short_run(const TempDir& out, std::vector<std::string> extra = {}) {
 
 TEST_CASE("a run directory holds the resolved config, records, summary and models") {
   TempDir out;
-  const fs::path dir = short_run(out);
-  CHECK(dir == out.path() / "dqn_cartpole" / "seed_1693526400");
-  for (const char* f :
-       {"config.toml", "episodes.csv", "updates.csv", "eval.csv", "summary.json", "model_best.pt", "model_final.pt"})
-    CHECK(fs::is_regular_file(dir / f));
+  const RunFiles run(short_run(out));
+  CHECK(run.dir() == out.path() / "dqn_cartpole" / "seed_1693526400");
+  for (const auto& f : {run.config(), run.episodes(), run.updates(), run.final_eval(), run.summary(), run.model("best"),
+                        run.model("final")})
+    CHECK(fs::is_regular_file(f));
 
   // The resolved config is itself a valid config.
-  const auto v = run_engine({"validate", (dir / "config.toml").string()});
+  const auto v = run_engine({"validate", run.config().string()});
   CHECK(v.code == 0);
-  CHECK(read_file(dir / "config.toml").find("learning_starts = 100\n") != std::string::npos);
+  CHECK(read_file(run.config()).find("learning_starts = 100\n") != std::string::npos);
 
-  const Csv episodes((dir / "episodes.csv").string());
+  const auto episodes = read_rows<EpisodeRow>(run.episodes());
   REQUIRE(episodes.size() > 10);
   std::int64_t previous_step = 0, steps = 0;
   for (std::size_t i = 0; i < episodes.size(); ++i) {
-    CHECK(episodes.integer(i, "episode") == static_cast<long long>(i));
-    CHECK(episodes.number(i, "return") == episodes.number(i, "length"));  // CartPole pays 1 per step
-    CHECK(episodes.integer(i, "step") == previous_step + episodes.integer(i, "length"));
-    previous_step = episodes.integer(i, "step");
-    steps += episodes.integer(i, "length");
+    CHECK(episodes[i].episode == static_cast<std::int64_t>(i));
+    CHECK(episodes[i].episode_return == episodes[i].length);  // CartPole pays 1 per step
+    CHECK(episodes[i].step == previous_step + episodes[i].length);
+    previous_step = episodes[i].step;
+    steps += episodes[i].length;
   }
   CHECK(steps <= 3000);
 
   // Training rounds at t = 100, 104, ..., 3000 (t counts steps taken), one gradient step each.
-  const Csv updates((dir / "updates.csv").string());
+  const auto updates = read_rows<UpdateRow>(run.updates());
   CHECK(updates.size() == (3000 - 100) / 4 + 1);
-  CHECK(updates.integer(0, "step") == 100);
-  CHECK(updates.has("epsilon"));
-  CHECK(updates.number(updates.size() - 1, "epsilon") == doctest::Approx(0.04));
+  CHECK(updates[0].step == 100);
+  CHECK(CsvTable(run.updates()).has("epsilon"));
+  CHECK(updates.back().explore_value == doctest::Approx(0.04));
 
-  const std::string summary = read_file(dir / "summary.json");
-  for (const char* key : {"\"parameter_count\": 67586", "\"total_timesteps\": 3000", "\"steps_per_second\"",
-                          "\"wall_time_s\"", "\"sha256\"", "\"fingerprint\"", "\"best_model\"", "\"mean_return\""})
-    CHECK(summary.find(key) != std::string::npos);
-  CHECK(Csv((dir / "eval.csv").string()).size() == 3);
+  const Summary summary = read_summary(run.summary());
+  CHECK(summary.parameter_count == 67586);
+  CHECK(summary.total_timesteps == 3000);
+  CHECK(summary.timing.steps_per_second > 0);
+  CHECK(summary.timing.wall_time_s > 0);
+  CHECK(summary.plugin("network").sha256.size() == 64);
+  CHECK_FALSE(summary.versions.fingerprint.empty());
+  CHECK(summary.best_model.rule == "train_episode");
+  CHECK(summary.eval.episodes == 3);
+  CHECK(read_rows<EvalEpisodeRow>(run.final_eval()).size() == 3);
+}
+
+// Every file a run writes, read back through io/run_files.hpp and written again, is the same bytes:
+// the writers and the readers keep to the one definition.
+TEST_CASE("every run-directory file reads back through its definition and writes back byte for byte") {
+  TempDir out;
+  const RunFiles run(short_run(out, {"--set", "experiment.total_timesteps=1500", "--set", "experiment.eval_freq=500",
+                                     "--set", "experiment.eval_freq_episodes=2"}));
+  REQUIRE(run_engine({"eval", run.dir().string(), "--model", "best", "--episodes", "2"}).code == 0);
+  CHECK(csv_text(read_rows<EpisodeRow>(run.episodes())) == read_file(run.episodes()));
+  CHECK(csv_text(read_rows<UpdateRow>(run.updates()), "epsilon") == read_file(run.updates()));
+  CHECK(csv_text(read_rows<EvaluationRow>(run.evaluations())) == read_file(run.evaluations()));
+  CHECK(csv_text(read_rows<EvalEpisodeRow>(run.final_eval())) == read_file(run.final_eval()));
+  CHECK(csv_text(read_rows<EvalEpisodeRow>(run.eval("best"))) == read_file(run.eval("best")));
+  const auto trace = read_rows<TraceRow>(run.trace("best"));
+  CHECK(trace.size() > 10);
+  CHECK(csv_text(trace) == read_file(run.trace("best")));
+  const Summary summary = read_summary(run.summary());
+  CHECK(summary_json(summary) == read_file(run.summary()));
+  CHECK(summary.evaluations->count == 3);
+  CHECK(summary.plugins.size() == 4);
+  CHECK(summary.plugins[0].first == "env");  // as written
+  CHECK(summary.timing.profile_s.size() == 10);
+
+  // A reader refuses what is not its file, naming it and the line.
+  const auto bad = out.write("episodes.csv", "episode,step,return,length,terminated,truncated\n0,12,x,12,1,0\n");
+  CHECK_THROWS_WITH_AS(read_rows<EpisodeRow>(bad), (bad.string() + ":2: column 'return': 'x' is not a number").c_str(),
+                       BadInput);
+  const auto short_row = out.write("short.csv", "episode,return,length\n0,1\n");
+  CHECK_THROWS_WITH_AS(read_rows<EvalEpisodeRow>(short_row),
+                       (short_row.string() + ":2: 2 cells, expected 3 (the header's)").c_str(), BadInput);
+  CHECK_THROWS_WITH_AS(read_rows<TraceRow>(run.final_eval()),
+                       (run.final_eval().string() + ": no column 't' (its header is episode,return,length)").c_str(),
+                       BadInput);
 }
 
 TEST_CASE("same config and seed: byte-identical records and models; another seed differs") {
@@ -91,28 +130,29 @@ TEST_CASE("same config and seed: byte-identical records and models; another seed
 TEST_CASE("gradient_steps, learning_starts and train_freq set the number of updates") {
   TempDir a, b, c;
   // 128 gradient steps per round, rounds at t = 256, 512, ..., 2816 (>= learning_starts 200).
-  const Csv many((short_run(a, {"--set", "agent.gradient_steps=128", "--set", "agent.train_freq=256", "--set",
-                                "agent.learning_starts=200"}) /
-                  "updates.csv")
-                     .string());
+  const auto many =
+      read_rows<UpdateRow>(RunFiles(short_run(a, {"--set", "agent.gradient_steps=128", "--set", "agent.train_freq=256",
+                                                  "--set", "agent.learning_starts=200"}))
+                               .updates());
   CHECK(many.size() == 11 * 128);
   // -1: as many gradient steps as environment steps since the last round.
-  const Csv all(
-      (short_run(b, {"--set", "agent.gradient_steps=-1", "--set", "agent.train_freq=10"}) / "updates.csv").string());
+  const auto all = read_rows<UpdateRow>(
+      RunFiles(short_run(b, {"--set", "agent.gradient_steps=-1", "--set", "agent.train_freq=10"})).updates());
   CHECK(all.size() == ((3000 - 100) / 10 + 1) * 10);
   // Training never starts.
-  const Csv none((short_run(c, {"--set", "agent.learning_starts=5000"}) / "updates.csv").string());
+  const auto none = read_rows<UpdateRow>(RunFiles(short_run(c, {"--set", "agent.learning_starts=5000"})).updates());
   CHECK(none.size() == 0);
 }
 
 TEST_CASE("the engine's time limit truncates episodes") {
   TempDir out;
-  const Csv episodes((short_run(out, {"--set", "env.max_episode_steps=12"}) / "episodes.csv").string());
+  const auto episodes =
+      read_rows<EpisodeRow>(RunFiles(short_run(out, {"--set", "env.max_episode_steps=12"})).episodes());
   bool saw_truncation = false;
-  for (std::size_t i = 0; i < episodes.size(); ++i) {
-    CHECK(episodes.integer(i, "length") <= 12);
-    if (episodes.integer(i, "truncated") == 1) {
-      CHECK(episodes.integer(i, "length") == 12);
+  for (const auto& e : episodes) {
+    CHECK(e.length <= 12);
+    if (e.truncated) {
+      CHECK(e.length == 12);
       saw_truncation = true;
     }
   }
@@ -177,9 +217,10 @@ TEST_CASE("every run writes TensorBoard scalars under the paper's tags, equal to
   for (const auto& e : fs::directory_iterator(dir / "tensorboard")) files.push_back(e.path());
   REQUIRE(files.size() == 1);
   CHECK(files[0].filename().string().rfind("events.out.tfevents.", 0) == 0);
-  const auto scalars = rle::engine::read_scalars(files[0]);
-  const Csv episodes((dir / "episodes.csv").string()), updates((dir / "updates.csv").string());
-  std::vector<rle::engine::Scalar> score, loss, q_values, epsilon, length;
+  const auto scalars = read_scalars(files[0]);
+  const auto episodes = read_rows<EpisodeRow>(RunFiles(dir).episodes());
+  const auto updates = read_rows<UpdateRow>(RunFiles(dir).updates());
+  std::vector<Scalar> score, loss, q_values, epsilon, length;
   for (const auto& s : scalars) {
     if (s.tag == "charts/score") score.push_back(s);
     if (s.tag == "charts/length") length.push_back(s);
@@ -192,15 +233,15 @@ TEST_CASE("every run writes TensorBoard scalars under the paper's tags, equal to
   CHECK(epsilon.size() == episodes.size());
   for (std::size_t i = 0; i < episodes.size(); ++i) {
     CHECK(score[i].step == static_cast<std::int64_t>(i));  // the paper's x-axis: the episode index
-    CHECK(score[i].value == static_cast<float>(episodes.number(i, "return")));
-    CHECK(epsilon[i].step == episodes.integer(i, "step"));
+    CHECK(score[i].value == static_cast<float>(episodes[i].episode_return));
+    CHECK(epsilon[i].step == episodes[i].step);
   }
   REQUIRE(loss.size() == updates.size());
   CHECK(q_values.size() == updates.size());
   for (std::size_t i = 0; i < updates.size(); ++i) {
-    CHECK(loss[i].step == updates.integer(i, "step"));
-    CHECK(loss[i].value == static_cast<float>(updates.number(i, "loss")));
-    CHECK(q_values[i].value == static_cast<float>(updates.number(i, "q_mean")));
+    CHECK(loss[i].step == updates[i].step);
+    CHECK(loss[i].value == static_cast<float>(updates[i].loss));
+    CHECK(q_values[i].value == static_cast<float>(updates[i].q_mean));
   }
 }
 
@@ -235,13 +276,13 @@ TEST_CASE("greedy evaluations during training: their count and steps, logged, de
                      {"--set", "experiment.eval_freq=500", "--set", "experiment.eval_freq_episodes=2"});
   const fs::path a = short_run(plain, brief), b = short_run(evaluated, evaluations), c = short_run(again, evaluations);
   CHECK_FALSE(fs::exists(a / "evals.csv"));
-  const Csv evals((b / "evals.csv").string());
+  const auto evals = read_rows<EvaluationRow>(RunFiles(b).evaluations());
   REQUIRE(evals.size() == 3);
   for (std::size_t i = 0; i < 3; ++i) {
-    CHECK(evals.integer(i, "evaluation") == static_cast<std::int64_t>(i));
-    CHECK(evals.integer(i, "step") == 500 * static_cast<std::int64_t>(i + 1));
-    CHECK(evals.number(i, "mean_length") >= 8);  // CartPole: at least 8 steps, 1 per step
-    CHECK(evals.number(i, "mean_return") == evals.number(i, "mean_length"));
+    CHECK(evals[i].evaluation == static_cast<std::int64_t>(i));
+    CHECK(evals[i].step == 500 * static_cast<std::int64_t>(i + 1));
+    CHECK(evals[i].mean_length >= 8);  // CartPole: at least 8 steps, 1 per step
+    CHECK(evals[i].mean_return == evals[i].mean_length);
   }
   CHECK(read_file(b / "evals.csv") == read_file(c / "evals.csv"));
   // In eval mode the network draws nothing while it is evaluated: training is the same run.
@@ -252,13 +293,13 @@ TEST_CASE("greedy evaluations during training: their count and steps, logged, de
   std::vector<fs::path> files;
   for (const auto& e : fs::directory_iterator(b / "tensorboard")) files.push_back(e.path());
   REQUIRE(files.size() == 1);
-  std::vector<rle::engine::Scalar> logged;
-  for (const auto& s : rle::engine::read_scalars(files[0]))
+  std::vector<Scalar> logged;
+  for (const auto& s : read_scalars(files[0]))
     if (s.tag == "eval/mean_return") logged.push_back(s);
   REQUIRE(logged.size() == 3);
   CHECK(logged[2].step == 1500);
-  CHECK(logged[2].value == static_cast<float>(evals.number(2, "mean_return")));
-  CHECK(read_file(b / "summary.json").find("\"count\": 3") != std::string::npos);
+  CHECK(logged[2].value == static_cast<float>(evals[2].mean_return));
+  CHECK(read_summary(RunFiles(b).summary()).evaluations->count == 3);
 }
 
 TEST_CASE("agent.best_model = \"eval\": model_best.pt is the model of the best evaluation") {

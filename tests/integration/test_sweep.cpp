@@ -4,11 +4,11 @@
 #include <csignal>
 #include <filesystem>
 
-#include "../support/csv.hpp"
 #include "../support/process.hpp"
+#include "io/csv.hpp"
 
 namespace fs = std::filesystem;
-using rle::test::Csv;
+using Csv = rle::engine::CsvTable;
 using rle::test::read_file;
 using rle::test::Result;
 using rle::test::run_engine;

@@ -9,10 +9,10 @@
 #include <cstdio>
 #include <set>
 
-#include "../support/csv.hpp"
 #include "../support/plugins.hpp"
+#include "io/csv.hpp"
 
-using rle::test::Csv;
+using Csv = rle::engine::CsvTable;
 using rle::test::make_env;
 
 namespace {

@@ -8,10 +8,10 @@
 #include <cmath>
 
 #include "../../plugins/env/lunar_lander/heuristic.hpp"
-#include "../support/csv.hpp"
 #include "../support/plugins.hpp"
+#include "io/csv.hpp"
 
-using rle::test::Csv;
+using Csv = rle::engine::CsvTable;
 using rle::test::make_env;
 
 namespace {

@@ -8,10 +8,10 @@
 #include <sstream>
 #include <tuple>
 
-#include "../support/csv.hpp"
 #include "../support/plugins.hpp"
 #include "../support/temp_dir.hpp"
 #include "images.hpp"
+#include "io/csv.hpp"
 #include "render/frame.hpp"
 #include "render/gif.hpp"
 
@@ -54,7 +54,7 @@ std::vector<double> numbers(const std::string& text) {
 }
 
 // The environment of a reference case, in its state.
-std::unique_ptr<rle::Environment> reference_env(const rle::test::Csv& cases, std::size_t row) {
+std::unique_ptr<rle::Environment> reference_env(const rle::engine::CsvTable& cases, std::size_t row) {
   static const std::map<std::string, std::string> plugins{
       {"CartPole-v1", "cartpole"}, {"Acrobot-v1", "acrobot"}, {"LunarLander-v2", "lunar_lander"}};
   auto env = make_env(plugins.at(cases.at(row, "env")));
@@ -147,7 +147,7 @@ TEST_CASE("the canvas: hard edges are black or white, smooth ones blend, at any 
 }
 
 TEST_CASE("every reference frame of Gymnasium 0.29.1 is matched but for antialiasing") {
-  const rle::test::Csv cases((kReference / "cases.csv").string());
+  const rle::engine::CsvTable cases((kReference / "cases.csv").string());
   REQUIRE(cases.size() >= 9);
   for (std::size_t row = 0; row < cases.size(); ++row) {
     const std::string name = cases.at(row, "case");

@@ -5,12 +5,12 @@
 #include <filesystem>
 #include <string>
 
-#include "../support/csv.hpp"
 #include "../support/process.hpp"
 #include "images.hpp"
+#include "io/csv.hpp"
 
 namespace fs = std::filesystem;
-using rle::test::Csv;
+using Csv = rle::engine::CsvTable;
 using rle::test::read_file;
 using rle::test::read_gif;
 using rle::test::read_png;

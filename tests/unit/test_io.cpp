@@ -1,10 +1,12 @@
-// The engine's file helpers: whole files, digests, JSON read back, UTF-8, the exit code of each failure.
+// The engine's file helpers: whole files, digests, JSON and CSV read back, typed rows, UTF-8, the exit
+// code of each failure.
 #include <doctest/doctest.h>
 
 #include <fcntl.h>
 #include <unistd.h>
 
 #include <cerrno>
+#include <cmath>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -13,6 +15,7 @@
 #include "errors.hpp"
 #include "io/files.hpp"
 #include "io/json.hpp"
+#include "io/run_files.hpp"
 #include "io/sha256.hpp"
 #include "io/utf8.hpp"
 
@@ -73,4 +76,46 @@ TEST_CASE("whole files: written atomically, read back; a full disk is a run-time
   CHECK(write_fully(full, "abc") == 0);
   CHECK(errno == ENOSPC);
   ::close(full);
+}
+
+TEST_CASE("CSV read back: the header names the columns; CRLF and blank lines pass; anything else is bad input") {
+  const auto t =
+      CsvTable::parse("seed,episode,score,length\r\n18446744073709551615,0,12.5,12\r\n\r\n1,1,-3,3\n", "logs.csv");
+  REQUIRE(t.size() == 2);
+  CHECK(t.width() == 4);
+  CHECK(t.unsigned_integer(0, "seed") == 18446744073709551615ull);
+  CHECK(t.number(0, "score") == 12.5);
+  CHECK(t.integer(1, "score") == -3);
+  CHECK(t.single(1, "score") == -3.0f);
+  CHECK_THROWS_WITH_AS(t.integer(0, "score"), "logs.csv:2: column 'score': '12.5' is not an integer", BadInput);
+  CHECK_THROWS_WITH_AS(t.unsigned_integer(1, "score"), "logs.csv:4: column 'score': '-3' is not a non-negative integer",
+                       BadInput);
+  CHECK_THROWS_WITH_AS(t.flag(0, "length"), "logs.csv:2: column 'length': '12' is not 0 or 1", BadInput);
+  CHECK_THROWS_WITH_AS(t.column("return"), "logs.csv: no column 'return' (its header is seed,episode,score,length)",
+                       BadInput);
+  CHECK_THROWS_WITH_AS(CsvTable::parse("a,b\n1,2,3\n", "x.csv"), "x.csv:2: 3 cells, expected 2 (the header's)",
+                       BadInput);
+  CHECK_THROWS_WITH_AS(CsvTable::parse("", "x.csv"), "x.csv: empty, expected a header row", BadInput);
+  for (const char* cell : {" 1", "1 ", "+1", "1e", "0x10", "1e999"})
+    CHECK_THROWS_AS(CsvTable::parse(std::string("a\n") + cell + "\n", "x.csv").number(0, "a"), BadInput);
+  CHECK(std::isnan(CsvTable::parse("a\nnan\n", "x.csv").number(0, "a")));
+}
+
+TEST_CASE("typed rows: header, cells and read back as the engine always wrote them") {
+  TempDir dir;
+  const std::vector<EpisodeRow> episodes = {{0, 12, 12.0, 12, true, false}, {1, 512, -0.1, 500, false, true}};
+  const std::string text = csv_text(episodes);
+  CHECK(text == "episode,step,return,length,terminated,truncated\n0,12,12,12,1,0\n1,512,-0.1,500,0,1\n");
+  const auto back = read_rows<EpisodeRow>(dir.write("episodes.csv", text));
+  REQUIRE(back.size() == 2);
+  CHECK(back[1].episode_return == -0.1);
+  CHECK(back[1].truncated);
+  // The explorer names updates.csv's last column; readers find it by position.
+  const std::vector<UpdateRow> updates = {{0, 100, 0.25, 1.5, 0.99}};
+  CHECK(csv_text(updates, "temperature") == "update,step,loss,q_mean,temperature\n0,100,0.25,1.5,0.99\n");
+  CHECK(read_rows<UpdateRow>(dir.write("updates.csv", csv_text(updates, "temperature")))[0].explore_value == 0.99);
+  // Floats as floats: max_q keeps its float32 value through the file.
+  const std::vector<TraceRow> trace = {{0, 1, 0.1f, 1.0}};
+  CHECK(csv_text(trace) == "episode,t,max_q,reward\n0,1,0.1,1\n");
+  CHECK(read_rows<TraceRow>(dir.write("trace.csv", csv_text(trace)))[0].max_q == 0.1f);
 }

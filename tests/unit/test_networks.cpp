@@ -195,8 +195,9 @@ TEST_CASE("state dict JSON export and import round-trip exactly; mismatches are 
   CHECK(engine::state_dict_json(*b) == json);
 
   auto mlp = make_network("mlp");
-  CHECK_THROWS_WITH(engine::load_state_dict(*mlp, doc.at("state_dict"), "x.json"),
-                    doctest::Contains("x.json: unexpected tensor 'decoder."));
+  CHECK_THROWS_WITH(
+      engine::load_state_dict(*mlp, doc.at("state_dict"), "x.json"),
+      doctest::Contains("x.json: unexpected tensor 'encoder.layers.0."));  // the first in the file's order
   auto small = make_network("mlp", {{"hidden_sizes", IntList{8, 8}}});
   CHECK_THROWS_WITH(engine::load_state_dict(*small, reference().at("dqn_mlp").at("state_dict"), "ref"),
                     "ref: tensor 'fc1.weight' has shape [256, 6], the network's is [8, 6]");

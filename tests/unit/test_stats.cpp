@@ -4,13 +4,12 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <map>
-#include <sstream>
 #include <string>
 #include <vector>
 
 #include "experiments/stats.hpp"
+#include "io/run_files.hpp"
 #include "rle/random.hpp"
 
 #ifndef RLE_TEST_PAPER_DIR
@@ -35,26 +34,11 @@ ScoreMatrix uniform_scores(std::size_t num_runs, std::size_t num_tasks, std::uin
   return scores;
 }
 
-// A paper episodes CSV (seed,episode,score,length) as each seed's scores in episode order.
+// A paper episodes CSV as each seed's scores in episode order.
 std::vector<std::vector<double>> read_seed_scores(const std::string& path) {
-  std::ifstream in(path);
-  REQUIRE_MESSAGE(in, "cannot open " << path);
-  std::string line;
-  const auto next_line = [&] {  // the files end their lines with CRLF
-    if (!std::getline(in, line)) return false;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    return true;
-  };
-  REQUIRE(next_line());
-  REQUIRE(line == "seed,episode,score,length");
-  std::map<long long, std::vector<std::pair<long long, double>>> by_seed;
-  while (next_line()) {
-    std::istringstream row(line);
-    std::string seed, episode, score;
-    std::getline(row, seed, ','), std::getline(row, episode, ','), std::getline(row, score, ',');
-    // The logs hold float32 values; reading through float keeps exactly the value TensorBoard gave.
-    by_seed[std::stoll(seed)].emplace_back(std::stoll(episode), static_cast<double>(std::stof(score)));
-  }
+  std::map<std::int64_t, std::vector<std::pair<std::int64_t, double>>> by_seed;
+  for (const auto& row : rle::engine::read_rows<rle::engine::PaperEpisodeRow>(path))
+    by_seed[row.seed].emplace_back(row.episode, row.score);
   std::vector<std::vector<double>> seed_scores;
   for (auto& [seed, episodes] : by_seed) {
     std::sort(episodes.begin(), episodes.end());

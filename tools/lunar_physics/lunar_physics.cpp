@@ -20,17 +20,17 @@
 #include <vector>
 
 #include "../../plugins/env/lunar_lander/heuristic.hpp"
-#include "../../tests/support/csv.hpp"
 #include "contracts/boundary.hpp"
 #include "contracts/components.hpp"
 #include "contracts/validate.hpp"
 #include "errors.hpp"
+#include "io/csv.hpp"
 #include "io/files.hpp"
 #include "rle/environment.hpp"
 #include "rle/random.hpp"
 #include "setup/registry.hpp"
 
-using rle::test::Csv;
+using Csv = rle::engine::CsvTable;
 
 namespace {
 

@@ -10,6 +10,7 @@
 #include "errors.hpp"
 #include "io/files.hpp"
 #include "io/json.hpp"
+#include "io/run_files.hpp"
 #include "runtime/threads.hpp"
 #include "setup/load.hpp"
 #include "train/model_io.hpp"
@@ -31,7 +32,7 @@ int export_model(const ExportOptions& o) {
   configure_torch(1);
   const fs::path run_dir = o.run_dir[0];
   auto network = make_network(load_run_setup(run_dir, o.plugin_paths).plan);
-  load_model(*network, run_dir / ("model_" + o.model + ".pt"));
+  load_model(*network, RunFiles(run_dir).model(o.model));
   const std::string json = state_dict_json(*network);
   if (o.out) write_file_atomic(*o.out, json);
   else std::cout << json;
@@ -50,7 +51,7 @@ int import_model(const ImportOptions& o) {
     throw BadInput("engine import: expected RUN_DIR and STATE_DICT.json; see engine import --help");
   configure_torch(1);
   const fs::path run_dir = o.arguments[0], source = o.arguments[1];
-  const fs::path target = run_dir / ("model_" + o.model + ".pt");
+  const fs::path target = RunFiles(run_dir).model(o.model);
   if (fs::exists(target) && !o.overwrite)
     throw BadInput(target.string() + " already exists (use --overwrite or another --model)");
   auto network = make_network(load_run_setup(run_dir, o.plugin_paths).plan);

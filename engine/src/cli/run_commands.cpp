@@ -9,6 +9,7 @@
 #include "contracts/boundary.hpp"
 #include "contracts/components.hpp"
 #include "errors.hpp"
+#include "io/run_files.hpp"
 #include "render/frame.hpp"
 #include "rle/environment.hpp"
 #include "runtime/threads.hpp"
@@ -67,12 +68,12 @@ int resume(const RunOptions& o) {
         "engine run --resume RUN_DIR takes no CONFIG, --set, --seed, --out or --overwrite: the run's "
         "own config.toml is used");
   const fs::path run_dir = *o.resume;
-  if (fs::exists(run_dir / "summary.json"))
-    throw BadInput("run directory " + run_dir.string() + " is already complete");
-  if (!fs::exists(run_dir / "checkpoint.rle"))
+  const RunFiles files(run_dir);
+  if (files.finished()) throw BadInput("run directory " + run_dir.string() + " is already complete");
+  if (!fs::exists(files.checkpoint()))
     throw BadInput("run directory " + run_dir.string() + " has no checkpoint to resume from");
   ConfigInput from_run = o.input;
-  from_run.config = {(run_dir / "config.toml").string()};
+  from_run.config = {files.config().string()};
   auto [registry, plan] = from_run.load("run");
   build_trainer(std::move(plan), o.threads)->run(run_dir, /*resume=*/true);
   return 0;

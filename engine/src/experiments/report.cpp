@@ -2,13 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <limits>
 #include <numeric>
 #include <set>
 
 #include <fmt/format.h>
-#include <nlohmann/json.hpp>
 
 #include "errors.hpp"
 #include "experiments/run_eval.hpp"
@@ -16,6 +14,7 @@
 #include "io/files.hpp"
 #include "io/json.hpp"
 #include "io/progress.hpp"
+#include "io/run_files.hpp"
 
 namespace fs = std::filesystem;
 
@@ -48,70 +47,37 @@ struct RunData {
 
 using Key = std::pair<std::string, std::string>;  // environment, experiment
 
-// Rows of a headed CSV as maps, CRLF tolerated.
-std::vector<std::map<std::string, std::string>> read_csv(const fs::path& path) {
-  std::istringstream in(read_file(path));
-  std::vector<std::map<std::string, std::string>> rows;
-  std::string line;
-  std::vector<std::string> header;
-  auto split = [](std::string l) {
-    if (!l.empty() && l.back() == '\r') l.pop_back();
-    std::vector<std::string> cells;
-    std::stringstream ss(l);
-    std::string cell;
-    while (std::getline(ss, cell, ',')) cells.push_back(cell);
-    return cells;
-  };
-  if (std::getline(in, line)) header = split(line);
-  while (std::getline(in, line)) {
-    const auto cells = split(line);
-    if (cells.empty()) continue;
-    std::map<std::string, std::string> row;
-    for (std::size_t i = 0; i < header.size() && i < cells.size(); ++i) row[header[i]] = cells[i];
-    rows.push_back(std::move(row));
-  }
-  return rows;
-}
-
 double mean_of(const std::vector<double>& v) { return std::accumulate(v.begin(), v.end(), 0.0) / v.size(); }
 
-void load_run(const fs::path& dir, const ReportOptions& options, std::map<Key, std::vector<RunData>>& data) {
-  const std::string file = (dir / "summary.json").string();
-  const Json summary = parse_json(read_file(file), file);
-  Key key;
-  double total = 0;
-  read_json(file, [&] {
-    key = {summary.at("env").get<std::string>(), experiment_label(summary)};
-    total = summary.at("total_timesteps").get<double>();
-  });
+void load_run(const RunFiles& files, const ReportOptions& options, std::map<Key, std::vector<RunData>>& data) {
+  const Summary summary = read_summary(files.summary());
+  const double total = static_cast<double>(summary.total_timesteps);
   RunData run;
-  for (const auto& row : read_csv(dir / "episodes.csv")) {
-    const double ret = std::stod(row.at("return"));
-    run.episode_returns.push_back(ret);
-    run.step_returns.emplace_back(std::stod(row.at("step")) / total, ret);
+  for (const auto& e : read_rows<EpisodeRow>(files.episodes())) {
+    run.episode_returns.push_back(e.episode_return);
+    run.step_returns.emplace_back(e.step / total, e.episode_return);
   }
-  if (fs::exists(dir / "evals.csv"))
-    for (const auto& row : read_csv(dir / "evals.csv"))
-      run.eval_returns.emplace_back(std::stod(row.at("step")) / total, std::stod(row.at("mean_return")));
+  if (fs::exists(files.evaluations()))
+    for (const auto& e : read_rows<EvaluationRow>(files.evaluations()))
+      run.eval_returns.emplace_back(e.step / total, e.mean_return);
   std::vector<double> eval;
   if (options.score == "best") {
-    for (const auto& e : evaluate_run(dir, "best", 20, std::nullopt, options.plugin_paths).episodes)
+    for (const auto& e : evaluate_run(files.dir(), "best", 20, std::nullopt, options.plugin_paths).episodes)
       eval.push_back(e.episode_return);
-  } else if (fs::exists(dir / "eval.csv")) {
-    for (const auto& row : read_csv(dir / "eval.csv")) eval.push_back(std::stod(row.at("return")));
+  } else if (fs::exists(files.final_eval())) {
+    for (const auto& e : read_rows<EvalEpisodeRow>(files.final_eval())) eval.push_back(e.episode_return);
   }
   if (!eval.empty()) run.score = mean_of(eval);
-  data[key].push_back(std::move(run));
+  data[{summary.env, summary.experiment_label()}].push_back(std::move(run));
 }
 
-// The paper's logs: ENV_NET_episodes.csv with seed,episode,score,length.
+// The paper's logs: ENV_NET_episodes.csv (io/run_files.hpp's PaperEpisodeRow).
 void load_paper_logs(const fs::path& file, std::map<Key, std::vector<RunData>>& data) {
   const std::string stem = file.filename().string();
   const auto first = stem.find('_'), second = stem.find('_', first + 1);
   const Key key{stem.substr(0, first), stem.substr(first + 1, second - first - 1)};
-  std::map<long long, RunData> seeds;
-  for (const auto& row : read_csv(file))
-    seeds[std::stoll(row.at("seed"))].episode_returns.push_back(std::stod(row.at("score")));
+  std::map<std::int64_t, RunData> seeds;
+  for (const auto& row : read_rows<PaperEpisodeRow>(file)) seeds[row.seed].episode_returns.push_back(row.score);
   for (auto& [seed, run] : seeds) data[key].push_back(std::move(run));
 }
 
@@ -402,7 +368,7 @@ void report(const ReportOptions& given) {
     if (!fs::exists(input)) throw BadInput(input.string() + ": no such file or directory");
     std::vector<fs::path> runs, logs;
     auto consider = [&](const fs::path& p) {
-      if (p.filename() == "summary.json") runs.push_back(p.parent_path());
+      if (p.filename() == RunFiles::kSummary) runs.push_back(p.parent_path());
       const auto name = p.filename().string();
       if (name.size() > 13 && name.substr(name.size() - 13) == "_episodes.csv" &&
           std::count(name.begin(), name.end(), '_') == 2)
@@ -415,7 +381,7 @@ void report(const ReportOptions& given) {
     }
     std::sort(runs.begin(), runs.end());
     std::sort(logs.begin(), logs.end());
-    for (const auto& r : runs) load_run(r, options, data);
+    for (const auto& r : runs) load_run(RunFiles(r), options, data);
     for (const auto& l : logs) load_paper_logs(l, data);
   }
   if (data.empty()) throw BadInput("engine report: no runs (summary.json) or paper logs (ENV_NET_episodes.csv) found");

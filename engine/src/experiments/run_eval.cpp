@@ -3,16 +3,14 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <map>
 
 #include <fmt/format.h>
-#include <nlohmann/json.hpp>
 
 #include "errors.hpp"
 #include "experiments/stats.hpp"
 #include "io/files.hpp"
-#include "io/json.hpp"
+#include "io/run_files.hpp"
 #include "rle/environment.hpp"
 #include "rle/network.hpp"
 #include "setup/config.hpp"
@@ -46,16 +44,9 @@ double mean_of(const std::vector<double>& values) {
 
 // eval_MODEL.csv of a run, if it holds `episodes` episodes.
 std::optional<std::vector<double>> cached_returns(const fs::path& file, std::int64_t episodes) {
-  std::ifstream in(file);
-  if (!in) return std::nullopt;
-  std::string line;
-  std::getline(in, line);
+  if (!fs::exists(file)) return std::nullopt;
   std::vector<double> returns;
-  while (std::getline(in, line)) {
-    const auto a = line.find(','), b = line.find(',', a + 1);
-    if (a == std::string::npos || b == std::string::npos) return std::nullopt;
-    returns.push_back(std::stod(line.substr(a + 1, b - a - 1)));
-  }
+  for (const auto& e : read_rows<EvalEpisodeRow>(file)) returns.push_back(e.episode_return);
   if (static_cast<std::int64_t>(returns.size()) != episodes) return std::nullopt;
   return returns;
 }
@@ -65,24 +56,19 @@ std::optional<std::vector<double>> cached_returns(const fs::path& file, std::int
 RunEvaluation evaluate_run(const fs::path& run_dir, const std::string& model, std::int64_t episodes,
                            std::optional<std::uint64_t> seed, const std::vector<fs::path>& plugin_paths,
                            EvalObserver* observer) {
+  const RunFiles files(run_dir);
   const auto [registry, plan] = load_run_setup(run_dir, plugin_paths);
   auto env = make_environment(plan);
   auto network = make_network(plan, env->spec());
-  load_model(*network, run_dir / ("model_" + model + ".pt"));
+  load_model(*network, files.model(model));
   const auto max_steps = plan.time_limit(env->spec());
   RunEvaluation result{
       env->spec().id, plan.network.component->name,
       evaluate_greedy(*network, *env, {plan.env.component->name, plan.network.component->name}, episodes,
                       seed.value_or(eval_seed(plan.seed())), max_steps, /*fast_act=*/true, observer)};
-  write_eval_csv(run_dir / ("eval_" + model + ".csv"), result.episodes);
-  write_trace_csv(run_dir / ("eval_" + model + "_trace.csv"), result.episodes);
+  write_eval_csv(files.eval(model), result.episodes);
+  write_trace_csv(files.trace(model), result.episodes);
   return result;
-}
-
-std::string experiment_label(const Json& summary) {
-  if (summary.contains("label")) return summary.at("label").get<std::string>();
-  const auto network = summary.at("plugins").at("network").at("name").get<std::string>();
-  return network == "mlp" ? "DQN" : network == "tqn" ? "TQN" : network;
 }
 
 void print_table(const fs::path& sweep_dir, std::int64_t episodes, const std::string& model,
@@ -90,7 +76,7 @@ void print_table(const fs::path& sweep_dir, std::int64_t episodes, const std::st
   if (!fs::is_directory(sweep_dir)) throw BadInput(sweep_dir.string() + ": no such directory");
   std::vector<fs::path> run_dirs;
   for (const auto& e : fs::recursive_directory_iterator(sweep_dir))
-    if (e.path().filename() == "summary.json") run_dirs.push_back(e.path().parent_path());
+    if (e.path().filename() == RunFiles::kSummary) run_dirs.push_back(e.path().parent_path());
   std::sort(run_dirs.begin(), run_dirs.end());
   if (run_dirs.empty()) throw BadInput(sweep_dir.string() + ": no finished runs (no summary.json) below it");
 
@@ -100,11 +86,10 @@ void print_table(const fs::path& sweep_dir, std::int64_t episodes, const std::st
   };
   std::map<std::pair<std::string, std::string>, Group> groups;
   for (const auto& dir : run_dirs) {
-    const std::string file = (dir / "summary.json").string();
-    const Json summary = parse_json(read_file(file), file);
-    std::pair<std::string, std::string> key;
-    read_json(file, [&] { key = {summary.at("env").get<std::string>(), experiment_label(summary)}; });
-    auto returns = cached_returns(dir / ("eval_" + model + ".csv"), episodes);
+    const RunFiles files(dir);
+    const Summary summary = read_summary(files.summary());
+    const std::pair<std::string, std::string> key{summary.env, summary.experiment_label()};
+    auto returns = cached_returns(files.eval(model), episodes);
     if (!returns) {
       returns.emplace();
       for (const auto& e : evaluate_run(dir, model, episodes, std::nullopt, plugin_paths).episodes)

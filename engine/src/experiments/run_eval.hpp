@@ -7,7 +7,6 @@
 #include <string>
 #include <vector>
 
-#include "io/json.hpp"
 #include "train/evaluate.hpp"
 
 namespace rle::engine {
@@ -23,10 +22,6 @@ struct RunEvaluation {
 RunEvaluation evaluate_run(const std::filesystem::path& run_dir, const std::string& model, std::int64_t episodes,
                            std::optional<std::uint64_t> seed, const std::vector<std::filesystem::path>& plugin_paths,
                            EvalObserver* observer = nullptr);
-
-// The experiment a run belongs to, from its summary.json: its "label"; for runs of engines before
-// labels, the network as the paper names it (DQN for mlp, TQN for tqn).
-std::string experiment_label(const Json& summary);
 
 // Table 2 as the paper computed it: every run under `sweep_dir` plays `episodes` greedy
 // episodes with its `model` ("best", the paper's, or "final"); per (environment, experiment):

@@ -17,11 +17,11 @@
 
 #include <fmt/chrono.h>
 #include <fmt/format.h>
-#include <nlohmann/json.hpp>
 
 #include "errors.hpp"
 #include "io/files.hpp"
 #include "io/json.hpp"
+#include "io/run_files.hpp"
 #include "io/sha256.hpp"
 #include "runtime/stop.hpp"
 #include "runtime/threads.hpp"
@@ -85,7 +85,7 @@ std::vector<std::vector<std::string>> grid_points(const std::vector<std::string>
 // The run's argv for `engine run`: fresh, or --resume of its checkpoint.
 std::vector<std::string> run_command(const RunSpec& run, const SweepOptions& options, int threads) {
   std::vector<std::string> argv = {self_executable().string(), "run"};
-  if (fs::exists(run.dir / "checkpoint.rle")) {
+  if (fs::exists(RunFiles(run.dir).checkpoint())) {
     argv.insert(argv.end(), {"--resume", run.dir.string()});
   } else {
     argv.insert(argv.end(), {run.config.string(), "--seed", std::to_string(run.seed), "--out", options.out.string(),
@@ -136,7 +136,7 @@ int run_local(const std::vector<RunSpec>& runs, const SweepOptions& options, int
   while ((!stop_signal && next < runs.size()) || !running.empty()) {
     while (!stop_signal && next < runs.size() && static_cast<int>(running.size()) < options.jobs) {
       const RunSpec& run = runs[next];
-      if (fs::exists(run.dir / "summary.json")) {
+      if (RunFiles(run.dir).finished()) {
         outcomes[next++].status = "skipped (already done)";
         ++finished;
         continue;
@@ -262,7 +262,7 @@ int run_slurm(const std::vector<RunSpec>& runs, const SweepOptions& options, int
   refuse_if_still_queued(dir);
   std::vector<std::size_t> pending;
   for (std::size_t i = 0; i < runs.size(); ++i) {
-    if (fs::exists(runs[i].dir / "summary.json")) outcomes[i].status = "skipped (already done)";
+    if (RunFiles(runs[i].dir).finished()) outcomes[i].status = "skipped (already done)";
     else pending.push_back(i);
   }
   if (pending.empty()) return 0;
@@ -272,27 +272,25 @@ int run_slurm(const std::vector<RunSpec>& runs, const SweepOptions& options, int
   const int stop_signal = wait_for_array(job_id);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   for (auto i : pending)
-    outcomes[i] = {fs::exists(runs[i].dir / "summary.json") ? "done"
-                   : stop_signal                            ? "stopped"
-                                                            : "failed (see " + runs[i].log.string() + ")",
+    outcomes[i] = {RunFiles(runs[i].dir).finished() ? "done"
+                   : stop_signal                    ? "stopped"
+                                                    : "failed (see " + runs[i].log.string() + ")",
                    seconds};
   return stop_signal;
 }
 
-// A number from a run's summary.json for the closing table, "-" where there is none.
-std::string summary_field(const fs::path& summary, const std::vector<std::string>& path) {
+// A run's summary for the closing table, none where it has no readable one.
+std::optional<Summary> summary_of(const RunSpec& run) {
   try {
-    std::ifstream in(summary);
-    if (!in) return "-";
-    const Json doc =
-        parse_json(std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()), summary.string());
-    const Json* node = &doc;
-    for (const auto& key : path) node = &node->at(key);
-    if (node->is_number()) return fmt::format("{:.2f}", node->get<double>());
-    return "-";
+    return read_summary(RunFiles(run.dir).summary());
   } catch (const std::exception&) {
-    return "-";
+    return std::nullopt;
   }
+}
+
+// A number of the summary as the table prints it, "-" without one.
+std::string figure(const std::optional<Summary>& s, double (*number)(const Summary&)) {
+  return s ? fmt::format("{:.2f}", number(*s)) : "-";
 }
 
 // A grid point's part of an experiment label: what differs, "heads=1" for "network.heads=1"; a
@@ -380,13 +378,14 @@ bool print_closing_table(const std::vector<RunSpec>& runs, const std::vector<Out
   bool failed = false;
   std::printf("%-44s %-11s %-24s %9s %9s %9s %8s\n", "RUN", "SEED", "STATUS", "LAST", "BEST", "EVAL", "WALL s");
   for (std::size_t i = 0; i < runs.size(); ++i) {
-    const fs::path summary = runs[i].dir / "summary.json";
+    const auto summary = summary_of(runs[i]);
     failed |= outcomes[i].status.rfind("failed", 0) == 0 || outcomes[i].status == "not run";
-    std::printf(
-        "%-44s %-11llu %-24s %9s %9s %9s %8s\n", runs[i].name.c_str(), static_cast<unsigned long long>(runs[i].seed),
-        outcomes[i].status.c_str(), summary_field(summary, {"returns", "last"}).c_str(),
-        summary_field(summary, {"returns", "best"}).c_str(), summary_field(summary, {"eval", "mean_return"}).c_str(),
-        summary_field(summary, {"timing", "wall_time_s"}).c_str());
+    std::printf("%-44s %-11llu %-24s %9s %9s %9s %8s\n", runs[i].name.c_str(),
+                static_cast<unsigned long long>(runs[i].seed), outcomes[i].status.c_str(),
+                figure(summary, [](const Summary& s) { return s.last_return; }).c_str(),
+                figure(summary, [](const Summary& s) { return s.best_return; }).c_str(),
+                figure(summary, [](const Summary& s) { return s.eval.mean_return; }).c_str(),
+                figure(summary, [](const Summary& s) { return s.timing.wall_time_s; }).c_str());
   }
   return failed;
 }

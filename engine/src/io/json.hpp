@@ -13,7 +13,8 @@
 
 namespace rle::engine {
 
-using Json = nlohmann::json;
+// Objects keep the order of their members in the file (a summary read back lists its plugins as written).
+using Json = nlohmann::ordered_json;
 
 // A small streaming JSON writer: objects, arrays, and scalars with commas placed for you. Its
 // layout (two-space indent, shortest round-trip numbers, non-finite numbers as null) is what

@@ -1,6 +1,7 @@
 #include "setup/load.hpp"
 
 #include "errors.hpp"
+#include "io/run_files.hpp"
 
 namespace fs = std::filesystem;
 
@@ -17,7 +18,7 @@ Setup load_setup(const fs::path& config, const Overrides& overrides, const std::
 }
 
 Setup load_run_setup(const fs::path& run_dir, const std::vector<fs::path>& plugin_paths) {
-  const fs::path config = run_dir / "config.toml";
+  const fs::path config = RunFiles(run_dir).config();
   if (!fs::is_regular_file(config)) throw BadInput(run_dir.string() + ": not a run directory (no config.toml)");
   return load_setup(config, {}, plugin_paths);
 }

@@ -5,12 +5,11 @@
 #include <algorithm>
 #include <cmath>
 
-#include <fmt/format.h>
-
 #include "contracts/boundary.hpp"
 #include "contracts/validate.hpp"
 #include "errors.hpp"
 #include "io/files.hpp"
+#include "io/run_files.hpp"
 #include "rle/environment.hpp"
 #include "rle/network.hpp"
 #include "rle/random.hpp"
@@ -66,18 +65,19 @@ std::uint64_t training_eval_seed(std::uint64_t run_seed, std::int64_t k) {
 }
 
 void write_eval_csv(const std::filesystem::path& path, const std::vector<EvalEpisode>& episodes) {
-  std::string out = "episode,return,length\n";
+  std::vector<EvalEpisodeRow> rows;
   for (std::size_t i = 0; i < episodes.size(); ++i)
-    out += fmt::format("{},{},{}\n", i, episodes[i].episode_return, episodes[i].length);
-  write_file_atomic(path, out);
+    rows.push_back({static_cast<std::int64_t>(i), episodes[i].episode_return, episodes[i].length});
+  write_file_atomic(path, csv_text(rows));
 }
 
 void write_trace_csv(const std::filesystem::path& path, const std::vector<EvalEpisode>& episodes) {
-  std::string out = "episode,t,max_q,reward\n";
+  std::vector<TraceRow> rows;
   for (std::size_t i = 0; i < episodes.size(); ++i)
     for (std::size_t t = 0; t < episodes[i].rewards.size(); ++t)
-      out += fmt::format("{},{},{},{}\n", i, t + 1, episodes[i].max_q[t], episodes[i].rewards[t]);
-  write_file_atomic(path, out);
+      rows.push_back({static_cast<std::int64_t>(i), static_cast<std::int64_t>(t + 1), episodes[i].max_q[t],
+                      episodes[i].rewards[t]});
+  write_file_atomic(path, csv_text(rows));
 }
 
 }  // namespace rle::engine

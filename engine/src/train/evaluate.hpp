@@ -49,9 +49,9 @@ std::uint64_t eval_seed(std::uint64_t run_seed);
 // The first reset's seed of evaluation k (from 0) during training: a stream of its own.
 std::uint64_t training_eval_seed(std::uint64_t run_seed, std::int64_t k);
 
-// episode,return,length
+// eval.csv, eval_MODEL.csv (io/run_files.hpp)
 void write_eval_csv(const std::filesystem::path& path, const std::vector<EvalEpisode>& episodes);
-// episode,t,max_q,reward: the paper's Q-value-over-episode and Q-value-vs-reward figures.
+// eval_MODEL_trace.csv: the paper's Q-value-over-episode and Q-value-vs-reward figures.
 void write_trace_csv(const std::filesystem::path& path, const std::vector<EvalEpisode>& episodes);
 
 }  // namespace rle::engine

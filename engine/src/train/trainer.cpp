@@ -15,9 +15,9 @@
 #include "contracts/components.hpp"
 #include "contracts/validate.hpp"
 #include "errors.hpp"
-#include "io/csv.hpp"
 #include "io/files.hpp"
 #include "io/progress.hpp"
+#include "io/run_files.hpp"
 #include "io/tensorboard.hpp"
 #include "rle/environment.hpp"
 #include "rle/explorer.hpp"
@@ -57,17 +57,17 @@ struct Streams {
 // The files a run appends to while it trains: new ones, or on resume the checkpoint's view of them.
 // evals.csv only if the run evaluates during training.
 struct Records {
-  Records(const fs::path& run_dir, const Counters& c, const std::string& value_name, bool evaluates)
-      : episodes(run_dir / "episodes.csv", "episode,step,return,length,terminated,truncated"),
-        updates(run_dir / "updates.csv", "update,step,loss,q_mean," + value_name),
-        tensorboard(run_dir / "tensorboard" / c.tensorboard_file) {
-    if (evaluates) evals.emplace(run_dir / "evals.csv", "evaluation,step,mean_return,std_return,mean_length");
+  Records(const RunFiles& files, const Counters& c, const std::string& value_name, bool evaluates)
+      : episodes(files.episodes()),
+        updates(files.updates(), value_name),
+        tensorboard(files.tensorboard() / c.tensorboard_file) {
+    if (evaluates) evals.emplace(files.evaluations());
   }
-  Records(const fs::path& run_dir, const Counters& c, bool evaluates)
-      : episodes(run_dir / "episodes.csv", c.episodes_csv_size),
-        updates(run_dir / "updates.csv", c.updates_csv_size),
-        tensorboard(EventWriter::resume(run_dir / "tensorboard" / c.tensorboard_file, c.tensorboard_size)) {
-    if (evaluates) evals.emplace(run_dir / "evals.csv", c.evals_csv_size);
+  Records(const RunFiles& files, const Counters& c, bool evaluates)
+      : episodes(files.episodes(), c.episodes_csv_size),
+        updates(files.updates(), c.updates_csv_size),
+        tensorboard(EventWriter::resume(files.tensorboard() / c.tensorboard_file, c.tensorboard_size)) {
+    if (evaluates) evals.emplace(files.evaluations(), c.evals_csv_size);
   }
 
   void flush() {
@@ -75,8 +75,9 @@ struct Records {
     if (evals) evals->flush();
   }
 
-  CsvFile episodes, updates;
-  std::optional<CsvFile> evals;
+  RecordFile<EpisodeRow> episodes;
+  RecordFile<UpdateRow> updates;
+  std::optional<RecordFile<EvaluationRow>> evals;
   // TensorBoard scalars under the paper's tags, in one event file that a resumed run cuts back to
   // its checkpoint and continues, as the CSV records.
   EventWriter tensorboard;
@@ -141,7 +142,8 @@ class Trainer::Impl {
   // The paper's Algorithm 2, one environment step per turn of the loop.
   void run(const fs::path& run_dir, bool resume) {
     segment_start_ = Clock::now();
-    const auto records = resume ? resume_run(run_dir) : start_run(run_dir);
+    files_ = RunFiles(run_dir);
+    const auto records = resume ? resume_run() : start_run();
     Progress progress(plan_.name() + " seed " + std::to_string(plan_.seed()), experiment_.total_timesteps,
                       experiment_.progress_interval);
     profile_ = Profile();
@@ -151,15 +153,15 @@ class Trainer::Impl {
       const std::int64_t action = act();
       const Step step = step_environment(action);
       const bool truncated = store(action, step);
-      if (step.terminated || truncated) end_episode(step.terminated, truncated, explore_value, *records, run_dir);
+      if (step.terminated || truncated) end_episode(step.terminated, truncated, explore_value, *records);
       train(explore_value, *records);
       update_target();
-      if (evaluation_due()) evaluate(*records, run_dir);
-      if (const int signal = stop_requested()) stop(signal, *records, progress, run_dir);
-      if (checkpoint_due()) checkpoint(*records, run_dir);
+      if (evaluation_due()) evaluate(*records);
+      if (const int signal = stop_requested()) stop(signal, *records, progress);
+      if (checkpoint_due()) checkpoint(*records);
       if (progress.due()) progress.show(counters_.t, progress_detail(explore_value));
     }
-    finish(*records, progress, run_dir);
+    finish(*records, progress);
   }
 
  private:
@@ -212,21 +214,21 @@ class Trainer::Impl {
   }
 
   // A fresh run: its resolved config, new records, the environment's first reset with the seed.
-  std::unique_ptr<Records> start_run(const fs::path& run_dir) {
-    write_file_atomic(run_dir / "config.toml", plan_.to_toml(max_steps_));
+  std::unique_ptr<Records> start_run() {
+    write_file_atomic(files_.config(), plan_.to_toml(max_steps_));
     counters_.tensorboard_file = event_file_name();
-    fs::create_directories(run_dir / "tensorboard");
-    auto records = std::make_unique<Records>(run_dir, counters_, value_name_, experiment_.eval_freq > 0);
+    fs::create_directories(files_.tensorboard());
+    auto records = std::make_unique<Records>(files_, counters_, value_name_, experiment_.eval_freq > 0);
     reset_environment(plan_.seed());
     return records;
   }
 
   // A stopped run: its checkpoint, the environment where it stood, the records cut back to it.
-  std::unique_ptr<Records> resume_run(const fs::path& run_dir) {
-    read_checkpoint(run_dir / "checkpoint.rle", checkpoint_identity(plan_, max_steps_), state());
+  std::unique_ptr<Records> resume_run() {
+    read_checkpoint(files_.checkpoint(), checkpoint_identity(plan_, max_steps_), state());
     ++counters_.segments;
     restore_environment();
-    return std::make_unique<Records>(run_dir, counters_, experiment_.eval_freq > 0);
+    return std::make_unique<Records>(files_, counters_, experiment_.eval_freq > 0);
   }
 
   // Replays every action since the first reset: deterministic environments end where they were.
@@ -291,19 +293,18 @@ class Trainer::Impl {
 
   // The episode's records (and, by the paper's rule, the best model when it beat every return so
   // far), then a reset.
-  void end_episode(bool terminated, bool truncated, double explore_value, Records& records, const fs::path& run_dir) {
+  void end_episode(bool terminated, bool truncated, double explore_value, Records& records) {
     {
       const auto timed = profile_.time(Profile::records);
       Counters& c = counters_;
-      records.episodes.row(fmt::format("{},{},{},{},{:d},{:d}", c.episode, c.t, number(c.episode_return),
-                                       c.episode_length, terminated, truncated));
+      records.episodes.add({c.episode, c.t, c.episode_return, c.episode_length, terminated, truncated});
       records.tensorboard.scalar("charts/score", c.episode, static_cast<float>(c.episode_return));
       records.tensorboard.scalar("charts/length", c.episode, static_cast<float>(c.episode_length));
       records.tensorboard.scalar("charts/" + value_name_, c.t, static_cast<float>(explore_value));
       records.flush();
       if (c.episode_return > c.best_return) {  // the paper saves the best training episode's model
         c.best_return = c.episode_return, c.best_episode = c.episode, c.best_step = c.t;
-        if (!agent_.best_by_eval()) save_model(*q_, run_dir / "model_best.pt");
+        if (!agent_.best_by_eval()) save_model(*q_, files_.model("best"));
       }
       c.return_sum += c.episode_return, c.last_return = c.episode_return;
       c.recent.push_back(c.episode_return);
@@ -324,8 +325,7 @@ class Trainer::Impl {
       const std::string what = fmt::format("update {}", c.update);
       const UpdateStats stats = call("network", plan_.network, what, [&] { return gradient_step(); });
       const auto timed = profile_.time(Profile::records);
-      records.updates.row(fmt::format("{},{},{},{},{}", counters_.update++, c.t, number(stats.loss),
-                                      number(stats.q_mean), number(explore_value)));
+      records.updates.add({counters_.update++, c.t, stats.loss, stats.q_mean, explore_value});
       records.tensorboard.scalar("charts/loss", c.t, stats.loss);
       records.tensorboard.scalar("charts/q_values", c.t, stats.q_mean);
     }
@@ -429,7 +429,7 @@ class Trainer::Impl {
   // Greedy episodes of the online network (SB3's EvalCallback) on an environment of its own, each
   // evaluation's first reset seeded from a stream of its own: in eval mode and without parameter
   // noise the network draws nothing, so training goes on exactly as without the evaluation.
-  void evaluate(Records& records, const fs::path& run_dir) {
+  void evaluate(Records& records) {
     const auto timed = profile_.time(Profile::evaluation);
     Counters& c = counters_;
     if (!eval_env_) eval_env_ = build_environment();
@@ -441,13 +441,13 @@ class Trainer::Impl {
     const double n = static_cast<double>(episodes.size());
     mean /= n, length /= n;
     const double std = std::sqrt(std::max(0.0, square / n - mean * mean));
-    records.evals->row(fmt::format("{},{},{},{},{}", c.evaluations, c.t, number(mean), number(std), number(length)));
+    records.evals->add({c.evaluations, c.t, mean, std, length});
     records.tensorboard.scalar("eval/mean_return", c.t, static_cast<float>(mean));
     records.flush();
     ++c.evaluations;
     if (mean > c.best_eval) {
       c.best_eval = mean, c.best_eval_step = c.t;
-      if (agent_.best_by_eval()) save_model(*q_, run_dir / "model_best.pt");
+      if (agent_.best_by_eval()) save_model(*q_, files_.model("best"));
     }
   }
 
@@ -483,7 +483,7 @@ class Trainer::Impl {
   }
 
   // The records flushed, then everything to resume from here; the time it takes is not training's.
-  void checkpoint(Records& records, const fs::path& run_dir) {
+  void checkpoint(Records& records) {
     const auto timed = profile_.time(Profile::checkpoints);
     Counters& c = counters_;
     records.flush();
@@ -491,17 +491,17 @@ class Trainer::Impl {
     c.evals_csv_size = records.evals ? records.evals->size() : 0;
     c.tensorboard_size = records.tensorboard.flushed_size();
     c.train_seconds += segment_seconds();
-    write_checkpoint(run_dir / "checkpoint.rle", checkpoint_identity(plan_, max_steps_), state());
+    write_checkpoint(files_.checkpoint(), checkpoint_identity(plan_, max_steps_), state());
     c.train_seconds -= segment_seconds();
   }
 
   // A requested stop: a checkpoint at the end of this step, then Interrupted.
-  [[noreturn]] void stop(int signal, Records& records, Progress& progress, const fs::path& run_dir) {
-    checkpoint(records, run_dir);
+  [[noreturn]] void stop(int signal, Records& records, Progress& progress) {
+    checkpoint(records);
     progress.finish();
     throw Interrupted(signal, fmt::format("stopped by signal {} at step {}: checkpoint written; continue with "
                                           "engine run --resume {}",
-                                          signal, counters_.t, run_dir.string()));
+                                          signal, counters_.t, files_.dir().string()));
   }
 
   // The progress line's "return -123.4  epsilon 0.050": the mean of the last 20 episodes' returns.
@@ -517,28 +517,29 @@ class Trainer::Impl {
   }
 
   // The final model, its greedy evaluation, the summary; the spent checkpoint goes.
-  void finish(Records& records, Progress& progress, const fs::path& run_dir) {
+  void finish(Records& records, Progress& progress) {
     Counters& c = counters_;
     records.flush();
     records.tensorboard.close();
     progress.finish();
     c.train_seconds += segment_seconds();
-    save_model(*q_, run_dir / "model_final.pt");
+    save_model(*q_, files_.model("final"));
     auto eval_env = build_environment();
     const auto eval = evaluate_greedy(*q_, *eval_env, eval_plugins(), experiment_.eval_episodes, streams_.eval_env_seed,
                                       max_steps_, agent_.fast_act);
-    write_eval_csv(run_dir / "eval.csv", eval);
-    write_summary(run_dir / "summary.json",
+    write_eval_csv(files_.final_eval(), eval);
+    write_summary(files_.summary(),
                   {plan_, spec_, c, parameter_count(*q_), eval, streams_.eval_env_seed, threads_, profile_});
     std::error_code ec;
-    fs::remove(run_dir / "checkpoint.rle", ec);  // a finished run has its summary; the checkpoint is spent
+    fs::remove(files_.checkpoint(), ec);  // a finished run has its summary; the checkpoint is spent
     fmt::print(stderr, "{} seed {}: {} episodes, last return {}, best {}, eval mean {} ({:.0f} steps/s) -> {}\n",
                plan_.name(), plan_.seed(), c.episode, number(c.last_return), number(c.best_return),
                eval.empty() ? "-" : number(eval_mean(eval)), experiment_.total_timesteps / c.train_seconds,
-               run_dir.string());
+               files_.dir().string());
   }
 
   Plan plan_;
+  RunFiles files_{{}};  // the run directory being written
   int threads_;
   AgentConfig agent_;
   ExperimentConfig experiment_;
