@@ -64,9 +64,11 @@ TEST_CASE("every vector level of the kernels holds packed fused multiply-adds, s
   const std::vector<Kernel> kernels{
       {"rle_tqn.so", "tqn::LEVEL::attend(", 300},
       {"rle_tqn.so", "tqn::LEVEL::attend_backward(", 120},
-      {"rle_tqn.so", "tqn::LEVEL::feed_forward(", 4},
+      {"rle_tqn.so", "tqn::LEVEL::attend_sequences(", 8},
+      {"rle_tqn.so", "tqn::LEVEL::attend_sequences_backward(", 3},
+      {"rle_tqn.so", "tqn::LEVEL::feed_forward(", 5},
       {"rle_tqn.so", "tqn::LEVEL::feed_forward_backward(", 30},
-      {"rle_tqn.so", "tqn::LEVEL::linear_small(", 4},
+      {"rle_tqn.so", "tqn::LEVEL::linear_small(", 5},
       {"rle_tqn.so", "tqn::LEVEL::linear_backward_columns(", 12},
       {"rle_mlp.so", "rle::inference::LEVEL::narrow_backward(", 6},
   };
@@ -91,6 +93,7 @@ TEST_CASE("every vector level of the kernels holds packed fused multiply-adds, s
 TEST_CASE("the baseline level calls no fmaf: its fused multiply-adds are computed in its own vector code") {
   const std::string plugins = RLE_TEST_PLUGIN_DIR;
   for (const auto& [library, name] : {std::pair<std::string, std::string>{"rle_tqn.so", "tqn::baseline::attend("},
+                                      {"rle_tqn.so", "tqn::baseline::attend_sequences("},
                                       {"rle_tqn.so", "tqn::baseline::feed_forward_backward("},
                                       {"rle_mlp.so", "rle::inference::baseline::narrow_backward("}}) {
     INFO("kernel " << name << " in " << library);

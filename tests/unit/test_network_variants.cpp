@@ -76,7 +76,6 @@ TEST_CASE("every network variant's acting fast path agrees with forward(), in ev
   for (const auto& [name, case_] : variants().at("cases").items()) {
     CAPTURE(name);
     auto keys = keys_of(case_);
-    const bool features = keys.contains("attend_over") && std::get<std::string>(keys.at("attend_over")) == "features";
     auto net = make_network(case_.at("plugin").get<std::string>(), keys);
     engine::load_state_dict(*net, case_.at("state_dict"), name);
     const auto row = matrix(case_.at("input_batch1"));
@@ -89,9 +88,7 @@ TEST_CASE("every network variant's acting fast path agrees with forward(), in ev
       const auto next_slow = torch::randint(1 << 30, {1}).item<std::int64_t>();
       std::vector<float> fast(3);
       torch::manual_seed(5);
-      const bool acted = net->act({row.data_ptr<float>(), 6}, fast);
-      CHECK(acted == !features);  // features: a sequence of obs tokens even for one observation
-      if (!acted) continue;
+      REQUIRE(net->act({row.data_ptr<float>(), 6}, fast));                    // features too: a sequence of obs tokens
       CHECK(torch::randint(1 << 30, {1}).item<std::int64_t>() == next_slow);  // the same masks drawn
       const float* s = slow.data_ptr<float>();
       for (std::size_t a = 0; a < 3; ++a) CHECK(std::abs(fast[a] - s[a]) <= 1e-6 * std::max(1.0f, std::abs(s[a])));

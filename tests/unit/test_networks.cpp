@@ -232,8 +232,8 @@ TEST_CASE("tqn's fused kernels compute what LibTorch's ops do: outputs, dropout 
   };
   // Acrobot's size with 6, 3 and 1 heads; LunarLander's with a feed-forward width that is not a
   // multiple of the kernels' 16-float vectors, so that their scalar tails run too; every unit
-  // dropped; and every design switch the fused path covers (post-norm layers over the minibatch):
-  // an embedding, positional encodings, encoder-only and decoder-only stacks, shared layers.
+  // dropped; and every design switch: an embedding, positional encodings, encoder-only and
+  // decoder-only stacks, shared layers, pre-norm layers, and what attention runs over.
   // Batches of 57 (32 + 16 + 8 + 1) and 37 run the sums' every tail.
   auto keys = [](std::int64_t heads, std::int64_t feedforward, double dropout = 0.1) {
     return std::map<std::string, Value>{{"heads", heads}, {"dim_feedforward", feedforward}, {"dropout", dropout}};
@@ -250,9 +250,43 @@ TEST_CASE("tqn's fused kernels compute what LibTorch's ops do: outputs, dropout 
       {6, {{"encoder_layers", std::int64_t{0}}, {"dim_feedforward", std::int64_t{32}}}},
       {6, {{"decoder_layers", std::int64_t{0}}, {"dim_feedforward", std::int64_t{32}}}},
       {6, {{"share_layers", true}, {"encoder_layers", std::int64_t{3}}, {"dim_feedforward", std::int64_t{32}}}},
+      {6, {{"norm_first", true}, {"dim_feedforward", std::int64_t{32}}}},
+      // Attention in each sample alone (one key: P = 1, q and k get no gradient), and over a sample's
+      // features as tokens (17 samples make a 16-lane vector and a tail), post-norm and pre-norm.
+      {6, {{"attend_over", std::string("sample")}}},
+      {8, {{"attend_over", std::string("sample")}, {"heads", std::int64_t{2}}, {"norm_first", true}}},
+      {6,
+       {{"attend_over", std::string("sample")},
+        {"d_model", std::int64_t{8}},
+        {"heads", std::int64_t{4}},
+        {"positional_encoding", std::string("learned")}}},
+      {6,
+       {{"attend_over", std::string("features")},
+        {"d_model", std::int64_t{16}},
+        {"heads", std::int64_t{4}},
+        {"positional_encoding", std::string("learned")}}},
+      {8,
+       {{"attend_over", std::string("features")},
+        {"d_model", std::int64_t{16}},
+        {"heads", std::int64_t{4}},
+        {"positional_encoding", std::string("sinusoidal")},
+        {"norm_first", true},
+        {"dim_feedforward", std::int64_t{37}}}},
+      {4,
+       {{"attend_over", std::string("features")},
+        {"d_model", std::int64_t{8}},
+        {"heads", std::int64_t{1}},
+        {"encoder_layers", std::int64_t{0}},
+        {"dropout", 1.0}}},
+      {6,
+       {{"attend_over", std::string("features")},
+        {"d_model", std::int64_t{12}},
+        {"heads", std::int64_t{3}},
+        {"share_layers", true},
+        {"decoder_layers", std::int64_t{0}}}},
   };
   for (const auto& [obs, shape] : cases)
-    for (const std::int64_t batch : {128, 57, 37, 1}) {
+    for (const std::int64_t batch : {128, 57, 37, 17, 1}) {
       CAPTURE(obs);
       std::string described;
       for (const auto& [key, value] : shape) described += key + " = " + to_toml(value) + ", ";
@@ -321,6 +355,21 @@ TEST_CASE("the TQN and the MLP built for one CPU level alone give the numbers of
   const std::vector<Case> cases{{"tqn", {{"heads", std::int64_t{6}}}, 6},
                                 {"tqn", {{"heads", std::int64_t{3}}}, 6},
                                 {"tqn", {{"heads", std::int64_t{8}}}, 8},
+                                {"tqn", {{"attend_over", std::string("sample")}}, 6},
+                                {"tqn",
+                                 {{"attend_over", std::string("features")},
+                                  {"d_model", std::int64_t{16}},
+                                  {"heads", std::int64_t{4}},
+                                  {"positional_encoding", std::string("learned")}},
+                                 6},
+                                {"tqn",
+                                 {{"attend_over", std::string("features")},
+                                  {"d_model", std::int64_t{16}},
+                                  {"heads", std::int64_t{4}},
+                                  {"norm_first", true},
+                                  {"dim_feedforward", std::int64_t{37}}},
+                                 8},
+                                {"tqn", {{"norm_first", true}}, 6},
                                 {"mlp", {}, 6},
                                 {"mlp", {{"hidden_sizes", IntList{37}}}, 4}};
   for (const std::string level : {"x86-64-v3", "x86-64"}) {
@@ -366,11 +415,13 @@ TEST_CASE("the TQN and the MLP built for one CPU level alone give the numbers of
           std::vector<float> q_native(3), q_other(3);
           const auto row = x.slice(0, 0, 1).contiguous();
           const std::span<const float> observation(row.data_ptr<float>(), static_cast<std::size_t>(obs));
+          // Acting: the fast path, or (without one: attend_over = "features") forward() on the row.
           torch::manual_seed(12);
-          REQUIRE(native->act(observation, q_native));
+          const bool fast = native->act(observation, q_native);
           torch::manual_seed(12);
-          REQUIRE(other->act(observation, q_other));
-          CHECK(q_native == q_other);
+          CHECK(other->act(observation, q_other) == fast);
+          if (fast) CHECK(q_native == q_other);
+          else CHECK(torch::equal(forward(*native).slice(0, 0, 1), forward(*other).slice(0, 0, 1)));
         }
       }
   }

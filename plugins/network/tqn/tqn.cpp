@@ -15,11 +15,12 @@
 // Written out rather than LibTorch's own modules for speed. Dropout: LibTorch 1.13 draws masks
 // element by element from its generator; this draws one seed per mask from the same generator and
 // expands it with a counter-based hash, so runs stay reproducible and resumable through the
-// engine's checkpoint of that generator. Attention over a minibatch of 128 with head size 1 is many
-// small ops on [heads, 128, 128] tensors, so for the paper's post-norm layers over the minibatch it
-// is one hand-written kernel with its backward pass, and so are each add & norm and the
-// feed-forward block, and each whole layer is one autograd node over them (`fused`, kernels.hpp);
-// the op-by-op form here is the reference, and the path of every other combination.
+// engine's checkpoint of that generator. Attention over a minibatch of 128 with head size 1, or over
+// 128 samples' few features, is many small ops on small tensors, so each attention is one
+// hand-written kernel with its backward pass (over the minibatch as one sequence, or over many
+// short sequences at once), and so are each add & norm and the feed-forward block, and each whole
+// layer is one autograd node over them (`fused`, kernels.hpp), post-norm or pre-norm; the op-by-op
+// form here is the reference they are tested against.
 #include <torch/nn/init.h>
 #include <torch/nn/modules/container/modulelist.h>
 #include <torch/nn/modules/linear.h>
@@ -51,8 +52,11 @@ struct Options {
   bool embedding, norm_first, share_layers, fused;
 };
 
-// Dropout on a sequence of one token (the fast path): draws each mask at the point where forward()
-// draws it, when active.
+// One sequence's tokens in double, each d_model (or a block's width) wide: the acting fast path's.
+using Tokens = std::vector<std::vector<double>>;
+
+// Dropout on one sequence (the fast path): draws each mask at the point where forward() draws it,
+// when active.
 struct TokenDropout {
   double p;
   // The next mask's values (scale or 0) of its first n elements; none when inactive.
@@ -62,11 +66,20 @@ struct TokenDropout {
     tqn::kernels().mask_values(tqn::DropoutMask::draw(p), 0, static_cast<std::int64_t>(n), out.data());
     return out;
   }
-  void apply(std::vector<double>& x) const {
-    const auto mask = values(x.size());
-    for (std::size_t j = 0; j < mask.size(); ++j) x[j] *= mask[j];
+  // The next mask on the tokens, element (t, c) at t * width + c as forward()'s [1, S, width].
+  void apply(Tokens& x) const {
+    const auto mask = values(x.size() * x[0].size());
+    for (std::size_t j = 0; j < mask.size(); ++j) x[j / x[0].size()][j % x[0].size()] *= mask[j];
   }
 };
+
+// Each token through the linear layer.
+Tokens linear_tokens(const torch::Tensor& weight, const torch::Tensor& bias, const Tokens& x, std::int64_t first = 0,
+                     std::int64_t count = -1) {
+  Tokens out(x.size());
+  for (std::size_t t = 0; t < x.size(); ++t) rle::inference::linear(weight, bias, x[t], out[t], first, count);
+  return out;
+}
 
 // x W^T + b for x [..., in].
 torch::Tensor affine(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias) {
@@ -123,6 +136,37 @@ class AttentionImpl : public torch::nn::Module {
     return out;
   }
 
+  // forward() for one sequence of queries over `keys` (in double, its dropout mask drawn when
+  // active): a single key as above, else softmax(q k^T / sqrt(D)) v per head, the mask's element
+  // (h, i, j) at (h S + i) L + j as forward()'s [heads, S, L] weights.
+  Tokens act(const Tokens& queries, const Tokens& keys, const TokenDropout& dropout) {
+    if (keys.size() == 1) return Tokens(queries.size(), single_key(keys[0], dropout));
+    const std::size_t S = queries.size(), L = keys.size(), H = static_cast<std::size_t>(heads_),
+                      D = static_cast<std::size_t>(embed_ / heads_);
+    const auto q = linear_tokens(in_proj_weight, in_proj_bias, queries, 0, embed_);
+    const auto k = linear_tokens(in_proj_weight, in_proj_bias, keys, embed_, embed_);
+    const auto v = linear_tokens(in_proj_weight, in_proj_bias, keys, 2 * embed_, embed_);
+    const auto mask = dropout.values(H * S * L);
+    const double root = std::sqrt(static_cast<double>(D));
+    Tokens attended(S, std::vector<double>(static_cast<std::size_t>(embed_), 0.0));
+    std::vector<double> weights(L);
+    for (std::size_t h = 0; h < H; ++h)
+      for (std::size_t i = 0; i < S; ++i) {
+        double top = -INFINITY, sum = 0;
+        for (std::size_t j = 0; j < L; ++j) {
+          double score = 0;
+          for (std::size_t c = h * D; c < (h + 1) * D; ++c) score += q[i][c] / root * k[j][c];
+          weights[j] = score, top = std::max(top, score);
+        }
+        for (auto& w : weights) sum += w = std::exp(w - top);
+        for (std::size_t j = 0; j < L; ++j) {
+          const double w = weights[j] / sum * (mask.empty() ? 1.0f : mask[(h * S + i) * L + j]);
+          for (std::size_t c = h * D; c < (h + 1) * D; ++c) attended[i][c] += w * v[j][c];
+        }
+      }
+    return linear_tokens(out_proj->weight, out_proj->bias, attended);
+  }
+
   std::int64_t heads() const { return heads_; }
 
   torch::Tensor in_proj_weight, in_proj_bias;
@@ -139,10 +183,7 @@ TORCH_MODULE(Attention);
 class LayerImpl : public torch::nn::Module {
  public:
   LayerImpl(const Options& o, bool decoder)
-      : p_(o.dropout),
-        norm_first_(o.norm_first),
-        // The kernels compute the paper's post-norm layers over one sequence, the minibatch.
-        fused_(o.fused && !o.norm_first && o.attend_over == AttendOver::batch) {
+      : p_(o.dropout), norm_first_(o.norm_first), over_batch_(o.attend_over == AttendOver::batch), fused_(o.fused) {
     self_attn = register_module("self_attn", Attention(o.d_model, o.heads, o.dropout));
     if (decoder) multihead_attn = register_module("multihead_attn", Attention(o.d_model, o.heads, o.dropout));
     linear1 = register_module("linear1", torch::nn::Linear(o.d_model, o.feedforward));
@@ -155,7 +196,7 @@ class LayerImpl : public torch::nn::Module {
 
   torch::Tensor forward(torch::Tensor x, const torch::Tensor& memory) {
     const bool training = is_training();
-    if (fused_) return fused(x[0], memory[0], training ? p_ : 0.0).unsqueeze(0);
+    if (fused_) return fused(x, memory, training ? p_ : 0.0);
     auto drop = [&](const torch::Tensor& r) { return fast_dropout(r, p_, training); };
     auto feed_forward = [&](const torch::Tensor& h) {
       return linear2->forward(drop(torch::relu(linear1->forward(h))));
@@ -173,9 +214,11 @@ class LayerImpl : public torch::nn::Module {
     return last->forward(x + drop(feed_forward(x)));
   }
 
-  // The same through tqn::Layer, for one sequence [S, E]: one graph node, or no graph at all
-  // without autograd.
-  torch::Tensor fused(const torch::Tensor& x, const torch::Tensor& memory, double p) {
+  // The same through tqn::Layer, the sequences' tokens as rows [N S, E] (over the minibatch, N = 1):
+  // one graph node, or no graph at all without autograd.
+  torch::Tensor fused(const torch::Tensor& sequences, const torch::Tensor& memory_sequences, double p) {
+    const auto N = sequences.size(0), S = sequences.size(1), E = sequences.size(2);
+    const auto x = sequences.reshape({N * S, E}), memory = memory_sequences.reshape({-1, E});
     tqn::LayerParams params;
     auto attention = [&](Attention& a, torch::nn::LayerNorm& norm) {
       params.attentions.push_back(
@@ -185,39 +228,42 @@ class LayerImpl : public torch::nn::Module {
     if (multihead_attn) attention(multihead_attn, norm2);
     const auto& last = multihead_attn ? norm3 : norm2;
     params.feed_forward = {linear1->weight, linear1->bias, linear2->weight, linear2->bias, last->weight, last->bias};
-    const std::int64_t heads = self_attn->heads();
-    if (!torch::GradMode::is_enabled()) return tqn::Layer::run(x, memory, params, heads, p, nullptr);
-    return tqn::Layer::apply(x, multihead_attn ? c10::optional<torch::Tensor>(memory) : c10::nullopt,
-                             torch::TensorList(params.flat()), heads, p);
+    const tqn::LayerForm form{.heads = self_attn->heads(), .sequences = over_batch_ ? 0 : N, .norm_first = norm_first_};
+    const auto y = torch::GradMode::is_enabled()
+                       ? tqn::Layer::apply(x, multihead_attn ? c10::optional<torch::Tensor>(memory) : c10::nullopt,
+                                           torch::TensorList(params.flat()), form, p)
+                       : tqn::Layer::run(x, memory, params, form, p, nullptr);
+    return y.reshape({N, S, E});
   }
 
-  // forward() for a sequence of one token, with its dropout masks when in training mode.
-  std::vector<double> act(std::vector<double> x, const std::vector<double>& memory) {
+  // forward() for one sequence in double, with its dropout masks when in training mode.
+  Tokens act(Tokens x, const Tokens& memory) {
     using namespace rle::inference;
     const TokenDropout dropout{is_training() ? p_ : 0.0};
     // A block's output r, after dropout, added to x; then x normalized (post-norm).
-    auto add = [&](std::vector<double> r, torch::nn::LayerNorm* norm) {
+    auto add = [&](Tokens r, torch::nn::LayerNorm* norm) {
       dropout.apply(r);
-      for (std::size_t i = 0; i < x.size(); ++i) x[i] += r[i];
-      if (norm) layer_norm(x, (*norm)->weight, (*norm)->bias, 1e-5);
+      for (std::size_t t = 0; t < x.size(); ++t) {
+        for (std::size_t i = 0; i < x[t].size(); ++i) x[t][i] += r[t][i];
+        if (norm) layer_norm(x[t], (*norm)->weight, (*norm)->bias, 1e-5);
+      }
     };
     // A block's input: x, or x normalized (pre-norm).
     auto input = [&](torch::nn::LayerNorm& norm) {
       auto h = x;
-      if (norm_first_) layer_norm(h, norm->weight, norm->bias, 1e-5);
+      if (norm_first_)
+        for (auto& token : h) layer_norm(token, norm->weight, norm->bias, 1e-5);
       return h;
     };
     auto after = [&](torch::nn::LayerNorm& norm) { return norm_first_ ? nullptr : &norm; };
-    add(self_attn->single_key(input(norm1), dropout), after(norm1));
+    const auto self = input(norm1);
+    add(self_attn->act(self, self, dropout), after(norm1));
     auto& last = multihead_attn ? norm3 : norm2;
-    // The cross-attention's single key is the memory, whatever the query.
-    if (multihead_attn) add(multihead_attn->single_key(memory, dropout), after(norm2));
-    std::vector<double> hidden, ff;
-    linear(linear1->weight, linear1->bias, input(last), hidden);
-    relu(hidden);
+    if (multihead_attn) add(multihead_attn->act(input(norm2), memory, dropout), after(norm2));
+    auto hidden = linear_tokens(linear1->weight, linear1->bias, input(last));
+    for (auto& token : hidden) relu(token);
     dropout.apply(hidden);
-    linear(linear2->weight, linear2->bias, hidden, ff);
-    add(ff, after(last));
+    add(linear_tokens(linear2->weight, linear2->bias, hidden), after(last));
     return x;
   }
 
@@ -227,7 +273,7 @@ class LayerImpl : public torch::nn::Module {
 
  private:
   double p_;
-  bool norm_first_, fused_;
+  bool norm_first_, over_batch_, fused_;
 };
 TORCH_MODULE(Layer);
 
@@ -257,8 +303,8 @@ class StackImpl : public torch::nn::Module {
     for (std::int64_t i = 0; i < count_; ++i) x = layer(i).forward(x, memory.defined() ? memory : x);
     return x;
   }
-  std::vector<double> act(std::vector<double> x, const std::vector<double>& memory) {
-    for (std::int64_t i = 0; i < count_; ++i) x = layer(i).act(x, memory);
+  Tokens act(Tokens x, const Tokens& memory) {
+    for (std::int64_t i = 0; i < count_; ++i) x = layer(i).act(x, memory.empty() ? x : memory);
     return x;
   }
   torch::nn::ModuleList layers{nullptr};
@@ -331,7 +377,7 @@ class Tqn final : public rle::QNetwork {
         rle::Key("fused", true,
                  "attention, each dropout + residual + layer norm, and the feed-forward blocks as hand-written "
                  "kernels with their backward passes rather than LibTorch's ops: the same function, equal up to "
-                 "float rounding, faster; for post-norm layers over the minibatch (the others run the ops)"),
+                 "float rounding, faster; every combination of the other keys (false: the op-by-op reference)"),
     };
     for (auto& key : rle::inference::HeadOptions::keys()) keys.push_back(key);
     return keys;
@@ -351,19 +397,33 @@ class Tqn final : public rle::QNetwork {
                   rle::inference::HeadOptions::from(config, "hidden_sizes"));
   }
 
-  // Acting: a sequence of one token (over the batch or per sample alike), where every attention
-  // has a single key. In training mode it draws forward()'s dropout masks (fused or not: both draw
-  // one seed per mask, in the same order, below p = 1, where the op-by-op form draws none).
+  // Acting: forward() on one observation in double: a sequence of one token (over the batch or per
+  // sample alike), where every attention has a single key, or of its features. In training mode it
+  // draws forward()'s dropout masks (fused or not: both draw one seed per mask, in the same order,
+  // below p = 1, where the op-by-op form draws none).
   bool act(std::span<const float> observation, std::span<float> q_values) override {
-    if (options_.attend_over == AttendOver::features || (is_training() && options_.dropout >= 1)) return false;
-    std::vector<double> x(observation.begin(), observation.end());
-    if (embedding_) rle::inference::linear(embedding_->weight, embedding_->bias, std::vector<double>(x), x);
+    if (is_training() && options_.dropout >= 1) return false;
+    // The sequence: the observation as one token (over the batch or per sample alike), or its
+    // features as tokens, embedded and positioned as tokens() does.
+    const bool features = options_.attend_over == AttendOver::features;
+    Tokens x = features ? Tokens(observation.size()) : Tokens{{observation.begin(), observation.end()}};
+    if (features)
+      for (std::size_t t = 0; t < x.size(); ++t) x[t] = {observation[t]};
+    if (embedding_) x = linear_tokens(embedding_->weight, embedding_->bias, x);
     if (positions_) {
-      const float* position = positions_->first(1).data_ptr<float>();
-      for (std::size_t i = 0; i < x.size(); ++i) x[i] += position[i];
+      const float* position = positions_->first(static_cast<std::int64_t>(x.size())).data_ptr<float>();
+      for (std::size_t t = 0; t < x.size(); ++t)
+        for (std::size_t i = 0; i < x[t].size(); ++i) x[t][i] += position[t * x[t].size() + i];
     }
     const auto memory = encoder_->empty() ? x : encoder_->act(x, {});
-    head_->act(decoder_->empty() ? memory : decoder_->act(x, memory), q_values);
+    const auto y = decoder_->empty() ? memory : decoder_->act(x, memory);
+    std::vector<double> row = y[0];  // the one token, or the mean of the features' tokens
+    if (features) {
+      for (std::size_t t = 1; t < y.size(); ++t)
+        for (std::size_t i = 0; i < row.size(); ++i) row[i] += y[t][i];
+      for (auto& v : row) v /= static_cast<double>(y.size());
+    }
+    head_->act(row, q_values);
     return true;
   }
 
@@ -440,6 +500,6 @@ class Tqn final : public rle::QNetwork {
 
 }  // namespace
 
-RLE_PLUGIN("tqn", "1.12.0",
-           rle::network<Tqn>("tqn", "1.12.0",
+RLE_PLUGIN("tqn", "1.13.0",
+           rle::network<Tqn>("tqn", "1.13.0",
                              "the paper's Transformer Q-Network: encoder-decoder over the minibatch, then a ReLU head"))

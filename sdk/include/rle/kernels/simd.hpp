@@ -115,6 +115,9 @@ RLE_INLINE u16 operator^(u16 a, std::uint32_t s) {
 RLE_INLINE u16 operator*(u16 a, std::uint32_t s) {
   return each<u16>([s](upart x) RLE_LAMBDA { return x * s; }, a);
 }
+RLE_INLINE u16 operator+(u16 a, std::uint32_t s) {
+  return each<u16>([s](upart x) RLE_LAMBDA { return x + s; }, a);
+}
 RLE_INLINE u16 operator>>(u16 a, int s) {
   return each<u16>([s](upart x) RLE_LAMBDA { return x >> s; }, a);
 }
@@ -144,6 +147,28 @@ RLE_INLINE F load(const float* p) {
   } else {
     F x;
     for (int k = 0; k < parts; ++k) std::memcpy(&x.part[k], p + k * part_lanes, register_bytes);
+    return x;
+  }
+}
+// 16 lanes of *p (F = f16), or *p: a broadcast from memory, which the vector FMAs of x86 take as an
+// operand (F{} + x broadcasts 0 + x: an add and a shuffle, since 0 + -0 is +0).
+template <class F>
+RLE_INLINE F broadcast(const float* p) {
+  if constexpr (std::is_same_v<F, float>) {
+    return *p;
+  } else {
+    F x;
+    for (int k = 0; k < parts; ++k) {
+#if RLE_SIMD_LEVEL == 4
+      x.part[k] = fpart(_mm512_set1_ps(*p));
+#elif RLE_SIMD_LEVEL == 3
+      x.part[k] = fpart(_mm256_set1_ps(*p));
+#elif defined(__SSE2__)
+      x.part[k] = fpart(_mm_set1_ps(*p));
+#else
+      for (int l = 0; l < part_lanes; ++l) x.part[k][l] = *p;
+#endif
+    }
     return x;
   }
 }
@@ -275,6 +300,14 @@ RLE_INLINE float sum8(std::int64_t n, Term term) {
   return ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]));
 }
 
+// body(std::integral_constant<int, i>) for i = 0 .. N - 1, unrolled: arrays of vectors indexed by
+// such constants stay in registers (a loop's index would send them to memory).
+template <int N, class Body>
+RLE_INLINE void unroll(Body body) {
+  [&]<int... i>(std::integer_sequence<int, i...>) RLE_LAMBDA { (body(std::integral_constant<int, i>{}), ...); }
+  (std::make_integer_sequence<int, N>{});
+}
+
 // body(F, j) for j in [0, n), 16 at a time (F = f16) and then one at a time (F = float).
 template <class Body>
 RLE_INLINE void for_wide(std::int64_t n, Body body) {
@@ -282,6 +315,63 @@ RLE_INLINE void for_wide(std::int64_t n, Body body) {
   for (; j + 16 <= n; j += 16) body(f16{}, j);
   for (; j < n; ++j) body(0.0f, j);
 }
+
+#if RLE_SIMD_LEVEL >= 3
+using f8 = float __attribute__((vector_size(32)));
+
+// fold8 as one 8-lane vector.
+RLE_INLINE f8 fold8_vector(f16 x) {
+#if RLE_SIMD_LEVEL == 4
+  const fpart v = x.part[0];
+  return __builtin_shufflevector(v, v, 0, 1, 2, 3, 4, 5, 6, 7) +
+         __builtin_shufflevector(v, v, 8, 9, 10, 11, 12, 13, 14, 15);
+#else
+  return x.part[0] + x.part[1];
+#endif
+}
+
+// The 8 x 8 transpose of rows r[0..7]: out[l][k] = r[k][l].
+RLE_INLINE std::array<f8, 8> transpose8(const std::array<f8, 8>& r) {
+  std::array<f8, 8> a, b, out;
+  for (int i = 0; i < 8; i += 2) {
+    a[i] = __builtin_shufflevector(r[i], r[i + 1], 0, 8, 1, 9, 4, 12, 5, 13);
+    a[i + 1] = __builtin_shufflevector(r[i], r[i + 1], 2, 10, 3, 11, 6, 14, 7, 15);
+  }
+  for (int i = 0; i < 8; i += 4)
+    for (int h = 0; h < 2; ++h) {
+      b[i + 2 * h] = __builtin_shufflevector(a[i + h], a[i + h + 2], 0, 1, 8, 9, 4, 5, 12, 13);
+      b[i + 2 * h + 1] = __builtin_shufflevector(a[i + h], a[i + h + 2], 2, 3, 10, 11, 6, 7, 14, 15);
+    }
+  for (int i = 0; i < 4; ++i) {
+    out[i] = __builtin_shufflevector(b[i], b[i + 4], 0, 1, 2, 3, 8, 9, 10, 11);
+    out[i + 4] = __builtin_shufflevector(b[i], b[i + 4], 4, 5, 6, 7, 12, 13, 14, 15);
+  }
+  return out;
+}
+
+// sums8_wide's last steps for 8 sums at once, each lane one sum (lane k of A_l is acc[k][l]): the
+// folds, the tail's terms into lanes l of the 8 partial sums and the pairwise sum, as vector adds.
+template <class Term>
+RLE_INLINE std::array<float, 8> transposed_finish(const std::array<f16, 8>& even, const std::array<f16, 8>& odd,
+                                                  std::int64_t j, std::int64_t n, Term term) {
+  std::array<f8, 8> rows;
+  for (int k = 0; k < 8; ++k) rows[k] = fold8_vector(even[k] + odd[k]);
+  std::array<f8, 8> acc = transpose8(rows);
+  auto add = [&](int l, std::int64_t at) RLE_LAMBDA {
+    const std::array<float, 8> t = term(0.0f, at);
+    f8 v;
+    std::memcpy(&v, t.data(), sizeof v);
+    acc[l] += v;
+  };
+  for (; j + 8 <= n; j += 8)
+    for (int l = 0; l < 8; ++l) add(l, j + l);
+  for (; j < n; ++j) add(0, j);
+  const f8 sum = ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]));
+  std::array<float, 8> out;
+  std::memcpy(out.data(), &sum, sizeof sum);
+  return out;
+}
+#endif
 
 // sum_j term(F, j) for j in [0, n), the terms generic over F (a float j, or f16 with the terms
 // j .. j + 15), in a fixed order: vectors of 16 terms into two 16-lane partial sums, alternately
@@ -301,23 +391,27 @@ RLE_INLINE std::array<float, K> sums8_wide(std::int64_t n, Term term) {
     for (std::size_t k = 0; k < K; ++k) even[k] += t[k];
     j += 16;
   }
-  std::array<std::array<float, 8>, K> acc;
-  for (std::size_t k = 0; k < K; ++k) acc[k] = fold8(even[k] + odd[k]);
-  for (; j + 8 <= n; j += 8)
-    for (int l = 0; l < 8; ++l) {
-      const std::array<float, K> t = term(0.0f, j + l);
-      for (std::size_t k = 0; k < K; ++k) acc[k][l] += t[k];
+  if constexpr (K == 8 && level >= 3) {  // the same sums, eight at a time across the lanes
+    return transposed_finish(even, odd, j, n, term);
+  } else {
+    std::array<std::array<float, 8>, K> acc;
+    for (std::size_t k = 0; k < K; ++k) acc[k] = fold8(even[k] + odd[k]);
+    for (; j + 8 <= n; j += 8)
+      for (int l = 0; l < 8; ++l) {
+        const std::array<float, K> t = term(0.0f, j + l);
+        for (std::size_t k = 0; k < K; ++k) acc[k][l] += t[k];
+      }
+    for (; j < n; ++j) {
+      const std::array<float, K> t = term(0.0f, j);
+      for (std::size_t k = 0; k < K; ++k) acc[k][0] += t[k];
     }
-  for (; j < n; ++j) {
-    const std::array<float, K> t = term(0.0f, j);
-    for (std::size_t k = 0; k < K; ++k) acc[k][0] += t[k];
+    std::array<float, K> out;
+    for (std::size_t k = 0; k < K; ++k) {
+      const auto& a = acc[k];
+      out[k] = ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7]));
+    }
+    return out;
   }
-  std::array<float, K> out;
-  for (std::size_t k = 0; k < K; ++k) {
-    const auto& a = acc[k];
-    out[k] = ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7]));
-  }
-  return out;
 }
 
 template <class Term>
@@ -343,6 +437,57 @@ RLE_INLINE float dot(const float* a, const float* b, std::int64_t n) {
   return sum8_wide(n, [&](auto f, std::int64_t j) RLE_LAMBDA {
     using F = decltype(f);
     return load<F>(a + j) * load<F>(b + j);
+  });
+}
+
+// out[j] = 0 + x[j] for j in [0, n): x with -0 as +0, so that broadcast() of out[j] is F{} + x[j].
+RLE_INLINE void plus_zero(const float* x, std::int64_t n, float* out) {
+  for_wide(n, [&](auto f, std::int64_t j) RLE_LAMBDA {
+    using F = decltype(f);
+    store(out + j, F{} + load<F>(x + j));
+  });
+}
+
+// What column_sum reads of each of `rows` rows of K values: the first as it is (a product), the
+// others plus zero (broadcast as F{} + x); column_sums reads such a copy.
+RLE_INLINE void column_sum_operands(const float* x, std::int64_t rows, std::int64_t K, float* out) {
+  for (std::int64_t r = 0; r < rows; ++r) {
+    out[r * K] = x[r * K];
+    plus_zero(x + r * K + 1, K - 1, out + r * K + 1);
+  }
+}
+
+// column_sum of R vectors x_r = x + r x_stride over the same matrix, read from column_sum_operands'
+// copy (broadcast from memory): each load of the matrix serves R sums (register blocking), and
+// each sum is column_sum's, in its order.
+template <class F, int R>
+RLE_INLINE std::array<F, R> column_sums(const float* x, std::int64_t x_stride, const float* m, std::int64_t K,
+                                        std::int64_t stride) {
+  std::array<F, R> s;
+  const F m0 = load<F>(m);
+  unroll<R>([&](auto r) RLE_LAMBDA { s[r] = x[r * x_stride] * m0; });
+  for (std::int64_t k = 1; k < K; ++k) {
+    const F mk = load<F>(m + k * stride);
+    unroll<R>([&](auto r) RLE_LAMBDA { s[r] = fma(broadcast<F>(x + r * x_stride + k), mk, s[r]); });
+  }
+  return s;
+}
+
+// The R x C dot products <a_r, b_c> of a_r = a + r a_stride and b_c = b + c b_stride over n
+// elements at once, each in dot's order: out[r * C + c]. Each vector loaded serves several sums.
+template <int R, int C>
+RLE_INLINE std::array<float, R * C> dots(const float* a, std::int64_t a_stride, const float* b, std::int64_t b_stride,
+                                         std::int64_t n) {
+  return sums8_wide<R * C>(n, [&](auto f, std::int64_t j) RLE_LAMBDA {
+    using F = decltype(f);
+    std::array<F, R> ar;
+    unroll<R>([&](auto r) RLE_LAMBDA { ar[r] = load<F>(a + r * a_stride + j); });
+    std::array<F, R * C> t;
+    unroll<C>([&](auto c) RLE_LAMBDA {
+      const F bc = load<F>(b + c * b_stride + j);
+      unroll<R>([&](auto r) RLE_LAMBDA { t[r * C + c] = ar[r] * bc; });
+    });
+    return t;
   });
 }
 
