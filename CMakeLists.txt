@@ -67,5 +67,7 @@ add_executable(bench_envs tools/bench/bench_envs.cpp)
 target_link_libraries(bench_envs PRIVATE rle_engine)
 add_executable(bench_networks tools/bench/bench_networks.cpp)
 target_link_libraries(bench_networks PRIVATE rle_engine ${TORCH_LIBRARIES} fmt::fmt)
+target_include_directories(bench_networks PRIVATE tools/bench)  # fma_peak.hpp, compiled per CPU level
+target_compile_options(bench_networks PRIVATE -Wno-psabi)
 add_executable(lunar_physics tools/lunar_physics/lunar_physics.cpp)
 target_link_libraries(lunar_physics PRIVATE rle_engine fmt::fmt CLI11::CLI11)

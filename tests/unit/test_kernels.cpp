@@ -62,15 +62,11 @@ struct Kernel {
 TEST_CASE("every vector level of the kernels holds packed fused multiply-adds, scalar ones only in the tails") {
   const std::string plugins = RLE_TEST_PLUGIN_DIR;
   const std::vector<Kernel> kernels{
-      {"rle_tqn.so", "tqn::LEVEL::attend(", 300},
-      {"rle_tqn.so", "tqn::LEVEL::attend_backward(", 120},
-      {"rle_tqn.so", "tqn::LEVEL::attend_sequences(", 8},
-      {"rle_tqn.so", "tqn::LEVEL::attend_sequences_backward(", 3},
-      {"rle_tqn.so", "tqn::LEVEL::feed_forward(", 5},
-      {"rle_tqn.so", "tqn::LEVEL::feed_forward_backward(", 30},
-      {"rle_tqn.so", "tqn::LEVEL::linear_small(", 5},
-      {"rle_tqn.so", "tqn::LEVEL::linear_backward_columns(", 12},
-      {"rle_mlp.so", "rle::inference::LEVEL::narrow_backward(", 6},
+      {"rle_tqn.so", "tqn::LEVEL::attend(", 300},         {"rle_tqn.so", "tqn::LEVEL::attend_backward(", 120},
+      {"rle_tqn.so", "tqn::LEVEL::attend_sequences(", 8}, {"rle_tqn.so", "tqn::LEVEL::attend_sequences_backward(", 3},
+      {"rle_tqn.so", "tqn::LEVEL::feed_forward(", 5},     {"rle_tqn.so", "tqn::LEVEL::feed_forward_backward(", 30},
+      {"rle_tqn.so", "tqn::LEVEL::linear_small(", 5},     {"rle_tqn.so", "tqn::LEVEL::linear_backward_columns(", 12},
+      {"rle_mlp.so", "rle::inference::LEVEL::gemm(", 17},
   };
   for (const std::string library : {"rle_tqn.so", "rle_mlp.so"})
     for (const std::string level : {"v4", "v3"}) {
@@ -95,7 +91,7 @@ TEST_CASE("the baseline level calls no fmaf: its fused multiply-adds are compute
   for (const auto& [library, name] : {std::pair<std::string, std::string>{"rle_tqn.so", "tqn::baseline::attend("},
                                       {"rle_tqn.so", "tqn::baseline::attend_sequences("},
                                       {"rle_tqn.so", "tqn::baseline::feed_forward_backward("},
-                                      {"rle_mlp.so", "rle::inference::baseline::narrow_backward("}}) {
+                                      {"rle_mlp.so", "rle::inference::baseline::gemm("}}) {
     INFO("kernel " << name << " in " << library);
     const auto functions = count_instructions(plugins + "/" + library, {name}, R"(\t(vfn?m(add|sub)|call.*<fmaf))");
     const auto conversions = count_instructions(plugins + "/" + library, {name}, R"(\tcvtpd2ps\s)");

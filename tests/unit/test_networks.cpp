@@ -433,8 +433,8 @@ TEST_CASE("relu_stack's node, narrow layers included, computes what LibTorch's o
     IntList hidden;
     std::int64_t actions;
   };
-  // Narrow last layers (NarrowLinear: Acrobot's MLP; CartPole's with an odd width, for the loops'
-  // tails; 16 outputs, the bound, after a narrow hidden one), and a wide one (LibTorch's products).
+  // Acrobot's MLP; CartPole's with an odd width, for the tiles' and the vectors' edges; 16 and 17
+  // outputs after narrow hidden layers. Batches of 128, 37 (16 + 16 + 5) and 1.
   for (const auto& [obs, hidden, actions] :
        {Shape{6, {256, 256}, 3}, Shape{4, {37}, 2}, Shape{20, {24, 9}, 16}, Shape{20, {24}, 17}})
     for (const std::int64_t batch : {128, 37, 1}) {

@@ -16,6 +16,7 @@
 #include <cmath>
 #include <cstdint>
 #include <initializer_list>
+#include <memory>
 #include <type_traits>
 #include <vector>
 
@@ -100,6 +101,18 @@ struct FeedForwardGrads {
 };
 
 enum class Layout { columns, rows };
+
+// n floats of scratch, not initialized (a std::vector<float> zeroes them): for buffers a kernel
+// writes whole before it reads them.
+class Scratch {
+ public:
+  explicit Scratch(std::size_t n) : values_(new float[n]) {}
+  float* data() { return values_.get(); }
+  const float* data() const { return values_.get(); }
+
+ private:
+  std::unique_ptr<float[]> values_;
+};
 
 // One CPU level's kernels (level_kernels.hpp says what each computes). Masks are passed by value:
 // a kernel's own copy, which the compiler knows none of its stores can change.
@@ -272,9 +285,9 @@ class Layer : public torch::autograd::Function<Layer> {
       // The out-projection's, then the attention's, then the projections' gradients.
       auto d_attended = torch::zeros({S, E}, options);
       d.out_proj_weight = torch::empty({E, E}, options), d.out_proj_bias = torch::empty({E}, options);
-      k.linear_backward_columns(rle::inference::transposed(step.dr).data(), E, S, t.attended, in.out_proj_weight,
-                                d.out_proj_weight.data_ptr<float>(), d.out_proj_bias.data_ptr<float>(),
-                                d_attended.data_ptr<float>());
+      k.linear_backward_columns(rle::inference::transpose_rows(step.dr).data_ptr<float>(), E, S, t.attended,
+                                in.out_proj_weight, d.out_proj_weight.data_ptr<float>(),
+                                d.out_proj_bias.data_ptr<float>(), d_attended.data_ptr<float>());
       // dL/d(W x^T + b) in its column layout, for q, k and v.
       auto d_projected = torch::zeros({(a == 0 ? 3 : 1) * E, S}, options);
       auto d_kv = a == 0 ? d_projected.narrow(0, E, 2 * E) : torch::zeros({2 * E, t.memory.size(0)}, options);

@@ -489,7 +489,7 @@ inline torch::Tensor add_norm(const torch::Tensor& x_in, const torch::Tensor& r_
   const float *px = x.data_ptr<float>(), *pr = r.data_ptr<float>(), *w = weight.data_ptr<float>(),
               *b = bias.data_ptr<float>();
   float *po = out.data_ptr<float>(), *pn = normalized.data_ptr<float>(), *ps = rstd.data_ptr<float>();
-  std::vector<float> sums(static_cast<std::size_t>(S * E));  // x + dropout(r)
+  Scratch sums(static_cast<std::size_t>(S * E));  // x + dropout(r)
   for_wide(S * E, [&](auto f, std::int64_t e) RLE_LAMBDA {
     using F = decltype(f);
     const F v = load<F>(pr + e);
@@ -602,20 +602,21 @@ inline torch::Tensor feed_forward(const torch::Tensor& x_in, const FeedForwardPa
   const auto x = x_in.contiguous();
   const std::int64_t S = x.size(0), E = x.size(1), F = w.linear1_weight.size(0);
   const auto options = x.options().requires_grad(false);
-  const auto w1t = rle::inference::transposed(w.linear1_weight);
+  const auto w1t_tensor = rle::inference::transpose_rows(w.linear1_weight);
+  const float* w1t = w1t_tensor.data_ptr<float>();
   auto out = torch::empty({S, E}, options);
   auto hidden = torch::empty({dropped ? S : kRows, F}, options);  // all rows, or a block's
   const float *px = x.data_ptr<float>(), *pb1 = w.linear1_bias.data_ptr<float>(),
               *pw2 = w.linear2_weight.data_ptr<float>(), *pb2 = w.linear2_bias.data_ptr<float>();
   float* po = out.data_ptr<float>();
-  std::vector<float> xs(static_cast<std::size_t>(S * E));
+  Scratch xs(static_cast<std::size_t>(S * E));
   column_sum_operands(px, S, E, xs.data());
   auto block = [&](auto count, std::int64_t i) RLE_LAMBDA {
     constexpr std::int64_t rows = decltype(count)::value;
     float* a = hidden.data_ptr<float>() + (dropped ? i * F : 0);
     for_wide(F, [&](auto v, std::int64_t f) RLE_LAMBDA {
       using V = decltype(v);
-      const auto sums = column_sums<V, rows>(xs.data() + i * E, E, w1t.data() + f, E, F);
+      const auto sums = column_sums<V, rows>(xs.data() + i * E, E, w1t + f, E, F);
       unroll<rows>([&](auto r) RLE_LAMBDA {
         V h = load<V>(pb1 + f) + sums[r];
         h = select(h > 0.0f, h, V{});
@@ -635,7 +636,7 @@ inline torch::Tensor feed_forward(const torch::Tensor& x_in, const FeedForwardPa
 // plus_zero's copy (broadcast as 0 + u) and v [S, F]: a weight gradient u^T v, the sums of
 // kColumnSums e at a time kept in registers over all the rows.
 inline void rows_product(const float* u, const float* v, std::int64_t S, std::int64_t E, std::int64_t F, float* out) {
-  std::vector<float> uz(static_cast<std::size_t>(S * E));
+  Scratch uz(static_cast<std::size_t>(S * E));
   plus_zero(u, S * E, uz.data());
   auto sums = [&](auto count, std::int64_t e) RLE_LAMBDA {
     constexpr int n = decltype(count)::value;
@@ -664,14 +665,15 @@ inline FeedForwardGrads feed_forward_backward(const torch::Tensor& dy_in, const 
   const auto dy = dy_in.contiguous(), x = x_in.contiguous();
   const std::int64_t S = x.size(0), E = x.size(1), F = w.linear1_weight.size(0);
   const auto options = x.options().requires_grad(false);
-  const auto w1t = rle::inference::transposed(w.linear1_weight);
-  std::vector<float> dw1t(static_cast<std::size_t>(E * F)), g(static_cast<std::size_t>(S * F));
+  const auto w1t_tensor = rle::inference::transpose_rows(w.linear1_weight);
+  const float* w1t = w1t_tensor.data_ptr<float>();
+  Scratch dw1t(static_cast<std::size_t>(E * F)), g(static_cast<std::size_t>(S * F));
   auto dx = torch::empty({S, E}, options), dw1 = torch::empty({F, E}, options), db1 = torch::zeros({F}, options);
   auto dw2 = torch::empty({E, F}, options), db2 = torch::zeros({E}, options);
   const float *pdy = dy.data_ptr<float>(), *px = x.data_ptr<float>(), *pw2 = w.linear2_weight.data_ptr<float>();
   const float* pa = dropped.data_ptr<float>();
   float *pdx = dx.data_ptr<float>(), *pdb1 = db1.data_ptr<float>(), *pdb2 = db2.data_ptr<float>();
-  std::vector<float> dys(static_cast<std::size_t>(S * E));  // dy as column_sum reads it
+  Scratch dys(static_cast<std::size_t>(S * E));  // dy as column_sum reads it
   column_sum_operands(pdy, S, E, dys.data());
   // g, db1 and dx of rows i .. i + rows - 1.
   auto block = [&](auto count, std::int64_t i) RLE_LAMBDA {
@@ -689,7 +691,7 @@ inline FeedForwardGrads feed_forward_backward(const torch::Tensor& dy_in, const 
       });
       store(pdb1 + f, b);
     });
-    dot_rows(gi, rows, w1t.data(), nullptr, E, F, pdx + i * E);
+    dot_rows(gi, rows, w1t, nullptr, E, F, pdx + i * E);
     for (std::int64_t r = 0; r < rows; ++r)
       for (std::int64_t e = 0; e < E; ++e) pdb2[e] += pdy[(i + r) * E + e];
   };
@@ -700,7 +702,7 @@ inline FeedForwardGrads feed_forward_backward(const torch::Tensor& dy_in, const 
   rows_product(pdy, pa, S, E, F, dw2.data_ptr<float>());
   float* pdw1 = dw1.data_ptr<float>();
   for (std::int64_t f = 0; f < F; ++f)
-    for (std::int64_t e = 0; e < E; ++e) pdw1[f * E + e] = dw1t[static_cast<std::size_t>(e * F + f)];
+    for (std::int64_t e = 0; e < E; ++e) pdw1[f * E + e] = dw1t.data()[e * F + f];
   return {dx, dw1, db1, dw2, db2};
 }
 
@@ -711,17 +713,18 @@ inline void linear_backward_columns(const float* dyt, std::int64_t N, std::int64
                                     const torch::Tensor& w, float* dw, float* db, float* dx) {
   const auto x = x_in.contiguous();
   const std::int64_t K = x.size(1);
-  const auto xt = rle::inference::transposed(x);  // [K, S]
-  std::vector<float> dxt(static_cast<std::size_t>(K * S)), wz(static_cast<std::size_t>(N * K));
+  const auto xt_tensor = rle::inference::transpose_rows(x);  // [K, S]
+  const float* xt = xt_tensor.data_ptr<float>();
+  Scratch dxt(static_cast<std::size_t>(K * S)), wz(static_cast<std::size_t>(N * K));
   plus_zero(w.data_ptr<float>(), N * K, wz.data());  // W's rows broadcast as 0 + w
   for (std::int64_t n = 0; n < N; ++n) {
     const float* g = dyt + n * S;
     std::int64_t k = 0;
     for (; k + kDotColumns <= K; k += kDotColumns) {
-      const auto d = dots<1, kDotColumns>(g, S, xt.data() + k * S, S, S);
+      const auto d = dots<1, kDotColumns>(g, S, xt + k * S, S, S);
       for (std::int64_t c = 0; c < kDotColumns; ++c) dw[n * K + k + c] = d[c];
     }
-    for (; k < K; ++k) dw[n * K + k] = dot(g, xt.data() + k * S, S);
+    for (; k < K; ++k) dw[n * K + k] = dot(g, xt + k * S, S);
     db[n] = sum8_wide(S, [&](auto f, std::int64_t i) RLE_LAMBDA { return load<decltype(f)>(g + i); });
   }
   // dx^T's rows k .. k + R - 1 over n in order, in registers: each dy row loaded once for R of them.
@@ -741,7 +744,7 @@ inline void linear_backward_columns(const float* dyt, std::int64_t N, std::int64
   for (; k + kRows <= K; k += kRows) rows(std::integral_constant<int, kRows>{}, k);
   for (; k < K; ++k) rows(std::integral_constant<int, 1>{}, k);
   for (std::int64_t i = 0; i < S; ++i)
-    for (std::int64_t k = 0; k < K; ++k) dx[i * K + k] += dxt[static_cast<std::size_t>(k * S + i)];
+    for (std::int64_t k = 0; k < K; ++k) dx[i * K + k] += dxt.data()[k * S + i];
 }
 
 // y = x W^T + b for x [S, K] and the N rows of W [N, K] and b [N] at w and b, as y^T [N, S]
@@ -751,20 +754,21 @@ inline torch::Tensor linear_small(const torch::Tensor& x_in, const float* w, con
                                   Layout layout) {
   const auto x = x_in.contiguous();
   const std::int64_t S = x.size(0), K = x.size(1);
-  const auto xt = rle::inference::transposed(x);  // [K, S]
+  const auto xt_tensor = rle::inference::transpose_rows(x);  // [K, S]
+  const float* xt = xt_tensor.data_ptr<float>();
   const bool columns = layout == Layout::columns;
   auto out =
       torch::empty(columns ? std::initializer_list<std::int64_t>{N, S} : std::initializer_list<std::int64_t>{S, N},
                    x.options().requires_grad(false));
   float* y = out.data_ptr<float>();
-  std::vector<float> ws(static_cast<std::size_t>(N * K));
+  Scratch ws(static_cast<std::size_t>(N * K));
   column_sum_operands(w, N, K, ws.data());
   // Outputs n .. n + R - 1 at a time: each vector of x^T loaded once for R sums.
   auto outputs = [&](auto height, std::int64_t n) RLE_LAMBDA {
     constexpr int R = decltype(height)::value;
     for_wide(S, [&](auto f, std::int64_t i) RLE_LAMBDA {
       using F = decltype(f);
-      const auto sums = column_sums<F, R>(ws.data() + n * K, K, xt.data() + i, K, S);
+      const auto sums = column_sums<F, R>(ws.data() + n * K, K, xt + i, K, S);
       unroll<R>([&](auto r) RLE_LAMBDA {
         const F v = sums[r] + b[n + r];
         if (columns) store(y + (n + r) * S + i, v);

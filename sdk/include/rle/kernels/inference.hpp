@@ -1,7 +1,7 @@
 // Dense layers for network plugins: linear_rows for forward() on one observation; for
 // QNetwork::act fast paths, small dense layers on one vector, accumulated in double, reading the
 // parameters where LibTorch keeps them (contiguous float32, updated in place); and ReLU stacks as
-// one autograd node whose narrow layers run rle/kernels/dense.hpp, compiled per CPU level.
+// one autograd node on rle/kernels/dense.hpp's products, compiled per CPU level.
 #pragma once
 
 #include <ATen/core/LegacyTypeDispatch.h>
@@ -21,10 +21,13 @@ namespace rle::inference {
 // The kernels of rle/kernels/dense.hpp, one table per CPU level.
 struct DenseKernels {
   void (*linear)(const float* w, const float* b, std::int64_t in, const double* x, double* y, std::int64_t count);
-  void (*narrow_forward)(const float* x, const float* w, const float* b, std::int64_t S, std::int64_t K, std::int64_t N,
-                         float* y);
-  void (*narrow_backward)(const float* dy, const float* x, const float* w, std::int64_t S, std::int64_t K,
-                          std::int64_t N, float* dw, float* dx);
+  // C [P, Q] = A B (+ bias per row): dense.hpp says how A and B are read and in what order it sums.
+  void (*gemm)(const float* a, std::int64_t ap, std::int64_t ar, const float* b, std::int64_t ldb, float* c,
+               std::int64_t ldc, std::int64_t P, std::int64_t Q, std::int64_t R, const float* bias);
+  void (*row_sums)(const float* x, std::int64_t P, std::int64_t Q, float* out);
+  void (*transpose)(const float* x, std::int64_t rows, std::int64_t cols, float* out);
+  void (*relu)(float* x, std::int64_t n);
+  void (*relu_backward)(const float* y, float* d, std::int64_t n);
 };
 
 }  // namespace rle::inference
@@ -81,66 +84,47 @@ inline std::vector<float> transposed(const torch::Tensor& w) {
   return out;
 }
 
-// A layer with a narrow output (at most 16 wide: a Q-network's last layer, one output per
-// action), where GEMM packs more than it multiplies: row by row on rle::simd's vectors along the
-// input, each sum in a fixed order. x [S, in], weight [out, in]; each returns new tensors.
-struct NarrowLinear {
-  // Batch 1 goes through linear_rows' matrix-vector product instead.
-  static bool applies(const torch::Tensor& x, const torch::Tensor& weight) {
-    return x.size(0) > 1 && weight.size(0) <= 16;
-  }
+// x [rows, cols] as [cols, rows], a new tensor.
+inline torch::Tensor transpose_rows(const torch::Tensor& x_in) {
+  const auto x = x_in.contiguous();
+  auto out = torch::empty({x.size(1), x.size(0)}, x.options().requires_grad(false));
+  dense().transpose(x.data_ptr<float>(), x.size(0), x.size(1), out.data_ptr<float>());
+  return out;
+}
 
-  // y_in = b_n + <x_i, W_n>.
-  static torch::Tensor forward(const torch::Tensor& x_in, const torch::Tensor& weight, const torch::Tensor& bias) {
-    const auto x = x_in.contiguous();
-    const std::int64_t S = x.size(0), K = weight.size(1), N = weight.size(0);
-    auto y = torch::empty({S, N}, x.options().requires_grad(false));
-    dense().narrow_forward(x.data_ptr<float>(), weight.data_ptr<float>(), bias.data_ptr<float>(), S, K, N,
-                           y.data_ptr<float>());
-    return y;
-  }
-
-  // For dy [S, N] and the layer's input x: dW_n = sum_i dy_in x_i (in order of the rows) and, when
-  // wanted, dx_i = sum_n dy_in W_n (fused multiply-adds in order of n).
-  static std::pair<torch::Tensor, torch::Tensor> backward(const torch::Tensor& dy_in, const torch::Tensor& x_in,
-                                                          const torch::Tensor& weight, bool input_grad) {
-    const auto dy = dy_in.contiguous(), x = x_in.contiguous();
-    const std::int64_t S = x.size(0), K = weight.size(1), N = weight.size(0);
-    const auto options = x.options().requires_grad(false);
-    auto dw = torch::zeros({N, K}, options);
-    auto dx = input_grad ? torch::empty({S, K}, options) : torch::Tensor();
-    dense().narrow_backward(dy.data_ptr<float>(), x.data_ptr<float>(), weight.data_ptr<float>(), S, K, N,
-                            dw.data_ptr<float>(), input_grad ? dx.data_ptr<float>() : nullptr);
-    return {dw, dx};
-  }
-};
-
-// Linear layers with ReLU between them (not after the last) as one autograd node: a training
-// step's graph gets one node for the stack instead of two per layer. Layers of at most 16 outputs
-// (above: a Q-network's last) run NarrowLinear's loops, the others LibTorch's products, as
-// autograd would run them. params:
-// weight, bias, ... .
+// Linear layers with ReLU between them (not after the last) as one autograd node on dense.hpp's
+// products, fused multiply-adds in a fixed order on every CPU level (not the BLAS's, whose order
+// depends on the CPU): a training step's graph gets one node for the stack instead of two per
+// layer. Inside, activations are kept in column layout [features, batch], so that every product
+// runs along the batch (or, for a weight gradient, along the wider of its two sides) without
+// copying the weights. params: weight, bias, ... .
 class ReluStack : public torch::autograd::Function<ReluStack> {
  public:
   static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& x,
                                torch::TensorList params) {
     at::AutoDispatchBelowADInplaceOrView below_autograd;  // this is the node
-    std::vector<torch::Tensor> inputs;                    // of the layers after the first: ReLU outputs
+    std::vector<torch::Tensor> inputs;                    // each layer's input, in column layout
     auto y = run(x, params, &inputs);
     ctx->save_for_backward(params.vec());
     ctx->saved_data["inputs"] = inputs;
-    ctx->saved_data["x"] = x;
     return y;
   }
 
-  static torch::Tensor run(torch::Tensor x, torch::TensorList params, std::vector<torch::Tensor>* inputs) {
+  // [B, in] -> [B, out]; `inputs`, if given, gets each layer's input in column layout.
+  static torch::Tensor run(const torch::Tensor& x, torch::TensorList params, std::vector<torch::Tensor>* inputs) {
+    const std::int64_t B = x.size(0);
+    torch::Tensor h = transpose_rows(x);
     for (std::size_t i = 0; i < params.size(); i += 2) {
-      if (inputs && i > 0) inputs->push_back(x);
-      x = NarrowLinear::applies(x, params[i]) ? NarrowLinear::forward(x, params[i], params[i + 1])
-                                              : linear_rows(x, params[i], params[i + 1]);
-      if (i + 2 < params.size()) x = torch::relu(x);
+      if (inputs) inputs->push_back(h);
+      const auto w = params[i].contiguous(), b = params[i + 1].contiguous();
+      const std::int64_t out = w.size(0), in = w.size(1);
+      auto y = torch::empty({out, B}, h.options().requires_grad(false));
+      dense().gemm(w.data_ptr<float>(), in, 1, h.data_ptr<float>(), B, y.data_ptr<float>(), B, out, B, in,
+                   b.data_ptr<float>());
+      if (i + 2 < params.size()) dense().relu(y.data_ptr<float>(), y.numel());
+      h = y;
     }
-    return x;
+    return transpose_rows(h);
   }
 
   static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx,
@@ -148,24 +132,42 @@ class ReluStack : public torch::autograd::Function<ReluStack> {
     const auto params = ctx->get_saved_variables();
     at::AutoDispatchBelowADInplaceOrView below_autograd;
     const auto inputs = ctx->saved_data["inputs"].toTensorVector();
-    const auto x = ctx->saved_data["x"].toTensor();
     torch::autograd::tensor_list out(1 + params.size());
-    torch::Tensor d = grads[0];
+    torch::Tensor d = transpose_rows(grads[0]);  // dL/dy in column layout [out, B]
+    const std::int64_t B = d.size(1);
     for (std::size_t layer = params.size() / 2; layer-- > 0;) {
-      const auto& in = layer == 0 ? x : inputs[layer - 1];
-      const auto& weight = params[2 * layer];
-      const bool input_grad = layer > 0 || ctx->needs_input_grad(0);
-      out[2 + 2 * layer] = d.sum(0);
-      if (NarrowLinear::applies(in, weight)) {
-        std::tie(out[1 + 2 * layer], d) = NarrowLinear::backward(d, in, weight, input_grad);
+      const auto& input = inputs[layer];  // [in, B]
+      const auto w = params[2 * layer].contiguous();
+      const std::int64_t out_width = w.size(0), in = w.size(1);
+      const auto options = input.options().requires_grad(false);
+      auto db = torch::empty({out_width}, options);
+      dense().row_sums(d.data_ptr<float>(), out_width, B, db.data_ptr<float>());
+      out[2 + 2 * layer] = db;
+      // dW = dY^T X [out, in], along the wider side: with the input's rows (16 or more wide), or
+      // as dW^T = X^T dY [in, out] with the output's.
+      auto dw = torch::empty({out_width, in}, options);
+      if (in >= 16) {
+        const auto x = transpose_rows(input);  // [B, in]
+        dense().gemm(d.data_ptr<float>(), B, 1, x.data_ptr<float>(), in, dw.data_ptr<float>(), in, out_width, in, B,
+                     nullptr);
       } else {
-        out[1 + 2 * layer] = d.t().mm(in);
-        if (input_grad) d = d.mm(weight);
+        const auto dy = transpose_rows(d);  // [B, out]
+        auto dwt = torch::empty({in, out_width}, options);
+        dense().gemm(input.data_ptr<float>(), B, 1, dy.data_ptr<float>(), out_width, dwt.data_ptr<float>(), out_width,
+                     in, out_width, B, nullptr);
+        dw = transpose_rows(dwt);
       }
+      out[1 + 2 * layer] = dw;
+      const bool input_grad = layer > 0 || ctx->needs_input_grad(0);
       if (!input_grad) break;
-      if (layer > 0) d = at::threshold_backward(d, in, 0);  // ReLU's: where its output is 0, none
+      // dX^T = W^T dY^T [in, B], then ReLU's backward (where the layer's input, a ReLU's output, is 0: none).
+      auto dx = torch::empty({in, B}, options);
+      dense().gemm(w.data_ptr<float>(), 1, in, d.data_ptr<float>(), B, dx.data_ptr<float>(), B, in, B, out_width,
+                   nullptr);
+      if (layer > 0) dense().relu_backward(input.data_ptr<float>(), dx.data_ptr<float>(), dx.numel());
+      d = dx;
     }
-    out[0] = ctx->needs_input_grad(0) ? d : torch::Tensor();
+    out[0] = ctx->needs_input_grad(0) ? transpose_rows(d) : torch::Tensor();
     return out;
   }
 };
