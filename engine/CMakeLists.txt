@@ -22,7 +22,8 @@ add_library(rle_engine STATIC
   src/train/acting.cpp src/train/adam.cpp src/train/checkpoint.cpp src/train/evaluate.cpp src/train/model_io.cpp
   src/train/summary.cpp src/train/td_loss.cpp src/train/trainer.cpp
   src/runtime/blas.cpp src/runtime/block_cache.cpp src/runtime/stop.cpp src/runtime/threads.cpp
-  src/experiments/report.cpp src/experiments/run_eval.cpp src/experiments/sweep.cpp)
+  src/experiments/launch.cpp src/experiments/report.cpp src/experiments/run_eval.cpp src/experiments/slurm.cpp
+  src/experiments/sweep.cpp)
 target_include_directories(rle_engine PUBLIC src)
 # sqrt of the (never negative) second moments vectorizes only without errno.
 set_source_files_properties(src/train/adam.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)

@@ -4,6 +4,8 @@
 #include <csignal>
 #include <filesystem>
 
+#include <nlohmann/json.hpp>
+
 #include "../support/process.hpp"
 #include "io/csv.hpp"
 
@@ -84,8 +86,38 @@ TEST_CASE("a sweep stopped midway and started again completes every run once, as
   const std::string manifest = read_file(stopped / "manifest.json");
   for (const char* key :
        {"\"backend\": \"local\"", "\"seeds\": [", "1693699200", "\"plugins\": [", "\"started_at\"", "\"finished_at\"",
-        "\"host\"", "dqn_acrobot/seed_1693612800", "\"status\": \"skipped (already done)\""})
+        "\"host\"", "dqn_acrobot/seed_1693612800", "\"status\": \"skipped (already done)\"", "\"command\": \"sweep\""})
     CHECK(manifest.find(key) != std::string::npos);
+  // The first start's time stays the sweep's start; each of the three starts keeps its own times.
+  const auto json = nlohmann::json::parse(manifest);
+  REQUIRE(json.at("starts").size() == 3);
+  CHECK(json.at("started_at") == json.at("starts")[0].at("started_at"));
+  CHECK(json.at("finished_at") == json.at("starts")[2].at("finished_at"));
+  for (const auto& start : json.at("starts")) CHECK(start.at("started_at") <= start.at("finished_at"));
+}
+
+TEST_CASE("a sweep's runs start the engine binary the sweep started with, though a rebuild replaces it meanwhile") {
+  TempDir prefix, out;
+  fs::create_directories(prefix / "bin");
+  fs::create_directories(prefix / "lib" / "rle");
+  const fs::path engine = prefix / "bin" / "engine";
+  fs::copy_file(RLE_TEST_ENGINE, engine);
+  fs::create_directory_symlink(RLE_TEST_PLUGIN_DIR, prefix / "lib" / "rle" / "plugins");
+  // Once the first run has finished, a "rebuild" writes a new file in the engine's place, one that fails.
+  const auto first = out / "dqn_cartpole" / "seed_1" / "summary.json";
+  const std::string rebuild = "(while [ ! -e " + rle::test::shell_quote(first.string()) +
+                              " ]; do sleep 0.02; done; rm " + rle::test::shell_quote(engine.string()) +
+                              "; printf '#!/bin/sh\\nexit 3\\n' > " + rle::test::shell_quote(engine.string()) +
+                              "; chmod +x " + rle::test::shell_quote(engine.string()) + ") & ";
+  const Result r =
+      run_engine({"sweep", kConfigs + "/dqn_cartpole.toml", "--seeds", "1,2,3", "--out", out.path().string(), "--set",
+                  "experiment.total_timesteps=300", "--set", "experiment.eval_episodes=1"},
+                 rebuild, {}, engine.string());
+  CAPTURE(r.err);
+  CHECK(r.code == 0);
+  REQUIRE(read_file(engine).rfind("#!/bin/sh", 0) == 0);  // it was replaced
+  for (const char* seed : {"seed_1", "seed_2", "seed_3"})
+    CHECK(fs::exists(out / "dqn_cartpole" / seed / "summary.json"));
 }
 
 TEST_CASE("a plugin that crashes fails its run, not the sweep") {

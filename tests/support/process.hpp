@@ -51,13 +51,13 @@ struct Interrupt {
   std::filesystem::path written;
 };
 
-// Runs ENGINE with `args` (no shell interpretation of the arguments), stdin closed. `shell` is shell
-// text run before it, e.g. environment variables or `ulimit -f 100;`.
+// Runs ENGINE (or `engine`) with `args` (no shell interpretation of the arguments), stdin closed.
+// `shell` is shell text run before it, e.g. environment variables or `ulimit -f 100;`.
 inline Result run_engine(const std::vector<std::string>& args, const std::string& shell = "",
-                         const Interrupt& interrupt = {}) {
+                         const Interrupt& interrupt = {}, const std::string& engine = RLE_TEST_ENGINE) {
   namespace fs = std::filesystem;
   TempDir capture;
-  std::string command = shell + " exec " + shell_quote(RLE_TEST_ENGINE);
+  std::string command = shell + " exec " + shell_quote(engine);
   for (const auto& a : args) command += " " + shell_quote(a);
   command +=
       " </dev/null >" + shell_quote((capture / "out").string()) + " 2>" + shell_quote((capture / "err").string());
