@@ -22,8 +22,9 @@ add_library(rle_engine STATIC
   src/train/acting.cpp src/train/adam.cpp src/train/checkpoint.cpp src/train/evaluate.cpp src/train/model_io.cpp
   src/train/summary.cpp src/train/td_loss.cpp src/train/trainer.cpp
   src/runtime/blas.cpp src/runtime/block_cache.cpp src/runtime/stop.cpp src/runtime/threads.cpp
-  src/experiments/launch.cpp src/experiments/report.cpp src/experiments/run_eval.cpp src/experiments/slurm.cpp
-  src/experiments/sweep.cpp)
+  src/experiments/batch_dependence.cpp src/experiments/launch.cpp src/experiments/report.cpp
+  src/experiments/run_eval.cpp src/experiments/slurm.cpp src/experiments/study.cpp src/experiments/study_file.cpp
+  src/experiments/study_summary.cpp src/experiments/sweep.cpp)
 target_include_directories(rle_engine PUBLIC src)
 # sqrt of the (never negative) second moments vectorizes only without errno.
 set_source_files_properties(src/train/adam.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)
@@ -59,7 +60,8 @@ if(NOT old STREQUAL text)  # unchanged: keep the timestamp, no rebuild
   file(WRITE "${toml_copy}/${toml_unicode}" "${text}")
 endif()
 target_include_directories(rle_engine BEFORE PRIVATE "${toml_copy}")
-set_source_files_properties(src/setup/config.cpp PROPERTIES COMPILE_DEFINITIONS TOML_HEADER_ONLY=1)
+set_source_files_properties(src/setup/config.cpp src/experiments/study_file.cpp PROPERTIES
+  COMPILE_DEFINITIONS TOML_HEADER_ONLY=1)
 
 # render/: an environment's frames drawn with Cairo (antialiased 2D shapes, PNG) and animated GIFs
 # with giflib; a library of its own, so that only what writes frames links them.
@@ -74,3 +76,7 @@ add_executable(engine src/cli/main.cpp src/cli/command_line.cpp src/cli/run_comm
 target_link_libraries(engine PRIVATE rle_engine rle_render fmt::fmt CLI11::CLI11)
 set_target_properties(engine PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 install(TARGETS engine RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# tools/plot beside the engine, where engine study finds it: share/rle/plot of the build tree and
+# of the installed prefix.
+configure_file("${PROJECT_SOURCE_DIR}/tools/plot" "${CMAKE_BINARY_DIR}/share/rle/plot" COPYONLY)
+install(PROGRAMS "${PROJECT_SOURCE_DIR}/tools/plot" DESTINATION ${CMAKE_INSTALL_DATADIR}/rle)

@@ -104,6 +104,7 @@ rle_test(integration_reliability LABEL integration TIMEOUT 1800 SOURCES integrat
 rle_test(integration_check LABEL integration TIMEOUT 1800 SOURCES integration/test_check.cpp)
 rle_test(integration_resume LABEL integration TIMEOUT 900 SOURCES integration/test_resume.cpp)
 rle_test(integration_sweep LABEL integration TIMEOUT 900 SOURCES integration/test_sweep.cpp)
+rle_test(integration_study LABEL integration TIMEOUT 900 SOURCES integration/test_study.cpp)
 # A real single-node SLURM cluster on loopback (tools/slurm-ci.sh; installs its packages as root).
 add_test(NAME integration_slurm_sweep COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/integration/slurm_sweep.sh"
   "$<TARGET_FILE:engine>" "${PROJECT_SOURCE_DIR}/configs")

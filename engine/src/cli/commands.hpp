@@ -8,7 +8,7 @@ namespace rle::engine::cli {
 
 void add_run_commands(CommandLine& cli);         // run, validate, render (cli/run_commands.cpp)
 void add_plugins_command(CommandLine& cli);      // plugins (cli/plugins_command.cpp)
-void add_experiment_commands(CommandLine& cli);  // sweep, eval, table, report (cli/experiment_commands.cpp)
+void add_experiment_commands(CommandLine& cli);  // sweep, study, eval, table, report (cli/experiment_commands.cpp)
 void add_model_commands(CommandLine& cli);       // export, import (cli/model_commands.cpp)
 void add_check_command(CommandLine& cli);        // check (cli/check_command.cpp)
 

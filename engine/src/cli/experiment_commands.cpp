@@ -1,4 +1,4 @@
-// engine sweep, eval, table, report: many runs, their evaluation and their statistics.
+// engine sweep, study, eval, table, report: many runs, their evaluation and their statistics.
 #include <cmath>
 #include <filesystem>
 #include <iostream>
@@ -11,6 +11,7 @@
 #include "errors.hpp"
 #include "experiments/report.hpp"
 #include "experiments/run_eval.hpp"
+#include "experiments/study.hpp"
 #include "experiments/sweep.hpp"
 #include "render/recorder.hpp"
 #include "runtime/threads.hpp"
@@ -125,6 +126,32 @@ logs in OUT/logs; prints a closing table. Exit code 1 if any run failed.)",
   add_plugin_path(command, o->plugin_paths);
 }
 
+void add_study(CommandLine& cli) {
+  auto o = std::make_shared<StudyOptions>();
+  CLI::App& command =
+      cli.add("study", "a study described in a TOML file: estimate, sweep, report, Table 2, figures, summary.md",
+              R"(Runs the study FILE.toml describes (docs/studies.md: experiments, each a config with {env}, a label
+and --sets; environments; seeds; budget; evaluations during training; the pairs to compare; the
+normalisation) into OUT (default studies/NAME): it prints and writes estimate.txt, the projected
+time from a 5,000-step run of each experiment here; runs the sweep into OUT/runs (a second call
+skips finished runs and resumes stopped ones); then writes the report of both protocols
+(report.txt, report/), Table 2 of the best and of the final models (table2_best.txt,
+table2_final.txt), the batch dependence of the final models it names (batch_dependence.csv),
+the figures (figures/, with python3 and matplotlib) and summary.md. A bad study file is one line
+naming the file, line and key, exit 2, before anything runs.)",
+              o, study);
+  add_positionals(command, o->file, "FILE.toml");
+  command.add_option("--out", o->out, "the study directory (default: studies/NAME)")->type_name("DIR");
+  add_count(command, "--jobs", o->jobs, 1, "N", "runs at a time");
+  command.add_option("--backend", o->backend, "local, or slurm (one sbatch job array, then waits)")
+      ->type_name("B")
+      ->capture_default_str();
+  command.add_flag("--estimate-only", o->estimate_only, "print and write the estimate, run nothing else");
+  command.add_option("--seeds", o->seeds, "paper, N or a,b,c: every experiment's seeds instead of the file's")
+      ->type_name("S");
+  add_plugin_path(command, o->plugin_paths);
+}
+
 void add_eval(CommandLine& cli) {
   auto o = std::make_shared<EvalOptions>();
   CLI::App& command =
@@ -217,6 +244,7 @@ draws them).)",
 
 void add_experiment_commands(CommandLine& cli) {
   add_sweep(cli);
+  add_study(cli);
   add_eval(cli);
   add_table(cli);
   add_report(cli);

@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
@@ -241,6 +242,16 @@ std::vector<std::string> run_command(const RunSpec& run, const LaunchOptions& op
   argv.insert(argv.end(), {"--threads", std::to_string(threads)});
   for (const auto& p : options.plugin_paths) argv.insert(argv.end(), {"--plugin-path", p.string()});
   return argv;
+}
+
+Outcome run_one(const RunSpec& run, const LaunchOptions& options, int threads) {
+  const auto started = std::chrono::steady_clock::now();
+  fs::create_directories(run.log.parent_path());
+  const pid_t pid = spawn(run_command(run, options, threads), run.log);
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  return {status_of_exit(status), std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count()};
 }
 
 int launch(const std::vector<RunSpec>& runs, const LaunchOptions& options, const ManifestHeader& header) {

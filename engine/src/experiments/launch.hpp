@@ -54,6 +54,9 @@ std::vector<std::string> plugin_hashes(const Registry& registry);
 // Returns 0 (every run finished), 1 (some failed) or 128 + signal (stopped).
 int launch(const std::vector<RunSpec>& runs, const LaunchOptions& options, const ManifestHeader& header);
 
+// One run in a process of its own, waited for (engine study's timed runs); its log at run.log.
+Outcome run_one(const RunSpec& run, const LaunchOptions& options, int threads);
+
 // The argv of `engine run` for a run: fresh, or --resume of its checkpoint (used by the backends).
 std::vector<std::string> run_command(const RunSpec& run, const LaunchOptions& options, int threads);
 

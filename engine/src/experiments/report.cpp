@@ -89,15 +89,16 @@ struct Writer {
   std::string curves = "env,algorithm,episode,mean_score,rolling_mean\n";
   JsonWriter json;
   std::size_t label_width = 10;  // of the printed experiment column, at least "EXPERIMENT"
+  std::FILE* out = stdout;       // the printed tables
 };
 
 std::string ci(const IntervalEstimate& e) { return fmt::format("{:.4f} [{:.4f}, {:.4f}]", e.point, e.lower, e.upper); }
 
 void print_aggregates(const std::string& protocol, const std::string& env, const std::string& algorithm,
                       const std::vector<IntervalEstimate>& estimates, Writer& w, const std::string& extra) {
-  std::printf("  %-16s %-*s %-34s %-34s %-34s %-34s %s\n", env.c_str(), static_cast<int>(w.label_width),
-              algorithm.c_str(), ci(estimates[0]).c_str(), ci(estimates[1]).c_str(), ci(estimates[2]).c_str(),
-              ci(estimates[3]).c_str(), extra.c_str());
+  std::fprintf(w.out, "  %-16s %-*s %-34s %-34s %-34s %-34s %s\n", env.c_str(), static_cast<int>(w.label_width),
+               algorithm.c_str(), ci(estimates[0]).c_str(), ci(estimates[1]).c_str(), ci(estimates[2]).c_str(),
+               ci(estimates[3]).c_str(), extra.c_str());
   w.json.begin_object().field("env", env).field("algorithm", algorithm);
   for (std::size_t m = 0; m < estimates.size(); ++m) {
     w.aggregates += fmt::format("{},{},{},{},{},{},{}\n", protocol, env, algorithm, kMetricNames[m], estimates[m].point,
@@ -123,7 +124,7 @@ void write_profile(const std::string& protocol, const std::string& env, const st
 // One P(X > Y): its printed line, its CSV row and its report.json entry.
 void write_improvement(const std::string& protocol, const std::string& env, const std::string& x, const std::string& y,
                        const IntervalEstimate& e, Writer& w) {
-  std::printf("  %-16s P(%s > %s) = %s\n", env.c_str(), x.c_str(), y.c_str(), ci(e).c_str());
+  std::fprintf(w.out, "  %-16s P(%s > %s) = %s\n", env.c_str(), x.c_str(), y.c_str(), ci(e).c_str());
   w.improvement += fmt::format("{},{},{},{},{},{},{}\n", protocol, env, x, y, e.point, e.lower, e.upper);
   w.json.begin_object().field("env", env);
   w.json.field("x", x).field("y", y).field("point", e.point).field("lower", e.lower).field("upper", e.upper);
@@ -135,9 +136,11 @@ std::string header(const Writer& w) {
                      "median [95% CI]", "IQM", "mean", "optimality gap");
 }
 
-// Whether P(x > y) is asked for: every pair, or the pairs of --compare's experiments.
+// Whether P(x > y) is asked for: every pair, the pairs given, or the pairs of --compare's experiments.
 bool compared(const ReportOptions& options, const std::string& x, const std::string& y) {
   if (x == y) return false;
+  if (!options.pairs.empty())
+    return std::find(options.pairs.begin(), options.pairs.end(), std::pair{x, y}) != options.pairs.end();
   if (options.compare.empty()) return true;
   auto listed = [&](const std::string& a) {
     return std::find(options.compare.begin(), options.compare.end(), a) != options.compare.end();
@@ -161,10 +164,10 @@ stats::BootstrapOptions bootstrap(const ReportOptions& options, const std::strin
 }
 
 void paper_protocol(const std::map<Key, std::vector<RunData>>& data, const ReportOptions& options, Writer& w) {
-  std::printf(
-      "Protocol: paper (each seed's training scores resampled to the network's longest episode count, "
-      "normalised by that network's own minimum; rliable's runs = episodes, tasks = seeds)\n%s\n",
-      header(w).c_str());
+  std::fprintf(w.out,
+               "Protocol: paper (each seed's training scores resampled to the network's longest episode count, "
+               "normalised by that network's own minimum; rliable's runs = episodes, tasks = seeds)\n%s\n",
+               header(w).c_str());
   w.json.begin_array("paper");
   std::map<std::string, std::map<std::string, ScoreMatrix>> by_env;
   for (const auto& [key, runs] : data) {
@@ -322,10 +325,10 @@ ScoreMatrix standard_scope(const StandardData& d, const Scope& scope, const std:
 void standard_protocol(const std::map<Key, std::vector<RunData>>& data, const ReportOptions& options, Writer& w) {
   const StandardData d(data);
   if (d.scores.empty()) return;
-  std::printf(
-      "\nProtocol: standard (one score per run: mean greedy return of its %s model; runs = seeds, tasks = "
-      "environments; per-environment minimum shared by all experiments)\n%s\n",
-      options.score.c_str(), header(w).c_str());
+  std::fprintf(w.out,
+               "\nProtocol: standard (one score per run: mean greedy return of its %s model; runs = seeds, tasks = "
+               "environments; per-environment minimum shared by all experiments)\n%s\n",
+               options.score.c_str(), header(w).c_str());
   const stats::BootstrapOptions boot = bootstrap(options, "standard");
   const std::vector<Scope> scopes = standard_scopes(d);
   std::map<std::string, std::map<std::string, ScoreMatrix>> matrices;  // scope -> experiment -> scores
@@ -348,7 +351,9 @@ void standard_protocol(const std::map<Key, std::vector<RunData>>& data, const Re
 void check_compare(const std::map<Key, std::vector<RunData>>& data, const ReportOptions& options) {
   std::set<std::string> known;
   for (const auto& [key, runs] : data) known.insert(key.second);
-  for (const auto& name : options.compare)
+  std::vector<std::string> named = options.compare;
+  for (const auto& [x, y] : options.pairs) named.insert(named.end(), {x, y});
+  for (const auto& name : named)
     if (!known.count(name)) {
       std::string listed;
       for (const auto& k : known) listed += (listed.empty() ? "'" : ", '") + k + "'";
@@ -394,6 +399,7 @@ void report(const ReportOptions& given) {
 
   check_compare(data, options);
   Writer w;
+  w.out = options.output;
   for (const auto& [key, runs] : data) w.label_width = std::max(w.label_width, key.second.size());
   w.json.begin_object()
       .field("reps", static_cast<std::int64_t>(options.reps))
@@ -408,10 +414,10 @@ void report(const ReportOptions& given) {
   write_file_atomic(options.out / "sample_efficiency.csv", w.efficiency);
   write_file_atomic(options.out / "performance_profiles.csv", w.profiles);
   write_file_atomic(options.out / "training_curves.csv", w.curves);
-  std::printf(
-      "\nwrote %s/{report.json,aggregates.csv,probability_of_improvement.csv,sample_efficiency.csv,"
-      "performance_profiles.csv,training_curves.csv}\n",
-      options.out.string().c_str());
+  std::fprintf(w.out,
+               "\nwrote %s/{report.json,aggregates.csv,probability_of_improvement.csv,sample_efficiency.csv,"
+               "performance_profiles.csv,training_curves.csv}\n",
+               options.out.string().c_str());
 }
 
 }  // namespace rle::engine

@@ -11,9 +11,11 @@
 #pragma once
 
 #include <cstdint>
+#include <cstdio>
 #include <filesystem>
 #include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace rle::engine {
@@ -27,7 +29,9 @@ struct ReportOptions {
   std::filesystem::path out = "report";
   std::string score = "final";       // standard protocol: the eval of model_final (eval.csv) or model_best
   std::vector<std::string> compare;  // the experiments whose pairs get P(X > Y); empty: every pair
+  std::vector<std::pair<std::string, std::string>> pairs;  // or exactly these (x, y) pairs
   std::vector<std::filesystem::path> plugin_paths;
+  std::FILE* output = stdout;  // where the tables are printed
 };
 
 // The target score tau of each environment the engine knows (the paper's for its three).

@@ -72,7 +72,7 @@ RunEvaluation evaluate_run(const fs::path& run_dir, const std::string& model, st
 }
 
 void print_table(const fs::path& sweep_dir, std::int64_t episodes, const std::string& model,
-                 const std::vector<fs::path>& plugin_paths) {
+                 const std::vector<fs::path>& plugin_paths, std::FILE* out) {
   if (!fs::is_directory(sweep_dir)) throw BadInput(sweep_dir.string() + ": no such directory");
   std::vector<fs::path> run_dirs;
   for (const auto& e : fs::recursive_directory_iterator(sweep_dir))
@@ -99,14 +99,14 @@ void print_table(const fs::path& sweep_dir, std::int64_t episodes, const std::st
     group.returns.insert(group.returns.end(), returns->begin(), returns->end());
     group.run_means.push_back({mean_of(*returns)});
   }
-  std::printf(
-      "Table 2: greedy play of each run's %s model, %lld episodes per run; R_mean's 95%% CI: percentile "
-      "bootstrap over runs (%zu replications, seed 0)\n",
-      model.c_str(), static_cast<long long>(episodes), kTableReps);
+  std::fprintf(out,
+               "Table 2: greedy play of each run's %s model, %lld episodes per run; R_mean's 95%% CI: percentile "
+               "bootstrap over runs (%zu replications, seed 0)\n",
+               model.c_str(), static_cast<long long>(episodes), kTableReps);
   std::size_t width = 10;  // "EXPERIMENT"
   for (const auto& [key, group] : groups) width = std::max(width, key.second.size());
-  std::printf("%-16s %-*s %5s %10s %21s %10s   %12s %12s\n", "ENV", static_cast<int>(width), "EXPERIMENT", "RUNS",
-              "R_mean", "R_mean 95% CI", "R_best", "paper R_mean", "paper R_best");
+  std::fprintf(out, "%-16s %-*s %5s %10s %21s %10s   %12s %12s\n", "ENV", static_cast<int>(width), "EXPERIMENT", "RUNS",
+               "R_mean", "R_mean 95% CI", "R_best", "paper R_mean", "paper R_best");
   for (const auto& [key, group] : groups) {
     double sum = 0, best = -INFINITY;
     for (double r : group.returns) sum += r, best = std::max(best, r);
@@ -118,9 +118,9 @@ void print_table(const fs::path& sweep_dir, std::int64_t episodes, const std::st
     const auto ci = stats::interval_estimate(stats::ScoreMatrix::from_runs(group.run_means), stats::Metric::mean,
                                              {.reps = kTableReps, .seed = 0});
     const std::string interval = fmt::format("[{:.2f}, {:.2f}]", ci.lower, ci.upper);
-    std::printf("%-16s %-*s %5zu %10.2f %21s %10.2f   %12s %12s\n", key.first.c_str(), static_cast<int>(width),
-                key.second.c_str(), group.run_means.size(), sum / group.returns.size(), interval.c_str(), best,
-                paper_mean.c_str(), paper_best.c_str());
+    std::fprintf(out, "%-16s %-*s %5zu %10.2f %21s %10.2f   %12s %12s\n", key.first.c_str(), static_cast<int>(width),
+                 key.second.c_str(), group.run_means.size(), sum / group.returns.size(), interval.c_str(), best,
+                 paper_mean.c_str(), paper_best.c_str());
   }
 }
 

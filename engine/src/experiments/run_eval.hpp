@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cstdint>
+#include <cstdio>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -28,6 +29,6 @@ RunEvaluation evaluate_run(const std::filesystem::path& run_dir, const std::stri
 // R_mean over all episodes with a bootstrap CI over runs, and R_best, printed beside the paper's
 // values. Reuses eval_MODEL.csv files already written.
 void print_table(const std::filesystem::path& sweep_dir, std::int64_t episodes, const std::string& model,
-                 const std::vector<std::filesystem::path>& plugin_paths);
+                 const std::vector<std::filesystem::path>& plugin_paths, std::FILE* out = stdout);
 
 }  // namespace rle::engine
