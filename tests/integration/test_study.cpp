@@ -58,6 +58,7 @@ TEST_CASE("a study runs, reports, tabulates, measures and summarises into one di
     CHECK(summary.eval.episodes == 3);
   }
   CHECK(read_file(out / "manifest.json").find("\"command\": \"study ") != std::string::npos);
+  CHECK(read_file(out / "manifest.json").find("\"threads_per_run\": 1,") != std::string::npos);  // whatever the cores
 
   // The statistics of both protocols with the one pair asked for, and Table 2 of both models.
   const std::string summary = read_file(out / "summary.md");

@@ -260,7 +260,7 @@ int launch(const std::vector<RunSpec>& runs, const LaunchOptions& options, const
     throw BadInput("--backend " + options.backend + ": expected local or slurm");
   self();  // the binary every run starts, opened before any run
   fs::create_directories(options.out / "logs");
-  const int threads = std::max(1, allowed_cores() / options.jobs);
+  const int threads = options.threads > 0 ? options.threads : std::max(1, allowed_cores() / options.jobs);
   Manifest manifest{options, header, runs, threads, earlier_starts(options.out / "manifest.json")};
   manifest.starts.emplace_back(now_iso(), "");
   std::vector<Outcome> outcomes(runs.size(), Outcome{"not run"});

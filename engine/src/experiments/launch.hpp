@@ -28,6 +28,7 @@ struct LaunchOptions {
   std::string backend = "local";  // local | slurm
   std::filesystem::path out;
   std::vector<std::filesystem::path> plugin_paths;
+  int threads = 0;  // each run's; 0: the cores this process may use / jobs
 };
 
 // What manifest.json records of where the runs came from.
@@ -49,7 +50,7 @@ struct Outcome {
 std::vector<std::string> plugin_hashes(const Registry& registry);
 
 // Runs every run that has not finished (resuming checkpointed ones, skipping finished ones), with
-// cores / jobs threads each; writes OUT/manifest.json (when it starts and ends; the first start
+// options.threads threads each; writes OUT/manifest.json (when it starts and ends; the first start
 // and every start's own times kept across restarts) and OUT/logs/; prints the closing table.
 // Returns 0 (every run finished), 1 (some failed) or 128 + signal (stopped).
 int launch(const std::vector<RunSpec>& runs, const LaunchOptions& options, const ManifestHeader& header);

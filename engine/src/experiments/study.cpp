@@ -190,7 +190,8 @@ int study(const StudyOptions& options) {
     for (const auto& run : cell.runs) seeds.insert(run.seed);
   }
   fs::create_directories(out);
-  const int threads = std::max(1, allowed_cores() / options.jobs);
+  // One thread a run (the jobs are the parallelism), so that no number depends on the machine's cores.
+  const int threads = 1;
   std::fprintf(stderr, "study %s: %zu runs (%zu experiments x %zu environments, %zu seeds), %d at a time -> %s\n",
                s.name.c_str(), runs.size(), s.experiments.size(), s.environments.size(), seeds.size(), options.jobs,
                out.string().c_str());
@@ -203,7 +204,8 @@ int study(const StudyOptions& options) {
                               {},
                               {seeds.begin(), seeds.end()},
                               hashes};
-  if (const int code = launch(runs, {options.jobs, options.backend, out, options.plugin_paths}, header); code != 0) {
+  if (const int code = launch(runs, {options.jobs, options.backend, out, options.plugin_paths, threads}, header);
+      code != 0) {
     std::fprintf(stderr, "study: %s; start the study again to finish its runs before the report\n",
                  code > 128 ? "stopped" : "some runs failed");
     return code;
