@@ -1,5 +1,6 @@
 cmake_minimum_required(VERSION 3.25)
 project(rle VERSION 0.2.0 DESCRIPTION "a plugin-architecture reinforcement-learning engine" LANGUAGES CXX)
+# Licensed under the Apache License 2.0 (LICENSE), installed with the package.
 
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "build type" FORCE)
@@ -38,6 +39,7 @@ find_package(OpenSSL 3 REQUIRED COMPONENTS Crypto)
 find_package(nlohmann_json 3.11 REQUIRED)
 find_package(CLI11 2.1 REQUIRED)
 
+install(FILES LICENSE DESTINATION ${CMAKE_INSTALL_DOCDIR})
 add_subdirectory(sdk)
 add_subdirectory(engine)
 add_subdirectory(plugins)

@@ -1,11 +1,7 @@
 find_package(doctest REQUIRED)
 
-# The shared reference data lives beside the checkout (../shared), as in CI.
-get_filename_component(default_shared "${PROJECT_SOURCE_DIR}/../shared" ABSOLUTE)
-set(RLE_SHARED_DIR "${default_shared}" CACHE PATH "the shared reference data (reference/, paper/)")
-if(NOT EXISTS "${RLE_SHARED_DIR}/reference")
-  message(WARNING "no reference data at ${RLE_SHARED_DIR}/reference: the parity tests will fail")
-endif()
+# What the tests read that comes from outside rle is in data/ (data/README.md: where each came from).
+set(RLE_DATA_DIR "${PROJECT_SOURCE_DIR}/data")
 set(RLE_BAD_PLUGIN_DIR "${CMAKE_CURRENT_BINARY_DIR}/bad_plugins")
 
 # Deliberately broken plugins, one per directory, for the loader's rejections.
@@ -46,7 +42,9 @@ function(rle_test name)
     RLE_TEST_HOSTILE_PLUGIN_DIR="${RLE_HOSTILE_PLUGIN_DIR}"
     RLE_TEST_LEVEL_PLUGIN_DIR="${RLE_LEVEL_PLUGIN_DIR}"
     RLE_TEST_CONFIG_DIR="${PROJECT_SOURCE_DIR}/configs"
-    RLE_TEST_REFERENCE_DIR="${RLE_SHARED_DIR}/reference"
+    RLE_TEST_REFERENCE_DIR="${RLE_DATA_DIR}/gymnasium"
+    RLE_TEST_NETWORKS_DIR="${RLE_DATA_DIR}/networks"
+    RLE_TEST_PAPER_DIR="${RLE_DATA_DIR}/paper"
     RLE_TEST_OWN_REFERENCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/parity/reference")
   add_dependencies(${name} engine plugins ${RLE_TEST_PLUGINS} ${RLE_LEVEL_PLUGINS})
   add_test(NAME ${name} COMMAND ${name})
@@ -58,7 +56,6 @@ rle_test(unit_engine LABEL unit TIMEOUT 120 SOURCES unit/test_engine_config.cpp 
   unit/test_rainbow_components.cpp unit/test_tensorboard.cpp unit/test_io.cpp)
 # The statistics linked alone: that they build without LibTorch is part of the test.
 rle_test(unit_statistics LABEL unit TIMEOUT 60 SOURCES unit/test_stats.cpp LIBRARIES rle_statistics rle_io)
-target_compile_definitions(unit_statistics PRIVATE RLE_TEST_PAPER_DIR="${RLE_SHARED_DIR}/paper")
 rle_test(parity_classic_control LABEL parity TIMEOUT 120 SOURCES parity/test_classic_control.cpp)
 rle_test(integration_cli LABEL integration TIMEOUT 600 SOURCES integration/test_cli.cpp)
 rle_test(integration_runs LABEL integration TIMEOUT 1800 SOURCES integration/test_runs.cpp)
@@ -72,11 +69,15 @@ set_tests_properties(integration_sdk_template PROPERTIES LABELS integration TIME
 add_test(NAME integration_tutorial
   COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/integration/tutorial.sh" "${PROJECT_BINARY_DIR}" "${PROJECT_SOURCE_DIR}")
 set_tests_properties(integration_tutorial PROPERTIES LABELS integration TIMEOUT 600)
+# A clone alone has everything the tests read: nothing outside the source and build trees.
+add_test(NAME self_contained
+  COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/integration/self_contained.sh" "${PROJECT_SOURCE_DIR}" "${PROJECT_BINARY_DIR}")
+set_tests_properties(self_contained PROPERTIES LABELS unit TIMEOUT 60)
 # The C++ style (.clang-format) of the directories tools/format covers.
 add_test(NAME format COMMAND "${PROJECT_SOURCE_DIR}/tools/format" --check)
 set_tests_properties(format PROPERTIES LABELS format TIMEOUT 120)
 add_test(NAME integration_lunar_physics
-  COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/integration/lunar_physics.sh" "${PROJECT_BINARY_DIR}" "${RLE_SHARED_DIR}")
+  COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/integration/lunar_physics.sh" "${PROJECT_BINARY_DIR}" "${RLE_DATA_DIR}")
 set_tests_properties(integration_lunar_physics PROPERTIES LABELS integration TIMEOUT 300)
 add_test(NAME integration_reproduce
   COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/integration/reproduce.sh" "${PROJECT_BINARY_DIR}" "${PROJECT_SOURCE_DIR}")
@@ -110,8 +111,7 @@ add_test(NAME integration_slurm_sweep COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/integ
   "$<TARGET_FILE:engine>" "${PROJECT_SOURCE_DIR}/configs")
 set_tests_properties(integration_slurm_sweep PROPERTIES LABELS integration TIMEOUT 300)
 rle_test(integration_report LABEL integration TIMEOUT 600 SOURCES integration/test_report.cpp)
-target_compile_definitions(integration_report PRIVATE RLE_TEST_PAPER_DIR="${RLE_SHARED_DIR}/paper")
 # tools/plot on a tiny sweep and on the paper's logs (installs python3-matplotlib as root if missing).
 add_test(NAME integration_plot_figures COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/integration/plot_figures.sh"
-  "$<TARGET_FILE:engine>" "${PROJECT_SOURCE_DIR}/configs" "${RLE_SHARED_DIR}" "${PROJECT_SOURCE_DIR}/tools/plot")
+  "$<TARGET_FILE:engine>" "${PROJECT_SOURCE_DIR}/configs" "${RLE_DATA_DIR}" "${PROJECT_SOURCE_DIR}/tools/plot")
 set_tests_properties(integration_plot_figures PROPERTIES LABELS integration TIMEOUT 600)

@@ -4,7 +4,7 @@
 # Config, state, spool, logs and a private munge key+socket all live in $SLURM_CI_DIR; nothing
 # under /etc is read or written, so it cannot clash with (or break) a real SLURM on the machine.
 # Clients (sbatch, squeue, and whatever they start) find the cluster through the exported SLURM_CONF.
-# Adapted from ../shared/recipes/slurm-ci.sh; safe under `set -euo pipefail`.
+# Adapted from the tested recipe the project was given (recipes/slurm-ci.sh); safe under `set -euo pipefail`.
 
 SLURM_CI_DIR=${SLURM_CI_DIR:-/tmp/rle-slurm-ci}  # short: unix socket paths inside must stay < 108 chars
 SLURM_CI_CTLD_PORT=${SLURM_CI_CTLD_PORT:-16817}  # first choice; the next free port is used if taken

@@ -5,7 +5,7 @@
 # step here), random and heuristic play, and bad input (exit 2, one line, no file).
 set -euo pipefail
 tool=$1/bin/lunar_physics
-reference=$2/reference
+reference=$2/gymnasium
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 fail() { echo "lunar_physics: $1"; exit 1; }

@@ -1,12 +1,12 @@
 #!/usr/bin/env bash
-# usage: plot_figures.sh ENGINE CONFIG_DIR SHARED_DIR PLOT_SCRIPT
+# usage: plot_figures.sh ENGINE CONFIG_DIR DATA_DIR PLOT_SCRIPT
 # tools/plot end to end: a tiny DQN + TQN CartPole sweep (2 seeds, the TQN on a grid of two head
 # counts), engine table (greedy traces), engine report, then every figure in png and pdf, with
 # the paper's data overlaid; the Q-along-an-episode figure with its frames; then the
 # paper-protocol figures of the paper's own logs, and tools/plot's bad-argument exit code.
 # Installs python3-matplotlib (as root, as CI runs) if it is missing.
 set -euo pipefail
-engine=$1 configs=$2 shared=$3 plot=$4
+engine=$1 configs=$2 data=$3 plot=$4
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 
@@ -37,7 +37,7 @@ brief=(--seeds 2 --set experiment.total_timesteps=2000 --set agent.learning_star
 "$engine" report "$work/sweep" --reps 200 --out "$work/report" >"$work/report.log" 2>&1 \
   || { cat "$work/report.log" >&2; fail "engine report"; }
 
-"$plot" --report "$work/report" --runs "$work/sweep" --paper-data "$shared/paper" >"$work/plot.log" 2>&1 \
+"$plot" --report "$work/report" --runs "$work/sweep" --paper-data "$data/paper" >"$work/plot.log" 2>&1 \
   || { cat "$work/plot.log" >&2; fail "tools/plot on the sweep"; }
 if grep -q "^plot: skipped" "$work/plot.log"; then cat "$work/plot.log" >&2; fail "a figure was skipped"; fi
 expect "$work/report/figures" score_vs_episode_CartPole-v1 aggregates_paper aggregates_standard \
@@ -60,9 +60,9 @@ run="$work/sweep/dqn_cartpole/seed_1693526400"
 if grep -q "^plot: skipped" "$work/plot_q.log"; then cat "$work/plot_q.log" >&2; fail "the Q-episode figure was skipped"; fi
 expect "$work/q_episode" q_episode_frames_dqn_cartpole_seed_1693526400
 
-"$engine" report "$shared/paper" --reps 200 --out "$work/paper" >"$work/paper.log" 2>&1 \
+"$engine" report "$data/paper" --reps 200 --out "$work/paper" >"$work/paper.log" 2>&1 \
   || { cat "$work/paper.log" >&2; fail "engine report on the paper logs"; }
-"$plot" --report "$work/paper" --paper-data "$shared/paper" --out "$work/paper_figures" \
+"$plot" --report "$work/paper" --paper-data "$data/paper" --out "$work/paper_figures" \
   >"$work/plot_paper.log" 2>&1 || { cat "$work/plot_paper.log" >&2; fail "tools/plot on the paper logs"; }
 expect "$work/paper_figures" score_vs_episode_CartPole-v1 aggregates_paper \
   sample_efficiency_paper_CartPole-v1 performance_profile_paper_CartPole-v1

@@ -1,5 +1,5 @@
 // Classic control against trajectories recorded from Gymnasium 0.29.1 itself: CartPole-v1 and
-// Acrobot-v1 from ../shared/reference, MountainCar-v0, MountainCarContinuous-v0 and Pendulum-v1
+// Acrobot-v1 from data/gymnasium, MountainCar-v0, MountainCarContinuous-v0 and Pendulum-v1
 // from tests/parity/reference (record.py there). Every observation bit, reward, flag and float64
 // state; the discretized environments with the float32 action each bin maps to.
 #include <doctest/doctest.h>

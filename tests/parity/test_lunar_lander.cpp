@@ -1,4 +1,4 @@
-// LunarLander-v2 on Box2D 2.4.1 against Gymnasium on Box2D 2.3 (../shared/reference). Exact
+// LunarLander-v2 on Box2D 2.4.1 against Gymnasium on Box2D 2.3 (data/gymnasium). Exact
 // equality is impossible across Box2D versions; the contract is: the same random draws, per-step
 // |obs difference| <= 1e-2 and equal flags up to the first leg or body contact, and Gymnasium's
 // heuristic controller scoring the same on average.

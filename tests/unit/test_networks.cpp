@@ -23,7 +23,7 @@ namespace {
 
 const Json& reference() {
   static const Json doc = [] {
-    const std::string path = std::string(RLE_TEST_REFERENCE_DIR) + "/networks/acrobot_obs6_act3.json";
+    const std::string path = std::string(RLE_TEST_NETWORKS_DIR) + "/acrobot_obs6_act3.json";
     return engine::parse_json(test::read_file(path), path);
   }();
   return doc;

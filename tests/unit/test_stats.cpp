@@ -12,9 +12,6 @@
 #include "io/run_files.hpp"
 #include "rle/random.hpp"
 
-#ifndef RLE_TEST_PAPER_DIR
-#define RLE_TEST_PAPER_DIR "/work/shared/paper"
-#endif
 
 namespace stats = rle::engine::stats;
 using stats::Metric;

@@ -206,7 +206,7 @@ void add_report(CommandLine& cli) {
   CLI::App& command =
       cli.add("report", "rliable statistics (IQM, median, mean, optimality gap, P(X > Y), curves)",
               R"(rliable statistics (Agarwal et al. 2021) of the runs below DIR... (any run or sweep directory) and
-of paper logs (files ENV_NET_episodes.csv with seed,episode,score,length, as in ../shared/paper):
+of paper logs (files ENV_NET_episodes.csv with seed,episode,score,length, as in data/paper):
 median, IQM, mean and optimality gap with stratified-bootstrap 95% CIs, probability of
 improvement, sample-efficiency curves and performance profiles. Two protocols, both reported:
   paper     as the paper's code: per environment and network, each seed's training scores

@@ -2,7 +2,7 @@
 //
 // Model files (model_best.pt, model_final.pt) are LibTorch archives: what torch::save writes,
 // loadable by LibTorch and by PyTorch's torch.jit.load. For exchange with PyTorch the engine
-// exports and imports the named-tensor JSON form of ../shared/reference/networks: PyTorch
+// exports and imports the named-tensor JSON form of data/networks: PyTorch
 // parameter names, shapes and row-major float32 values in round-trip precision. Python reads it
 // with nothing but json and torch, it is diffable, and it is the form the parity tests load.
 #pragma once
