@@ -6,7 +6,7 @@ target_link_libraries(rle_statistics PUBLIC rle::sdk)
 # io/: the files the engine writes and reads (records, run directories, JSON, hashes, TensorBoard),
 # without LibTorch: the statistics' tests and the tools read run directories through it.
 add_library(rle_io STATIC src/io/csv.cpp src/io/files.cpp src/io/json.cpp src/io/progress.cpp src/io/run_files.cpp
-  src/io/sha256.cpp src/io/tensorboard.cpp src/io/utf8.cpp)
+  src/io/run_lock.cpp src/io/sha256.cpp src/io/tensorboard.cpp src/io/utf8.cpp)
 target_include_directories(rle_io PUBLIC src)
 target_link_libraries(rle_io PUBLIC rle::sdk fmt::fmt nlohmann_json::nlohmann_json PRIVATE OpenSSL::Crypto)
 

@@ -104,6 +104,7 @@ rle_test(integration_paper_configs LABEL integration TIMEOUT 600 SOURCES integra
 rle_test(integration_reliability LABEL integration TIMEOUT 1800 SOURCES integration/test_reliability.cpp)
 rle_test(integration_check LABEL integration TIMEOUT 1800 SOURCES integration/test_check.cpp)
 rle_test(integration_resume LABEL integration TIMEOUT 900 SOURCES integration/test_resume.cpp)
+rle_test(integration_run_lock LABEL integration TIMEOUT 600 SOURCES integration/test_run_lock.cpp)
 rle_test(integration_sweep LABEL integration TIMEOUT 900 SOURCES integration/test_sweep.cpp)
 rle_test(integration_study LABEL integration TIMEOUT 900 SOURCES integration/test_study.cpp)
 # A real single-node SLURM cluster on loopback (tools/slurm-ci.sh; installs its packages as root).

@@ -83,10 +83,16 @@ TEST_CASE("engine plugins lists components and rejected files; --describe shows 
   CHECK(pendulum.out.find("(one of endpoints, centers)") != std::string::npos);
 }
 
-TEST_CASE("engine validate accepts every shipped config") {
+TEST_CASE("engine validate accepts every shipped config, engine study --dry-run every shipped study") {
   for (const auto& entry : fs::recursive_directory_iterator(kConfigs)) {
     if (entry.path().extension() != ".toml") continue;
     CAPTURE(entry.path());
+    if (entry.path().parent_path().filename() == "studies") {
+      const auto r = run_engine({"study", entry.path().string(), "--dry-run"});
+      CHECK(r.code == 0);
+      CHECK(r.err.find(": ok: ") != std::string::npos);
+      continue;
+    }
     const auto r = run_engine({"validate", entry.path().string()});
     CHECK(r.code == 0);
     CHECK(r.err.find(": ok: ") != std::string::npos);

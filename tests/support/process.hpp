@@ -1,6 +1,7 @@
 // Running the real `engine` binary and capturing what it says.
 #pragma once
 
+#include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -93,5 +94,54 @@ inline Result run_engine(const std::vector<std::string>& args, const std::string
   r.err = read_file(capture / "err");
   return r;
 }
+
+// An engine started in the background (stdin closed, its output in files): for tests of processes
+// that race.
+class Background {
+ public:
+  explicit Background(const std::vector<std::string>& args) {
+    std::vector<std::string> argv_s = {RLE_TEST_ENGINE};
+    argv_s.insert(argv_s.end(), args.begin(), args.end());
+    std::vector<char*> argv;
+    for (auto& a : argv_s) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_addopen(&actions, 0, "/dev/null", O_RDONLY, 0);
+    posix_spawn_file_actions_addopen(&actions, 1, (output_ / "out").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    posix_spawn_file_actions_addopen(&actions, 2, (output_ / "err").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    if (posix_spawn(&pid_, RLE_TEST_ENGINE, &actions, nullptr, argv.data(), environ) != 0) pid_ = -1;
+    posix_spawn_file_actions_destroy(&actions);
+  }
+  ~Background() {
+    if (pid_ > 0 && !reaped(false)) kill(pid_, SIGKILL), wait();
+  }
+  pid_t pid() const { return pid_; }
+  // Until `file` exists (true), or the process ends first (false).
+  bool wait_for(const std::filesystem::path& file) {
+    while (!std::filesystem::exists(file)) {
+      if (reaped(false)) return std::filesystem::exists(file);
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    return true;
+  }
+  void signal(int s) const { kill(pid_, s); }
+  Result wait() {
+    reaped(true);
+    return {WIFEXITED(status_) ? WEXITSTATUS(status_) : 128 + WTERMSIG(status_), read_file(output_ / "out"),
+            read_file(output_ / "err")};
+  }
+
+ private:
+  // Whether the process has ended (reaping it once), waiting for it if `block`.
+  bool reaped(bool block) {
+    if (!done_ && waitpid(pid_, &status_, block ? 0 : WNOHANG) == pid_) done_ = true;
+    return done_;
+  }
+  TempDir output_;
+  pid_t pid_ = -1;
+  int status_ = 0;
+  bool done_ = false;
+};
 
 }  // namespace rle::test

@@ -12,7 +12,6 @@
 #include "io/run_files.hpp"
 #include "rle/random.hpp"
 
-
 namespace stats = rle::engine::stats;
 using stats::Metric;
 using stats::ScoreMatrix;

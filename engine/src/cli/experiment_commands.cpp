@@ -13,6 +13,7 @@
 #include "experiments/run_eval.hpp"
 #include "experiments/study.hpp"
 #include "experiments/sweep.hpp"
+#include "io/run_lock.hpp"
 #include "render/recorder.hpp"
 #include "runtime/threads.hpp"
 
@@ -37,6 +38,7 @@ int eval(const EvalOptions& o) {
   configure_torch(1);
   std::optional<std::uint64_t> seed;
   if (o.seed) seed = static_cast<std::uint64_t>(*o.seed);
+  const RunLock lock(o.run_dir[0]);  // eval_MODEL.csv and its trace are the run's files
   std::optional<FrameRecorder> recorder;
   if (o.record.any()) recorder.emplace(o.record);
   const auto result =
@@ -147,6 +149,7 @@ naming the file, line and key, exit 2, before anything runs.)",
       ->type_name("B")
       ->capture_default_str();
   command.add_flag("--estimate-only", o->estimate_only, "print and write the estimate, run nothing else");
+  command.add_flag("--dry-run", o->dry_run, "check the file and every run's config, list the runs, run nothing");
   command.add_option("--seeds", o->seeds, "paper, N or a,b,c: every experiment's seeds instead of the file's")
       ->type_name("S");
   add_plugin_path(command, o->plugin_paths);

@@ -11,6 +11,7 @@
 #include "io/files.hpp"
 #include "io/json.hpp"
 #include "io/run_files.hpp"
+#include "io/run_lock.hpp"
 #include "runtime/threads.hpp"
 #include "setup/load.hpp"
 #include "train/model_io.hpp"
@@ -51,6 +52,7 @@ int import_model(const ImportOptions& o) {
     throw BadInput("engine import: expected RUN_DIR and STATE_DICT.json; see engine import --help");
   configure_torch(1);
   const fs::path run_dir = o.arguments[0], source = o.arguments[1];
+  const RunLock lock(run_dir);
   const fs::path target = RunFiles(run_dir).model(o.model);
   if (fs::exists(target) && !o.overwrite)
     throw BadInput(target.string() + " already exists (use --overwrite or another --model)");

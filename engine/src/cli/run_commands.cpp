@@ -10,6 +10,7 @@
 #include "contracts/components.hpp"
 #include "errors.hpp"
 #include "io/run_files.hpp"
+#include "io/run_lock.hpp"
 #include "render/frame.hpp"
 #include "rle/environment.hpp"
 #include "runtime/threads.hpp"
@@ -69,6 +70,9 @@ int resume(const RunOptions& o) {
         "own config.toml is used");
   const fs::path run_dir = *o.resume;
   const RunFiles files(run_dir);
+  if (!fs::is_directory(run_dir))
+    throw BadInput("run directory " + run_dir.string() + " has no checkpoint to resume from");
+  const RunLock lock(run_dir);
   if (files.finished()) throw BadInput("run directory " + run_dir.string() + " is already complete");
   if (!fs::exists(files.checkpoint()))
     throw BadInput("run directory " + run_dir.string() + " has no checkpoint to resume from");
@@ -86,13 +90,18 @@ int run(const RunOptions& o) {
   const fs::path run_dir = fs::path(o.out.value_or(kRunsDir)) / plan.name() / ("seed_" + std::to_string(plan.seed()));
   auto trainer = build_trainer(std::move(plan), o.threads);
   std::error_code ec;
-  if (fs::exists(run_dir, ec) && !fs::is_empty(run_dir, ec)) {
-    if (!o.overwrite)
-      throw BadInput("run directory " + run_dir.string() + " already exists (use --overwrite or another --out)");
-    fs::remove_all(run_dir);
-  }
+  const bool existed = fs::exists(run_dir, ec);
   fs::create_directories(run_dir, ec);
   if (ec) throw BadInput(run_dir.string() + ": cannot create run directory: " + ec.message());
+  const RunLock lock(run_dir);  // before looking into it: another writer may be at work there
+  std::vector<fs::path> contents;
+  for (const auto& entry : fs::directory_iterator(run_dir))
+    if (entry.path() != RunFiles(run_dir).lock()) contents.push_back(entry.path());
+  if (existed && !contents.empty()) {
+    if (!o.overwrite)
+      throw BadInput("run directory " + run_dir.string() + " already exists (use --overwrite or another --out)");
+    for (const auto& path : contents) fs::remove_all(path);
+  }
   trainer->run(run_dir, /*resume=*/false);
   return 0;
 }

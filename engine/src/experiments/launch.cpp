@@ -22,6 +22,7 @@
 #include "io/files.hpp"
 #include "io/json.hpp"
 #include "io/run_files.hpp"
+#include "io/run_lock.hpp"
 #include "io/sha256.hpp"
 #include "runtime/stop.hpp"
 #include "runtime/threads.hpp"
@@ -93,6 +94,12 @@ int run_local(const std::vector<RunSpec>& runs, const LaunchOptions& options, in
       if (RunFiles(run.dir).finished()) {
         outcomes[next++].status = "skipped (already done)";
         ++finished;
+        continue;
+      }
+      if (const auto holder = RunLock::holder(run.dir)) {
+        outcomes[next].status = fmt::format("skipped (process {} writes it)", *holder);
+        std::fprintf(stderr, "[%zu/%zu] %s seed %llu: %s\n", ++finished, runs.size(), run.name.c_str(),
+                     static_cast<unsigned long long>(run.seed), outcomes[next++].status.c_str());
         continue;
       }
       const pid_t pid = spawn(run_command(run, options, threads), run.log);
@@ -207,7 +214,9 @@ bool print_closing_table(const std::vector<RunSpec>& runs, const std::vector<Out
   std::printf("%-44s %-11s %-24s %9s %9s %9s %8s\n", "RUN", "SEED", "STATUS", "LAST", "BEST", "EVAL", "WALL s");
   for (std::size_t i = 0; i < runs.size(); ++i) {
     const auto summary = summary_of(runs[i]);
-    failed |= outcomes[i].status.rfind("failed", 0) == 0 || outcomes[i].status == "not run";
+    // A run another process writes is not done either.
+    failed |= outcomes[i].status.rfind("failed", 0) == 0 || outcomes[i].status == "not run" ||
+              outcomes[i].status.rfind("skipped (process", 0) == 0;
     std::printf("%-44s %-11llu %-24s %9s %9s %9s %8s\n", runs[i].name.c_str(),
                 static_cast<unsigned long long>(runs[i].seed), outcomes[i].status.c_str(),
                 figure(summary, [](const Summary& s) { return s.last_return; }).c_str(),

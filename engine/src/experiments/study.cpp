@@ -54,7 +54,7 @@ std::vector<Cell> plan(const StudyFile& s, const StudyOptions& options, const fs
   std::vector<Cell> cells;
   for (const auto& e : s.experiments)
     for (const auto& env : s.environments) {
-      Cell cell{&e, env, s.file.parent_path() / replace_env(e.config, env), e.sets, 0, {}};
+      Cell cell{&e, env, (s.file.parent_path() / replace_env(e.config, env)).lexically_normal(), e.sets, 0, {}};
       if (s.eval_freq > 0)
         cell.sets.insert(cell.sets.end(), {"experiment.eval_freq=" + std::to_string(s.eval_freq),
                                            "experiment.eval_freq_episodes=" + std::to_string(s.eval_episodes)});
@@ -189,12 +189,24 @@ int study(const StudyOptions& options) {
     configs.push_back(cell.config);
     for (const auto& run : cell.runs) seeds.insert(run.seed);
   }
+  if (options.dry_run) {
+    for (const auto& cell : cells) {
+      std::string sets;
+      for (const auto& set : cell.sets) sets += " --set " + set;
+      std::printf("%s on %s: %s%s (%zu seeds, %lld steps)\n", cell.experiment->label.c_str(), cell.env.c_str(),
+                  cell.config.string().c_str(), sets.c_str(), cell.runs.size(),
+                  static_cast<long long>(cell.total_timesteps));
+    }
+    std::fprintf(stderr, "study %s: ok: %zu runs\n", s.name.c_str(), runs.size());
+    return 0;
+  }
   fs::create_directories(out);
   // One thread a run (the jobs are the parallelism), so that no number depends on the machine's cores.
   const int threads = 1;
-  std::fprintf(stderr, "study %s: %zu runs (%zu experiments x %zu environments, %zu seeds), %d at a time -> %s\n",
-               s.name.c_str(), runs.size(), s.experiments.size(), s.environments.size(), seeds.size(), options.jobs,
-               out.string().c_str());
+  if (!options.dry_run)
+    std::fprintf(stderr, "study %s: %zu runs (%zu experiments x %zu environments, %zu seeds), %d at a time -> %s\n",
+                 s.name.c_str(), runs.size(), s.experiments.size(), s.environments.size(), seeds.size(), options.jobs,
+                 out.string().c_str());
   estimate(cells, options, out, threads);
   if (options.estimate_only) return 0;
 

@@ -18,7 +18,8 @@ struct StudyOptions {
   int jobs = 1;
   std::string backend = "local";
   bool estimate_only = false;
-  std::string seeds;  // as engine sweep --seeds; overrides the file's
+  bool dry_run = false;  // check the file and every run's config, list them, run nothing
+  std::string seeds;     // as engine sweep --seeds; overrides the file's
   std::vector<std::filesystem::path> plugin_paths;
 };
 

@@ -13,6 +13,7 @@
 //     eval_MODEL_trace.csv   TraceRow per step of those episodes
 //     summary.json           Summary: written last, so its presence marks a finished run
 //     model_best.pt, model_final.pt, checkpoint.rle, tensorboard/
+//     run.lock               the one writer's lock (io/run_lock.hpp)
 #pragma once
 
 #include <cstdint>
@@ -45,6 +46,7 @@ class RunFiles {
   std::filesystem::path summary() const { return dir_ / kSummary; }
   std::filesystem::path model(std::string_view name) const { return dir_ / model_file(name); }
   std::filesystem::path checkpoint() const { return dir_ / "checkpoint.rle"; }
+  std::filesystem::path lock() const { return dir_ / "run.lock"; }  // io/run_lock.hpp
   std::filesystem::path tensorboard() const { return dir_ / "tensorboard"; }
 
   static constexpr const char* kEvaluations = "evals.csv";
