@@ -199,7 +199,12 @@ TEST_CASE("empty, random-bytes and truncated files are refused") {
   std::ofstream(run / "model_final.pt", std::ios::binary) << model.substr(0, model.size() / 3);
   const Result r = run_engine({"export", run.string()});
   CHECK(r.code == 2);
-  CHECK(r.err.find("model_final.pt: not a model file for this network") != std::string::npos);
+  CHECK(r.err.find("model_final.pt: its bytes do not match its SHA-256") != std::string::npos);
+  // Without its digest (a model of an engine before them), the reader itself refuses it.
+  fs::remove(run / "model_final.pt.sha256");
+  const Result unchecked = run_engine({"export", run.string()});
+  CHECK(unchecked.code == 2);
+  CHECK(unchecked.err.find("model_final.pt: not a model file for this network") != std::string::npos);
 }
 
 TEST_CASE("a full disk stops the run with an error naming the file, and loses nothing already written") {

@@ -1,7 +1,10 @@
 // What `engine run` writes, and that the same config and seed give the same records.
 #include <doctest/doctest.h>
 
+#include <csignal>
+#include <cstdlib>
 #include <filesystem>
+#include <fstream>
 
 #include "../support/process.hpp"
 #include "io/run_files.hpp"
@@ -314,4 +317,79 @@ TEST_CASE("agent.best_model = \"eval\": model_best.pt is the model of the best e
   CHECK(r.code == 2);
   CHECK(r.err.find("agent.best_model = \"eval\" needs evaluations during training: set experiment.eval_freq") !=
         std::string::npos);
+}
+
+// Flips `count` bytes of a file at places drawn from a fixed seed.
+void flip_bytes(const fs::path& file, int count) {
+  std::string bytes = read_file(file);
+  std::uint64_t state = 88172645463325252ull;
+  for (int i = 0; i < count; ++i) {
+    state ^= state << 13, state ^= state >> 7, state ^= state << 17;
+    bytes[state % bytes.size()] ^= static_cast<char>(1 + state % 255);
+  }
+  std::ofstream(file, std::ios::binary) << bytes;
+}
+
+TEST_CASE("model files prove they are whole: their SHA-256 beside them and in the summary; a damaged one is refused") {
+  TempDir out;
+  const RunFiles run(short_run(out));
+  const Summary summary = read_summary(run.summary());
+  REQUIRE(summary.models.size() == 2);
+  for (const auto& [file, sha256] : summary.models) {
+    CAPTURE(file);
+    const auto model = run.dir() / file;
+    CHECK(read_file(model.string() + ".sha256") == sha256 + "  " + file + "\n");
+    CHECK(std::system(("cd '" + run.dir().string() + "' && sha256sum --quiet -c '" + file + ".sha256'").c_str()) == 0);
+  }
+  // 20 bytes flipped in each model: every command that reads it refuses it in one line.
+  flip_bytes(run.model("final"), 20);
+  flip_bytes(run.model("best"), 20);
+  const std::string damaged = "model_final.pt: its bytes do not match its SHA-256 (model_final.pt.sha256)";
+  for (const auto& command :
+       {std::vector<std::string>{"eval", run.dir().string(), "--model", "final"},
+        std::vector<std::string>{"export", run.dir().string(), "--model", "final"},
+        std::vector<std::string>{"table", out.path().string(), "--model", "final", "--episodes", "2"},
+        std::vector<std::string>{"report", out.path().string(), "--score", "best", "--reps", "100", "--out",
+                                 (out / "report").string()}}) {
+    CAPTURE(command[0]);
+    const auto r = run_engine(command);
+    CHECK(r.code == 2);
+    CHECK(r.err.find(command[0] == "report" ? "model_best.pt: its bytes do not match" : damaged) != std::string::npos);
+    CHECK(r.err_lines().size() == 1);
+  }
+  CHECK_FALSE(fs::exists(run.eval("final")));
+  // A model of an engine before digests is read, with a warning.
+  TempDir old;
+  const RunFiles older(short_run(old));
+  fs::remove(older.model("final").string() + ".sha256");
+  const auto r = run_engine({"eval", older.dir().string(), "--model", "final", "--episodes", "1"});
+  CHECK(r.code == 0);
+  CHECK(r.err.find("has no SHA-256 beside it") != std::string::npos);
+}
+
+TEST_CASE("--resume refuses a damaged best model; engine import refuses values that are not finite float32s") {
+  TempDir out;
+  auto args = std::vector<std::string>{
+      "run",   kConfigs + "/dqn_cartpole.toml",    "--out", out.path().string(),
+      "--set", "experiment.total_timesteps=20000", "--set", "experiment.checkpoint_interval=1000"};
+  const fs::path dir = out / "dqn_cartpole" / "seed_1693526400";
+  REQUIRE(run_engine(args, "", {SIGINT, 0.0, dir / "checkpoint.rle"}).code == 130);
+  REQUIRE(fs::exists(dir / "model_best.pt"));
+  flip_bytes(dir / "model_best.pt", 20);
+  const auto resumed = run_engine({"run", "--resume", dir.string()});
+  CHECK(resumed.code == 2);
+  CHECK(resumed.err.find("model_best.pt: its bytes do not match its SHA-256") != std::string::npos);
+
+  const auto exported = run_engine({"export", (out / "nowhere").string()});
+  CHECK(exported.code == 2);
+  TempDir done;
+  const RunFiles run(short_run(done));
+  std::string state = run_engine({"export", run.dir().string()}).out;
+  const auto at = state.find("\"values\": [") + 11;
+  state.replace(at, state.find(',', at) - at, "1e39");
+  const auto file = done.write("overflow.json", state);
+  const auto imported = run_engine({"import", run.dir().string(), file.string(), "--model", "x"});
+  CHECK(imported.code == 2);
+  CHECK(imported.err.find("tensor 'fc1.weight' value 0 (1e+39) is not a finite float32") != std::string::npos);
+  CHECK_FALSE(fs::exists(run.model("x")));
 }

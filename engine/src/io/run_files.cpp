@@ -55,6 +55,9 @@ std::string summary_json(const Summary& s) {
       .field("seed", static_cast<std::int64_t>(s.eval.seed))
       .field("mean_return", s.eval.mean_return)
       .end_object();
+  json.begin_object("models");
+  for (const auto& [file, sha256] : s.models) json.field(file, sha256);
+  json.end_object();
   const auto& v = s.versions;
   json.begin_object("versions")
       .field("rle", v.rle)
@@ -127,6 +130,8 @@ Summary read_summary(const std::filesystem::path& path) {
     const Json& e = j.at("eval");
     s.eval = {e.at("model").get<std::string>(), e.at("episodes").get<std::int64_t>(), e.at("seed").get<std::uint64_t>(),
               number(e.at("mean_return"))};
+    if (j.contains("models"))  // runs of engines before model digests have none
+      for (const auto& [file, sha256] : j.at("models").items()) s.models.emplace_back(file, sha256.get<std::string>());
     const Json& v = j.at("versions");
     s.versions = {v.at("rle").get<std::string>(), v.at("torch").get<std::string>(),
                   v.at("fingerprint").get<std::string>(), v.at("blas").get<std::string>(),

@@ -174,6 +174,7 @@ struct Summary {
   BestModel best_model;
   std::optional<Evaluations> evaluations;
   FinalEval eval;
+  std::vector<std::pair<std::string, std::string>> models;  // each model file the run wrote, and its SHA-256
   Versions versions;
   std::vector<std::pair<std::string, Plugin>> plugins;  // by role: env, network, replay, explorer
   Timing timing;

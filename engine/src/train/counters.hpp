@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <limits>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "rle/bytes.hpp"
@@ -18,6 +19,7 @@ struct Counters {
   double episode_return = 0, return_sum = 0;
   double best_return = -std::numeric_limits<double>::infinity(), last_return = std::nan("");
   std::int64_t best_episode = -1, best_step = 0;
+  std::string best_model_sha256;                     // of model_best.pt as last written (none yet: empty)
   std::vector<double> recent;                        // the last 20 returns, for the progress line
   std::vector<float> obs;                            // the current observation
   std::vector<std::int32_t> actions;                 // every action so far: replaying them restores the environment
@@ -28,23 +30,30 @@ struct Counters {
   double train_seconds = 0;      // over every segment of a resumed run
   std::int64_t segments = 1;
 
+  // Every field, once, in the checkpoint's order: what save() writes and load() reads.
+  template <class Self, class Visit>
+  static void fields(Self& c, Visit visit) {
+    visit(c.t), visit(c.episode), visit(c.update), visit(c.skipped_updates), visit(c.episode_length);
+    visit(c.episode_return), visit(c.return_sum), visit(c.best_return), visit(c.last_return);
+    visit(c.best_episode), visit(c.best_step), visit(c.best_model_sha256);
+    visit(c.recent), visit(c.obs), visit(c.actions);
+    visit(c.evaluations), visit(c.best_eval_step), visit(c.best_eval);
+    visit(c.episodes_csv_size), visit(c.updates_csv_size), visit(c.evals_csv_size), visit(c.tensorboard_size);
+    visit(c.tensorboard_file), visit(c.train_seconds), visit(c.segments);
+  }
   void save(ByteWriter& out) const {
-    for (auto v : {t, episode, update, skipped_updates, episode_length, best_episode, best_step, evaluations,
-                   best_eval_step, episodes_csv_size, updates_csv_size, evals_csv_size, tensorboard_size, segments})
-      out.put(v);
-    out.put_string(tensorboard_file);
-    for (auto v : {episode_return, return_sum, best_return, last_return, best_eval, train_seconds}) out.put(v);
-    out.put_vector(recent), out.put_vector(obs), out.put_vector(actions);
+    fields(*this, [&]<class T>(const T& v) {
+      if constexpr (std::is_same_v<T, std::string>) out.put_string(v);
+      else if constexpr (requires { v.size(); }) out.put_vector(v);
+      else out.put(v);
+    });
   }
   void load(ByteReader& in) {
-    for (auto* v :
-         {&t, &episode, &update, &skipped_updates, &episode_length, &best_episode, &best_step, &evaluations,
-          &best_eval_step, &episodes_csv_size, &updates_csv_size, &evals_csv_size, &tensorboard_size, &segments})
-      *v = in.get<std::int64_t>();
-    tensorboard_file = in.get_string();
-    for (auto* v : {&episode_return, &return_sum, &best_return, &last_return, &best_eval, &train_seconds})
-      *v = in.get<double>();
-    recent = in.get_vector<double>(), obs = in.get_vector<float>(), actions = in.get_vector<std::int32_t>();
+    fields(*this, [&]<class T>(T& v) {
+      if constexpr (std::is_same_v<T, std::string>) v = in.get_string();
+      else if constexpr (requires { v.size(); }) v = in.get_vector<typename T::value_type>();
+      else v = in.get<T>();
+    });
   }
 };
 

@@ -3,6 +3,8 @@
 #include <torch/serialize.h>
 #include <torch/torch.h>
 
+#include <cmath>
+#include <cstdio>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -11,6 +13,7 @@
 
 #include "errors.hpp"
 #include "io/files.hpp"
+#include "io/sha256.hpp"
 #include "rle/environment.hpp"
 #include "rle/network.hpp"
 
@@ -39,16 +42,35 @@ std::int64_t parameter_count(QNetwork& network) {
   return n;
 }
 
-void save_model(QNetwork& network, const std::filesystem::path& path) {
+std::filesystem::path digest_file(const std::filesystem::path& model) { return model.string() + ".sha256"; }
+
+std::string save_model(QNetwork& network, const std::filesystem::path& path) {
   torch::serialize::OutputArchive archive;
   network.save(archive);
-  std::ostringstream bytes;
-  archive.save_to(bytes);
-  write_file_atomic(path, bytes.str());
+  std::ostringstream stream;
+  archive.save_to(stream);
+  const std::string bytes = stream.str(), digest = sha256_hex(bytes);
+  write_file_atomic(path, bytes);
+  write_file_atomic(digest_file(path), digest + "  " + path.filename().string() + "\n");
+  return digest;
+}
+
+void verify_model(const std::filesystem::path& path) {
+  if (!std::filesystem::is_regular_file(path)) throw BadInput(path.string() + ": no such model file");
+  const auto record = digest_file(path);
+  if (!std::filesystem::exists(record)) {
+    std::fprintf(stderr, "warning: %s has no SHA-256 beside it (%s; a model of an engine before them): not verified\n",
+                 path.string().c_str(), record.filename().string().c_str());
+    return;
+  }
+  const std::string line = read_file(record);
+  if (line.size() < 64 || line.substr(0, 64) != sha256_file(path))
+    throw BadInput(path.string() + ": its bytes do not match its SHA-256 (" + record.filename().string() +
+                   "): the file is damaged or was changed since the engine wrote it");
 }
 
 void load_model(QNetwork& network, const std::filesystem::path& path) {
-  if (!std::filesystem::is_regular_file(path)) throw BadInput(path.string() + ": no such model file");
+  verify_model(path);
   try {
     torch::serialize::InputArchive archive;
     archive.load_from(path.string());
@@ -96,7 +118,12 @@ void load_state_dict(QNetwork& network, const Json& state_dict, const std::strin
         throw BadInput(source + ": tensor '" + name + "' has " + std::to_string(values.size()) + " values, expected " +
                        std::to_string(tensor.numel()));
       data.reserve(values.size());
-      for (const auto& v : values) data.push_back(static_cast<float>(v.get<double>()));
+      for (const auto& v : values) {
+        data.push_back(static_cast<float>(v.get<double>()));
+        if (!std::isfinite(data.back()))
+          throw BadInput(source + ": tensor '" + name + "' value " + std::to_string(data.size() - 1) + " (" + v.dump() +
+                         ") is not a finite float32");
+      }
     });
     tensor.copy_(torch::from_blob(data.data(), tensor.sizes(), torch::kFloat32));
   }

@@ -21,14 +21,24 @@ namespace rle::engine {
 
 std::int64_t parameter_count(QNetwork& network);
 
-void save_model(QNetwork& network, const std::filesystem::path& path);  // atomic
+// A model file proves it is whole by the SHA-256 of its bytes beside it, PATH.sha256 (the line
+// `sha256sum` writes, so `sha256sum -c` checks it too).
+std::filesystem::path digest_file(const std::filesystem::path& model);
+
+// Writes the model, then its digest, each atomically; returns the digest.
+std::string save_model(QNetwork& network, const std::filesystem::path& path);
+// BadInput naming the file if its bytes do not match its digest; a model without one (written by an
+// engine before digests) is read with a warning on stderr.
+void verify_model(const std::filesystem::path& path);
+// Verifies the file, then loads it: BadInput if it is no model of this network (names, shapes).
 void load_model(QNetwork& network, const std::filesystem::path& path);
 
 // {"n_parameters": N, "state_dict": {name: {"shape": [...], "values": [...]}}}, parameters and
 // buffers in registration order.
 std::string state_dict_json(QNetwork& network);
 // Copies every tensor of `state_dict` (an object of name -> {shape, values}) into `network`.
-// Names and shapes must match exactly; throws BadInput naming the first mismatch.
+// Names and shapes must match exactly, and every value be a finite float32; throws BadInput naming
+// the first mismatch (a value by its tensor and index).
 void load_state_dict(QNetwork& network, const Json& state_dict, const std::string& source);
 
 }  // namespace rle::engine

@@ -78,6 +78,8 @@ void write_summary(const fs::path& file, const RunSummary& run) {
   s.eval = {.episodes = static_cast<std::int64_t>(run.eval.size()),
             .seed = run.eval_seed,
             .mean_return = eval_mean(run.eval)};
+  if (!c.best_model_sha256.empty()) s.models.emplace_back(RunFiles::model_file("best"), c.best_model_sha256);
+  s.models.emplace_back(RunFiles::model_file("final"), run.final_model_sha256);
   provenance(s, plan);
   s.timing = timing(run, experiment.total_timesteps);
   write_file_atomic(file, summary_json(s));

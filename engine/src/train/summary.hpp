@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <string>
 #include <vector>
 
 #include "train/counters.hpp"
@@ -28,6 +29,7 @@ struct RunSummary {
   std::uint64_t eval_seed;
   int threads;
   const Profile& profile;  // this segment's training loop
+  std::string final_model_sha256;
 };
 
 // The mean return of the evaluation episodes; NaN when there were none.

@@ -226,6 +226,8 @@ class Trainer::Impl {
   // A stopped run: its checkpoint, the environment where it stood, the records cut back to it.
   std::unique_ptr<Records> resume_run() {
     read_checkpoint(files_.checkpoint(), checkpoint_identity(plan_, max_steps_), state());
+    // The best model so far is part of the run: it must be whole (it may be newer than the checkpoint).
+    if (!counters_.best_model_sha256.empty()) verify_model(files_.model("best"));
     ++counters_.segments;
     restore_environment();
     return std::make_unique<Records>(files_, counters_, experiment_.eval_freq > 0);
@@ -304,7 +306,7 @@ class Trainer::Impl {
       records.flush();
       if (c.episode_return > c.best_return) {  // the paper saves the best training episode's model
         c.best_return = c.episode_return, c.best_episode = c.episode, c.best_step = c.t;
-        if (!agent_.best_by_eval()) save_model(*q_, files_.model("best"));
+        if (!agent_.best_by_eval()) c.best_model_sha256 = save_model(*q_, files_.model("best"));
       }
       c.return_sum += c.episode_return, c.last_return = c.episode_return;
       c.recent.push_back(c.episode_return);
@@ -447,7 +449,7 @@ class Trainer::Impl {
     ++c.evaluations;
     if (mean > c.best_eval) {
       c.best_eval = mean, c.best_eval_step = c.t;
-      if (agent_.best_by_eval()) save_model(*q_, files_.model("best"));
+      if (agent_.best_by_eval()) c.best_model_sha256 = save_model(*q_, files_.model("best"));
     }
   }
 
@@ -523,13 +525,13 @@ class Trainer::Impl {
     records.tensorboard.close();
     progress.finish();
     c.train_seconds += segment_seconds();
-    save_model(*q_, files_.model("final"));
+    const std::string final_sha256 = save_model(*q_, files_.model("final"));
     auto eval_env = build_environment();
     const auto eval = evaluate_greedy(*q_, *eval_env, eval_plugins(), experiment_.eval_episodes, streams_.eval_env_seed,
                                       max_steps_, agent_.fast_act);
     write_eval_csv(files_.final_eval(), eval);
-    write_summary(files_.summary(),
-                  {plan_, spec_, c, parameter_count(*q_), eval, streams_.eval_env_seed, threads_, profile_});
+    write_summary(files_.summary(), {plan_, spec_, c, parameter_count(*q_), eval, streams_.eval_env_seed, threads_,
+                                     profile_, final_sha256});
     std::error_code ec;
     fs::remove(files_.checkpoint(), ec);  // a finished run has its summary; the checkpoint is spent
     fmt::print(stderr, "{} seed {}: {} episodes, last return {}, best {}, eval mean {} ({:.0f} steps/s) -> {}\n",
