@@ -101,7 +101,7 @@ rle_test(integration_render LABEL integration TIMEOUT 300 SOURCES render/test_re
 target_link_libraries(integration_render PRIVATE rle_render GIF::GIF)
 rle_test(parity_lunar_lander LABEL parity TIMEOUT 300 SOURCES parity/test_lunar_lander.cpp)
 rle_test(integration_paper_configs LABEL integration TIMEOUT 600 SOURCES integration/test_paper_configs.cpp)
-rle_test(integration_reliability LABEL integration TIMEOUT 1800 SOURCES integration/test_reliability.cpp)
+rle_test(integration_reliability LABEL integration TIMEOUT 1800 SOURCES integration/test_reliability.cpp LIBRARIES rle_io)
 rle_test(integration_check LABEL integration TIMEOUT 1800 SOURCES integration/test_check.cpp)
 rle_test(integration_resume LABEL integration TIMEOUT 900 SOURCES integration/test_resume.cpp)
 rle_test(integration_run_lock LABEL integration TIMEOUT 600 SOURCES integration/test_run_lock.cpp)

@@ -8,6 +8,7 @@
 
 #include "../support/process.hpp"
 #include "../support/resume.hpp"
+#include "io/sha256.hpp"
 
 namespace fs = std::filesystem;
 using rle::test::read_file;
@@ -55,6 +56,15 @@ TEST_CASE("--resume refuses what it cannot continue exactly") {
   refused({"run", "--resume", dir.string()}, "checkpoint.rle: not an rle checkpoint, or truncated or corrupt");
   std::ofstream(dir / "checkpoint.rle", std::ios::binary) << "random bytes, not a checkpoint at all";
   refused({"run", "--resume", dir.string()}, "truncated or corrupt");
+
+  // Whole, but of an earlier format: its digest is right, its magic is not this version's.
+  const std::string magic = "rle checkpoint ";
+  std::string older = checkpoint.substr(0, checkpoint.size() - 64);
+  const std::size_t at = older.find(magic);
+  REQUIRE(at != std::string::npos);
+  older[at + magic.size()] = '4';
+  std::ofstream(dir / "checkpoint.rle", std::ios::binary) << older + rle::engine::sha256_hex(older);
+  refused({"run", "--resume", dir.string()}, "checkpoint.rle: not an rle checkpoint of this version");
 
   std::ofstream(dir / "checkpoint.rle", std::ios::binary) << checkpoint;
   const std::string config = read_file(dir / "config.toml");

@@ -22,7 +22,7 @@ namespace fs = std::filesystem;
 namespace rle::engine {
 namespace {
 
-constexpr std::string_view kMagic = "rle checkpoint 4\n";
+constexpr std::string_view kMagic = "rle checkpoint 5\n";
 constexpr std::size_t kDigest = 64;  // hex digits of the SHA-256 at the end
 
 using OutputArchive = torch::serialize::OutputArchive;
