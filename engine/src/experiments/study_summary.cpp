@@ -53,7 +53,8 @@ std::string dependence_table(const std::vector<BatchDependence>& rows) {
       "| environment | experiment | runs | states per run | mean \\|Q alone - Q in minibatch\\| [95% CI] | mean "
       "\\|Q\\| "
       "| P(greedy action differs) [95% CI] |\n|---|---|---|---|---|---|---|\n";
-  for (const auto& [key, group] : groups) {
+  for (const auto& [key, members] : groups) {
+    const auto& group = members;  // clang 14 cannot capture a structured binding
     auto ci = [&](double BatchDependence::*field) {
       std::vector<std::vector<double>> runs;
       for (const auto* r : group) runs.push_back({r->*field});
