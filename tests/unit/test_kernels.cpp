@@ -1,11 +1,12 @@
 // The kernels compiled per CPU level (rle/kernels/each_level.hpp): their vector code stays vector
-// on every level, read from the plugins' disassembly, and the baseline's exact FMA equals the
-// instruction bit for bit.
+// on every level, read from the plugins' disassembly; the vector levels' fma is the FMA instruction
+// and the baseline's the product and the sum each rounded.
 #include <doctest/doctest.h>
 
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
-#include <functional>
 #include <map>
 #include <memory>
 #include <random>
@@ -86,7 +87,7 @@ TEST_CASE("every vector level of the kernels holds packed fused multiply-adds, s
     }
 }
 
-TEST_CASE("the baseline level calls no fmaf: its fused multiply-adds are computed in its own vector code") {
+TEST_CASE("the baseline level calls no fmaf: its multiply-adds are packed SSE multiplies and adds") {
   const std::string plugins = RLE_TEST_PLUGIN_DIR;
   for (const auto& [library, name] : {std::pair<std::string, std::string>{"rle_tqn.so", "tqn::baseline::attend("},
                                       {"rle_tqn.so", "tqn::baseline::attend_sequences("},
@@ -94,9 +95,9 @@ TEST_CASE("the baseline level calls no fmaf: its fused multiply-adds are compute
                                       {"rle_mlp.so", "rle::inference::baseline::gemm("}}) {
     INFO("kernel " << name << " in " << library);
     const auto functions = count_instructions(plugins + "/" + library, {name}, R"(\t(vfn?m(add|sub)|call.*<fmaf))");
-    const auto conversions = count_instructions(plugins + "/" + library, {name}, R"(\tcvtpd2ps\s)");
-    CHECK(functions.at(name) == 0);   // no FMA instruction, no call of libm's fmaf
-    CHECK(conversions.at(name) > 0);  // the exact FMA's rounding back to float, two lanes at a time
+    const auto products = count_instructions(plugins + "/" + library, {name}, R"(\tmulps\s)");
+    CHECK(functions.at(name) == 0);  // no FMA instruction, no call of libm's fmaf
+    CHECK(products.at(name) > 0);    // four lanes at a time
   }
 }
 
@@ -119,61 +120,39 @@ bool same(float x, float y) {  // bit for bit; any NaN for a NaN (payloads depen
 
 }  // namespace
 
-TEST_CASE("the baseline's exact fma equals the FMA instruction bit for bit, flush-to-zero or not") {
+TEST_CASE("fma is the FMA instruction on the vector levels, and on the baseline the product and the sum each rounded") {
   std::mt19937_64 random(1);
-  std::uniform_real_distribution<float> unit(1.0f, 2.0f);
-  auto sign = [&] { return (random() & 1) ? 1.0f : -1.0f; };
-  const std::size_t n = (1u << 18) + 15;  // the last 15 through the scalar tail
+  const std::size_t n = (1u << 16) + 15;  // the last 15 through the scalar tail
   std::vector<float> a(n), b(n), c(n);
-  struct Inputs {
-    const char* name;
-    std::function<void(std::size_t)> make;
-  };
-  const std::vector<Inputs> inputs{
-      {"any bit patterns (NaN, infinities and subnormals included)",
-       [&](std::size_t i) {
-         a[i] = std::bit_cast<float>(static_cast<std::uint32_t>(random()));
-         b[i] = std::bit_cast<float>(static_cast<std::uint32_t>(random()));
-         c[i] = std::bit_cast<float>(static_cast<std::uint32_t>(random()));
-       }},
-      {"a b near half an ulp of c: double sums rounded onto float midpoints",
-       [&](std::size_t i) {
-         c[i] = sign() * std::ldexp(unit(random), static_cast<int>(random() % 40) - 20);
-         a[i] = sign() * unit(random);
-         b[i] = static_cast<float>(std::ldexp(1.0, std::ilogb(c[i]) - 24) * sign() / a[i]);
-       }},
-      {"results near and below the smallest normal float",
-       [&](std::size_t i) {
-         a[i] = sign() * std::ldexp(unit(random), -63 - static_cast<int>(random() % 4));
-         b[i] = sign() * std::ldexp(unit(random), -63);
-         c[i] = sign() * std::ldexp(unit(random), -126 - static_cast<int>(random() % 3));
-       }},
-      {"cancellation: c = -a b rounded",
-       [&](std::size_t i) {
-         a[i] = sign() * std::ldexp(unit(random), static_cast<int>(random() % 20) - 10);
-         b[i] = sign() * unit(random);
-         c[i] = -a[i] * b[i];
-       }},
-  };
-  const int reference = rle::simd::cpu_level();
-  for (const auto& input : inputs)
+  // Any bit patterns (NaN, infinities and subnormals included), then c = -a b rounded, where the
+  // two differ most (the fused form gives the product's rounding error).
+  for (const bool cancel : {false, true})
     for (const bool flush : {false, true}) {
-      CAPTURE(input.name);
+      CAPTURE(cancel);
       CAPTURE(flush);
-      for (std::size_t i = 0; i < n; ++i) input.make(i);
+      for (std::size_t i = 0; i < n; ++i) {
+        a[i] = std::bit_cast<float>(static_cast<std::uint32_t>(random()));
+        b[i] = std::bit_cast<float>(static_cast<std::uint32_t>(random()));
+        c[i] = cancel ? -(a[i] * b[i]) : std::bit_cast<float>(static_cast<std::uint32_t>(random()));
+      }
       const unsigned csr = _mm_getcsr();
       if (flush) _mm_setcsr(csr | 0x8040);  // flush-to-zero and denormals-are-zero, as around network work
-      const auto emulated = fma_at(1, a, b, c);
-      // The instruction where the CPU has it, else glibc's correctly rounded fmaf (without flushing).
-      std::vector<float> expected(n);
-      if (reference >= 3) expected = fma_at(reference, a, b, c);
-      else
-        for (std::size_t i = 0; i < n; ++i) expected[i] = std::fmaf(a[i], b[i], c[i]);
+      std::vector<float> separate(n), fused(n);
+      for (std::size_t i = 0; i < n; ++i) {
+        volatile float product = a[i] * b[i];  // rounded here: no contraction into an FMA
+        separate[i] = product + c[i];
+      }
+      const auto baseline = fma_at(1, a, b, c);
+      const bool has_fma = rle::simd::cpu_level() >= 3;
+      if (has_fma) fused = fma_at(rle::simd::cpu_level(), a, b, c);
       _mm_setcsr(csr);
-      if (reference < 3 && flush) continue;
-      std::size_t differing = 0;
-      for (std::size_t i = 0; i < n; ++i) differing += !same(emulated[i], expected[i]);
-      CHECK(differing == 0);
+      std::size_t baseline_differing = 0, fused_differing = 0;
+      for (std::size_t i = 0; i < n; ++i) {
+        baseline_differing += !same(baseline[i], separate[i]);
+        if (has_fma && !flush) fused_differing += !same(fused[i], std::fmaf(a[i], b[i], c[i]));
+      }
+      CHECK(baseline_differing == 0);
+      CHECK(fused_differing == 0);
     }
 }
 #endif

@@ -344,8 +344,10 @@ TEST_CASE("tqn's fused kernels compute what LibTorch's ops do: outputs, dropout 
     }
 }
 
-TEST_CASE("the TQN and the MLP built for one CPU level alone give the numbers of the level this CPU runs, bit for bit" *
-          doctest::skip(!RLE_TEST_CPU_LEVELS)) {
+TEST_CASE(
+    "the TQN and the MLP built for x86-64-v3 alone give the numbers of the level this CPU runs, bit for bit; the "
+    "baseline's are close" *
+    doctest::skip(!RLE_TEST_CPU_LEVELS)) {
   // plugins/CMakeLists.txt builds both for x86-64-v3 alone and for the x86-64 baseline alone.
   struct Case {
     std::string plugin;
@@ -372,8 +374,15 @@ TEST_CASE("the TQN and the MLP built for one CPU level alone give the numbers of
                                 {"tqn", {{"norm_first", true}}, 6},
                                 {"mlp", {}, 6},
                                 {"mlp", {{"hidden_sizes", IntList{37}}}, 4}};
+  // The baseline rounds a fused multiply-add's product and sum separately (rle/kernels/simd.hpp):
+  // its numbers are its own, within float rounding of the FMA levels'.
+  auto close = [](const torch::Tensor& got, const torch::Tensor& expected, double tolerance) {
+    const double scale = std::max(1e-3, expected.abs().max().item<double>());
+    return (got - expected).abs().max().item<double>() / scale <= tolerance;
+  };
   for (const std::string level : {"x86-64-v3", "x86-64"}) {
     CAPTURE(level);
+    const bool exact = level != "x86-64";
     if (level == "x86-64-v3" && !__builtin_cpu_supports("x86-64-v3")) {
       MESSAGE("this CPU cannot run the x86-64-v3 build");
       continue;
@@ -399,10 +408,13 @@ TEST_CASE("the TQN and the MLP built for one CPU level alone give the numbers of
             return net.forward(x);
           };
           const auto out_native = forward(*native), out_other = forward(*other);
-          CHECK(torch::equal(out_native, out_other));
+          auto same = [&](const torch::Tensor& got, const torch::Tensor& expected, double tolerance) {
+            return exact ? torch::equal(got, expected) : close(got, expected, tolerance);
+          };
+          CHECK(same(out_other, out_native, 1e-5));
           {
             torch::NoGradGuard no_grad;  // the target network's path
-            CHECK(torch::equal(forward(*native), forward(*other)));
+            CHECK(same(forward(*other), forward(*native), 1e-5));
           }
           native->zero_grad(), other->zero_grad();
           (out_native * weights).sum().backward();
@@ -410,7 +422,7 @@ TEST_CASE("the TQN and the MLP built for one CPU level alone give the numbers of
           auto grads = other->named_parameters();
           int differing = 0;
           for (const auto& p : native->named_parameters())
-            differing += !torch::equal(p.value().grad(), grads[p.key()].grad());
+            differing += !same(grads[p.key()].grad(), p.value().grad(), 1e-4);
           CHECK(differing == 0);
           std::vector<float> q_native(3), q_other(3);
           const auto row = x.slice(0, 0, 1).contiguous();
@@ -420,8 +432,9 @@ TEST_CASE("the TQN and the MLP built for one CPU level alone give the numbers of
           const bool fast = native->act(observation, q_native);
           torch::manual_seed(12);
           CHECK(other->act(observation, q_other) == fast);
-          if (fast) CHECK(q_native == q_other);
-          else CHECK(torch::equal(forward(*native).slice(0, 0, 1), forward(*other).slice(0, 0, 1)));
+          const auto as_tensor = [](std::vector<float>& q) { return torch::from_blob(q.data(), {3}); };
+          if (fast) CHECK(same(as_tensor(q_other), as_tensor(q_native), 1e-5));
+          else CHECK(same(forward(*other).slice(0, 0, 1), forward(*native).slice(0, 0, 1), 1e-5));
         }
       }
   }

@@ -35,5 +35,5 @@ class Mlp final : public rle::QNetwork {
 
 }  // namespace
 
-RLE_PLUGIN("mlp", "1.5.0",
-           rle::network<Mlp>("mlp", "1.5.0", "the paper's DQN baseline: an MLP with ReLU hidden layers (256, 256)"))
+RLE_PLUGIN("mlp", "1.6.0",
+           rle::network<Mlp>("mlp", "1.6.0", "the paper's DQN baseline: an MLP with ReLU hidden layers (256, 256)"))

@@ -500,6 +500,6 @@ class Tqn final : public rle::QNetwork {
 
 }  // namespace
 
-RLE_PLUGIN("tqn", "1.13.0",
-           rle::network<Tqn>("tqn", "1.13.0",
+RLE_PLUGIN("tqn", "1.14.0",
+           rle::network<Tqn>("tqn", "1.14.0",
                              "the paper's Transformer Q-Network: encoder-decoder over the minibatch, then a ReLU head"))

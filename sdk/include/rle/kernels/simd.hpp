@@ -5,11 +5,12 @@
 // The types are 16 lanes wide on every level: f16 (float), u16 (uint32) and m16 (a lane mask),
 // held as one AVX-512 register, two AVX2 ones or four SSE2 ones, so that the compiler never has to
 // split a vector wider than the machine's (GCC does that lane by lane through the stack). Every
-// lane does what the scalar code (F = float) does: fused multiply-adds are explicit and rounded
-// once on every level (the baseline, which has no FMA instruction, computes them exactly in
-// double precision: below), nothing is contracted (plugins build with -ffp-contract=off), and
-// every reduction has one order whatever the width. So all levels give the same numbers, bit for
-// bit; the tests compare the levels' builds of the TQN and the MLP.
+// lane does what the scalar code (F = float) does: fused multiply-adds are explicit (the FMA
+// instruction on x86-64-v3 and v4; the baseline has none and rounds the product and the sum
+// separately: below), nothing is contracted (plugins build with -ffp-contract=off), and every
+// reduction has one order whatever the width. So v4 and v3 give the same numbers, bit for bit, and
+// the baseline its own, the same on every baseline CPU; the tests compare the levels' builds of
+// the TQN and the MLP.
 //
 // Kernel code is generic over F = float (one element) or f16 (16 consecutive ones): load<F>,
 // store, fma, select (for the vector `?:`), comparisons, arithmetic with floats on either side.
@@ -192,55 +193,13 @@ RLE_INLINE f16 pow2(f16 n) {
 }
 
 #if RLE_SIMD_LEVEL == 1 && defined(__SSE2__)
-// a b + c rounded once, without an FMA instruction: in double precision the product of two floats
-// is exact, TwoSum gives the sum's rounding error exactly, and rounding the double sum to odd (its
-// last bit set when inexact) makes the rounding to float the exact result's, since 53 >= 2 * 24 + 2
-// bits (Boldo and Melquiond, "Emulation of FMA and correctly rounded sums", 2008). Flush-to-zero
-// and denormals-are-zero act on it as on the FMA instruction: the conversions to double read
-// denormal inputs as zero, and the conversion back flushes exactly the results the FMA flushes.
-using dpart = double __attribute__((vector_size(16)));
-using lpart = std::int64_t __attribute__((vector_size(16)));
-RLE_INLINE __m128d fma_round_to_odd(__m128d a, __m128d b, __m128d c) {
-  const dpart p = dpart(a) * dpart(b), s = p + dpart(c), z = s - p;
-  const dpart error = (p - (s - z)) + (dpart(c) - z);  // s + error = a b + c exactly
-  const lpart bits = reinterpret_cast<lpart>(s), error_bits = reinterpret_cast<lpart>(error);
-  // Where inexact (error nonzero and not NaN: s is finite) and even, one step to the odd neighbour
-  // toward the exact sum: +1 where error has s's sign (away from 0), else -1.
-  const lpart inexact = 0.0 < reinterpret_cast<dpart>(error_bits & 0x7fffffffffffffff);
-  const lpart even = (bits & 1) - 1;  // all ones where the last bit is 0
-  const lpart step = 1 - (reinterpret_cast<lpart>(
-                              reinterpret_cast<std::uint64_t __attribute__((vector_size(16)))>(bits ^ error_bits) >> 63)
-                          << 1);
-  return __m128d(reinterpret_cast<dpart>(bits + (inexact & even & step)));
-}
-RLE_INLINE float fma(float a, float b, float c) {
-  return _mm_cvtss_f32(_mm_cvtpd_ps(fma_round_to_odd(_mm_set_sd(a), _mm_set_sd(b), _mm_set_sd(c))));
-}
-// The same on 4 lanes. Rounding the exact double sum s = a b + c straight to float gives the exact
-// result's rounding unless s is a float midpoint (then s may have been rounded onto it) or near
-// the subnormal floats (whose midpoints are elsewhere, and where flush-to-zero decides): only
-// those take round to odd.
-RLE_INLINE __m128 fma4(__m128 a, __m128 b, __m128 c) {
-  const __m128d a0 = _mm_cvtps_pd(a), b0 = _mm_cvtps_pd(b), c0 = _mm_cvtps_pd(c);
-  const __m128d a1 = _mm_cvtps_pd(_mm_movehl_ps(a, a)), b1 = _mm_cvtps_pd(_mm_movehl_ps(b, b)),
-                c1 = _mm_cvtps_pd(_mm_movehl_ps(c, c));
-  const __m128d s0 = _mm_add_pd(_mm_mul_pd(a0, b0), c0), s1 = _mm_add_pd(_mm_mul_pd(a1, b1), c1);
-  // The four sums' low and high 32 bits.
-  const __m128i low = _mm_castps_si128(_mm_shuffle_ps(_mm_castpd_ps(s0), _mm_castpd_ps(s1), _MM_SHUFFLE(2, 0, 2, 0)));
-  const __m128i high = _mm_castps_si128(_mm_shuffle_ps(_mm_castpd_ps(s0), _mm_castpd_ps(s1), _MM_SHUFFLE(3, 1, 3, 1)));
-  // A float midpoint: the 29 bits below float precision are 1 0...0. Near the subnormals: nonzero
-  // and below 2^-125 (biased exponent 898).
-  const __m128i midpoint = _mm_cmpeq_epi32(_mm_and_si128(low, _mm_set1_epi32(0x1fffffff)), _mm_set1_epi32(0x10000000));
-  const __m128i magnitude = _mm_and_si128(high, _mm_set1_epi32(0x7fffffff));
-  const __m128i tiny = _mm_and_si128(_mm_cmpgt_epi32(magnitude, _mm_setzero_si128()),
-                                     _mm_cmplt_epi32(magnitude, _mm_set1_epi32(898 << 20)));
-  if (__builtin_expect(_mm_movemask_ps(_mm_castsi128_ps(_mm_or_si128(midpoint, tiny))) != 0, 0))
-    return _mm_movelh_ps(_mm_cvtpd_ps(fma_round_to_odd(a0, b0, c0)), _mm_cvtpd_ps(fma_round_to_odd(a1, b1, c1)));
-  return _mm_movelh_ps(_mm_cvtpd_ps(s0), _mm_cvtpd_ps(s1));
-}
+// The x86-64 baseline has no FMA instruction: a b + c with the product and the sum each rounded
+// (mulps, addps). An exact emulation costs about twenty instructions per four lanes, which made
+// the baseline's networks an order of magnitude slower than its BLAS; so the baseline's numbers
+// are its own (the same on every baseline CPU), not the FMA levels'.
+RLE_INLINE float fma(float a, float b, float c) { return a * b + c; }
 RLE_INLINE f16 fma(f16 a, f16 b, f16 c) {
-  return each<f16>([](fpart x, fpart y, fpart z) RLE_LAMBDA { return fpart(fma4(__m128(x), __m128(y), __m128(z))); }, a,
-                   b, c);
+  return each<f16>([](fpart x, fpart y, fpart z) RLE_LAMBDA { return x * y + z; }, a, b, c);
 }
 #elif RLE_SIMD_LEVEL == 1  // not x86: the FMA instruction of the build's target, lane by lane
 RLE_INLINE float fma(float a, float b, float c) { return __builtin_fmaf(a, b, c); }
