@@ -14,20 +14,17 @@
 //   - a resolved config is loadable and resolves to the same config (README: config.toml "is the
 //     fully resolved config ... `engine run` accepts it as is");
 //   - the environment a resolved config names builds from its bound values, resets and steps.
-#include <sys/types.h>
-#include <unistd.h>
-
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
 #include <filesystem>
-#include <fstream>
 #include <memory>
 #include <string>
 #include <string_view>
 #include <vector>
 
+#include "fuzz_support.hpp"
 #include "rle/environment.hpp"
 #include "rle/error.hpp"
 #include "setup/config.hpp"
@@ -39,35 +36,17 @@ using namespace rle::engine;
 
 namespace {
 
+constexpr const char* kTarget = "fuzz_config";
+
 struct Fixture {
-  fs::path root;           // /dev/shm/rle-fuzz-config-PID
-  fs::path dir;            // root/configs: a copy of the source tree's configs/
+  fs::path dir;            // WORKDIR/configs: a copy of the source tree's configs/
   fs::path config, other;  // dir/fuzz.toml, dir/other.toml
-  fs::path resolved;       // root/resolved.toml
-  std::unique_ptr<Registry> registry;
+  fs::path resolved;       // WORKDIR/resolved.toml
 };
 
 Fixture* fixture = nullptr;
 
-void remove_workdir() {
-  std::error_code ec;
-  if (fixture) fs::remove_all(fixture->root, ec);
-}
-
-void write_file(const fs::path& path, std::string_view bytes) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-  if (!out) {
-    std::fprintf(stderr, "fuzz_config: cannot write %s\n", path.c_str());
-    std::abort();
-  }
-}
-
-[[noreturn]] void finding(const std::string& what) {
-  std::fprintf(stderr, "fuzz_config: FINDING: %s\n", what.c_str());
-  std::fflush(stderr);
-  std::abort();
-}
+[[noreturn]] void finding(const std::string& what) { fuzz::finding(kTarget, what); }
 
 // Everything of a resolved config but its first line (which names the file it came from).
 std::string body(const std::string& toml) {
@@ -96,21 +75,13 @@ void build_env(const Plan& plan) {
 
 extern "C" int LLVMFuzzerInitialize(int*, char***) {
   fixture = new Fixture;
-  fixture->root = fs::path("/dev/shm") / ("rle-fuzz-config-" + std::to_string(getpid()));
-  fixture->dir = fixture->root / "configs";
-  fs::remove_all(fixture->root);
-  fs::create_directories(fixture->root);
+  const fs::path& root = fuzz::workdir("config");
+  fixture->dir = root / "configs";
   fs::copy(RLE_FUZZ_CONFIG_DIR, fixture->dir, fs::copy_options::recursive);
   fixture->config = fixture->dir / "fuzz.toml";
   fixture->other = fixture->dir / "other.toml";
-  fixture->resolved = fixture->root / "resolved.toml";
-  fixture->registry = std::make_unique<Registry>(std::vector<fs::path>{RLE_FUZZ_PLUGIN_DIR});
-  fixture->registry->require_no_rejected();
-  if (fixture->registry->components().empty()) {
-    std::fprintf(stderr, "fuzz_config: no plugins in %s\n", RLE_FUZZ_PLUGIN_DIR);
-    std::abort();
-  }
-  std::atexit(remove_workdir);
+  fixture->resolved = root / "resolved.toml";
+  if (fuzz::built_plugins().components().empty()) finding("no plugins in " RLE_FUZZ_PLUGIN_DIR);
   return 0;
 }
 
@@ -138,9 +109,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     else main_text.append(input.substr(pos, next - pos));
     pos = next;
   }
-  write_file(fixture->config, main_text);
+  fuzz::write_file(fixture->config, main_text);
   std::error_code ec;
-  if (has_other) write_file(fixture->other, other_text);
+  if (has_other) fuzz::write_file(fixture->other, other_text);
   else fs::remove(fixture->other, ec);
 
   RawConfig raw;
@@ -159,7 +130,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
 
   std::string first;
   try {
-    Plan plan = resolve(raw, *fixture->registry);
+    Plan plan = resolve(raw, fuzz::built_plugins());
     (void)plan.name();
     (void)plan.seed();
     // The [plugins] paths are not loaded here (the registry is the built plugins only), and the
@@ -172,10 +143,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
 
   // The resolved config, loaded and resolved again, is the same config.
-  write_file(fixture->resolved, first);
+  fuzz::write_file(fixture->resolved, first);
   std::string second;
   try {
-    Plan again = resolve(load_config(fixture->resolved), *fixture->registry);
+    Plan again = resolve(load_config(fixture->resolved), fuzz::built_plugins());
     second = again.to_toml(again.env_engine.get_int("max_episode_steps"));
   } catch (const std::exception& e) {
     finding(std::string("the resolved config does not load: ") + e.what() + "\n--- resolved config:\n" + first);

@@ -31,6 +31,7 @@
 #include <string>
 #include <vector>
 
+#include "fuzz_support.hpp"
 #include "rle/environment.hpp"
 #include "rle/error.hpp"
 #include "setup/registry.hpp"
@@ -48,11 +49,7 @@ constexpr std::int64_t kEpisodeCap = 500;
 const Registry* registry = nullptr;
 std::string context;  // what the current input does, for a finding's message
 
-[[noreturn]] void finding(const std::string& what) {
-  std::fprintf(stderr, "fuzz_env: FINDING: %s (%s)\n", what.c_str(), context.c_str());
-  std::fflush(stderr);
-  std::abort();
-}
+[[noreturn]] void finding(const std::string& what) { fuzz::finding("fuzz_env", what + " (" + context + ")"); }
 
 std::unique_ptr<Environment> make(const std::string& name, const std::map<std::string, Value>& given) {
   const Component& component = registry->find(Kind::environment, name);

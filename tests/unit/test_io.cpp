@@ -53,6 +53,20 @@ TEST_CASE("JSON read back: malformed text, a missing member or another type is b
   CHECK_THROWS_WITH_AS(read_json("s.json", [&] { doc.at("plugins"); }), "s.json: key 'plugins' not found", BadInput);
   CHECK_THROWS_WITH_AS(read_json("s.json", [&] { doc.at("env").get<double>(); }),
                        "s.json: type must be number, but is string", BadInput);
+  // Numbers beyond double's range, and whole numbers that are not: refused, never cast.
+  CHECK_THROWS_WITH_AS(parse_json(R"({"episodes": 1e999})", "big.json"),
+                       doctest::Contains("big.json: malformed JSON: number overflow"), BadInput);
+  const Json counts = parse_json(R"({"a": 1e40, "b": 2.5, "c": -3, "d": 18446744073709551615, "e": 7})", "c.json");
+  for (const char* key : {"a", "b", "d"}) {
+    CAPTURE(key);
+    CHECK_THROWS_WITH_AS(read_json("c.json", [&] { integer(counts.at(key)); }),
+                         doctest::Contains("c.json: not a whole number in int64's range: "), BadInput);
+  }
+  CHECK(integer(counts.at("c")) == -3);
+  CHECK_THROWS_WITH_AS(read_json("c.json", [&] { unsigned_integer(counts.at("c")); }),
+                       "c.json: not a whole number >= 0: -3", BadInput);
+  CHECK(unsigned_integer(counts.at("d")) == 18446744073709551615u);
+  CHECK(integer(counts.at("e")) == 7);
 }
 
 TEST_CASE("UTF-8: overlong forms, surrogates, code points past U+10FFFF and cut sequences are refused") {
@@ -78,7 +92,9 @@ TEST_CASE("whole files: written atomically, read back; a full disk is a run-time
   ::close(full);
 }
 
-TEST_CASE("CSV read back: the header names the columns; CRLF and blank lines pass; anything else is bad input") {
+TEST_CASE(
+    "CSV read back: the header names the columns; CRLF and blank lines pass; anything else (a row cut short too) is "
+    "bad input") {
   const auto t =
       CsvTable::parse("seed,episode,score,length\r\n18446744073709551615,0,12.5,12\r\n\r\n1,1,-3,3\n", "logs.csv");
   REQUIRE(t.size() == 2);
@@ -96,6 +112,8 @@ TEST_CASE("CSV read back: the header names the columns; CRLF and blank lines pas
   CHECK_THROWS_WITH_AS(CsvTable::parse("a,b\n1,2,3\n", "x.csv"), "x.csv:2: 3 cells, expected 2 (the header's)",
                        BadInput);
   CHECK_THROWS_WITH_AS(CsvTable::parse("", "x.csv"), "x.csv: empty, expected a header row", BadInput);
+  CHECK_THROWS_WITH_AS(CsvTable::parse("a,b\n1,2\n3,4", "x.csv"),
+                       "x.csv:3: the last line has no line end (the file was cut short)", BadInput);
   for (const char* cell : {" 1", "1 ", "+1", "1e", "0x10", "1e999"})
     CHECK_THROWS_AS(CsvTable::parse(std::string("a\n") + cell + "\n", "x.csv").number(0, "a"), BadInput);
   CHECK(std::isnan(CsvTable::parse("a\nnan\n", "x.csv").number(0, "a")));

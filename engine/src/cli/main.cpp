@@ -1,6 +1,10 @@
 // engine: the rle command line. A failure ends in one line on stderr and the exit code of its kind
 // (errors.hpp): 2 for bad input, 1 for a run-time failure, 128 + signal when stopped.
 #include <iostream>
+#include <string>
+#include <string_view>
+
+#include <fmt/format.h>
 
 #include "cli/command_line.hpp"
 #include "cli/commands.hpp"
@@ -9,6 +13,24 @@
 #include "runtime/stop.hpp"
 
 using namespace rle::engine;
+
+namespace {
+
+// A message as one line: what it quotes of a damaged file (a cell, JSON's "last read") may hold
+// line ends and other control characters, written escaped.
+std::string one_line(std::string_view message) {
+  std::string out;
+  for (const char c : message) {
+    const auto byte = static_cast<unsigned char>(c);
+    if (c == '\n') out += "\\n";
+    else if (c == '\r') out += "\\r";
+    else if (byte < 0x20 || byte == 0x7f) out += fmt::format("\\x{:02x}", byte);
+    else out += c;
+  }
+  return out;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   select_blas_kernels(argv);
@@ -23,7 +45,7 @@ int main(int argc, char** argv) {
     return command_line.run(argc, argv);
   } catch (const std::exception& e) {
     if (dynamic_cast<const Interrupted*>(&e)) std::cerr << "\n" << e.what() << "\n";
-    else std::cerr << "error: " << e.what() << "\n";
+    else std::cerr << "error: " << one_line(e.what()) << "\n";
     return exit_code(e);
   } catch (...) {  // a plugin's, past every boundary that names the plugin (the trainer's, the factories')
     std::cerr << "error: a plugin threw something that is not a std::exception\n";

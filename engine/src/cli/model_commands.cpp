@@ -3,13 +3,10 @@
 #include <iostream>
 #include <memory>
 
-#include <nlohmann/json.hpp>
-
 #include "cli/commands.hpp"
 #include "contracts/components.hpp"
 #include "errors.hpp"
 #include "io/files.hpp"
-#include "io/json.hpp"
 #include "io/run_files.hpp"
 #include "io/run_lock.hpp"
 #include "runtime/threads.hpp"
@@ -57,10 +54,7 @@ int import_model(const ImportOptions& o) {
   if (fs::exists(target) && !o.overwrite)
     throw BadInput(target.string() + " already exists (use --overwrite or another --model)");
   auto network = make_network(load_run_setup(run_dir, o.plugin_paths).plan);
-  const Json document = parse_json(read_file(source), source.string());
-  if (!document.is_object()) throw BadInput(source.string() + ": expected a JSON object");
-  const auto it = document.find("state_dict");
-  load_state_dict(*network, it != document.end() ? *it : document, source.string());
+  import_state_dict(*network, read_file(source), source.string());
   save_model(*network, target);
   std::cout << target.string() << "\n";
   return 0;

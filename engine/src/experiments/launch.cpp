@@ -142,22 +142,6 @@ std::string figure(const std::optional<Summary>& s, double (*number)(const Summa
   return s ? fmt::format("{:.2f}", number(*s)) : "-";
 }
 
-// The times of every start of a launch into OUT, from an earlier manifest.json (none if there is
-// none or it cannot be read).
-std::vector<std::pair<std::string, std::string>> earlier_starts(const fs::path& manifest) {
-  std::vector<std::pair<std::string, std::string>> starts;
-  try {
-    const Json json = parse_json(read_file(manifest), manifest.string());
-    if (json.contains("starts"))
-      for (const auto& s : json.at("starts"))
-        starts.emplace_back(s.at("started_at").get<std::string>(), s.at("finished_at").get<std::string>());
-    else if (json.contains("started_at"))  // a manifest of an engine before the list of starts
-      starts.emplace_back(json.at("started_at").get<std::string>(), json.value("finished_at", std::string()));
-  } catch (const std::exception&) {
-  }
-  return starts;
-}
-
 // OUT/manifest.json: what the launch is (its command, configs, sets, grid, seeds, engine and
 // plugins, host, backend), when it ran (the first start, the last finish, and each start's own
 // times) and each run's status; written when the launch starts and again when it ends.
@@ -229,6 +213,21 @@ bool print_closing_table(const std::vector<RunSpec>& runs, const std::vector<Out
 
 }  // namespace
 
+std::vector<std::pair<std::string, std::string>> read_manifest_starts(const fs::path& manifest) {
+  std::vector<std::pair<std::string, std::string>> starts;
+  if (!fs::exists(manifest)) return starts;
+  const std::string source = manifest.string();
+  const Json json = parse_json(read_file(manifest), source);
+  read_json(source, [&] {
+    if (json.contains("starts"))
+      for (const auto& s : json.at("starts"))
+        starts.emplace_back(s.at("started_at").get<std::string>(), s.at("finished_at").get<std::string>());
+    else  // a manifest of an engine before the list of starts
+      starts.emplace_back(json.at("started_at").get<std::string>(), json.value("finished_at", std::string()));
+  });
+  return starts;
+}
+
 std::vector<std::string> plugin_hashes(const Registry& registry) {
   std::vector<std::string> out;
   for (const auto& c : registry.components())
@@ -270,7 +269,7 @@ int launch(const std::vector<RunSpec>& runs, const LaunchOptions& options, const
   self();  // the binary every run starts, opened before any run
   fs::create_directories(options.out / "logs");
   const int threads = options.threads > 0 ? options.threads : std::max(1, allowed_cores() / options.jobs);
-  Manifest manifest{options, header, runs, threads, earlier_starts(options.out / "manifest.json")};
+  Manifest manifest{options, header, runs, threads, read_manifest_starts(options.out / "manifest.json")};
   manifest.starts.emplace_back(now_iso(), "");
   std::vector<Outcome> outcomes(runs.size(), Outcome{"not run"});
   manifest.write(outcomes);

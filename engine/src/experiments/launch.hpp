@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace rle::engine {
@@ -45,6 +46,10 @@ struct Outcome {
   std::string status;
   double seconds = 0;
 };
+
+// Every earlier start of a launch into a directory, (started_at, finished_at), from its
+// manifest.json: none without one; BadInput naming the file if it is not a manifest.
+std::vector<std::pair<std::string, std::string>> read_manifest_starts(const std::filesystem::path& manifest);
 
 // The plugins a set of runs can use, as the manifest lists them.
 std::vector<std::string> plugin_hashes(const Registry& registry);

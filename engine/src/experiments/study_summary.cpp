@@ -29,7 +29,7 @@ std::string aggregates(const Json& rows, const char* count) {
   out += "|---|---|---|---|---|---|---|\n";
   for (const auto& r : rows)
     out += fmt::format("| {} | {} | {} | {} | {} | {} | {} |\n", r.at("env").get<std::string>(),
-                       r.at("algorithm").get<std::string>(), r.at(count).get<std::int64_t>(), interval(r.at("iqm")),
+                       r.at("algorithm").get<std::string>(), integer(r.at(count)), interval(r.at("iqm")),
                        interval(r.at("optimality_gap")), interval(r.at("median")), interval(r.at("mean")));
   return out;
 }
@@ -104,7 +104,7 @@ void write_study_summary(const StudyFile& s, const fs::path& out, const std::vec
   md += fmt::format(
       "- Statistics: {} bootstrap replications, seed {} (report/); the training loops took {:.1f} h "
       "of one core in all.\n\n",
-      report.at("reps").get<std::int64_t>(), report.at("seed").get<std::int64_t>(), run_seconds / 3600);
+      integer(report.at("reps")), integer(report.at("seed")), run_seconds / 3600);
   md += fmt::format(
       "## Standard protocol\n\nOne score per run, the mean greedy return of its {} model; runs = "
       "seeds, tasks = environments; scores normalised (x - min) / (tau - min) with one minimum per "

@@ -83,6 +83,10 @@ CsvTable CsvTable::parse(std::string_view text, const std::string& source) {
     t.lines_.push_back(line_number);
   }
   if (t.header_.empty()) throw BadInput(source + ": empty, expected a header row");
+  // Every writer ends a row with its line end: a last line without one is a row cut short.
+  if (text.back() != '\n')
+    throw BadInput(source + ":" + std::to_string(line_number) +
+                   ": the last line has no line end (the file was cut short)");
   return t;
 }
 

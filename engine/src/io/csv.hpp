@@ -33,9 +33,9 @@ class CsvFile {
 };
 
 // A whole CSV file read back: a header row, then rows of exactly as many comma-separated cells
-// (nothing quoted; CRLF line ends and blank lines tolerated). Whatever is wrong (a missing file or
-// column, a short row, a cell that is not a number) is BadInput naming the file, and its line and
-// column where there is one.
+// (nothing quoted; CRLF line ends and blank lines tolerated), each ended by its line end. Whatever
+// is wrong (a missing file or column, a short row, a last line cut short, a cell that is not a
+// number) is BadInput naming the file, and its line and column where there is one.
 class CsvTable {
  public:
   explicit CsvTable(const std::filesystem::path& path);

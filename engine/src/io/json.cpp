@@ -1,6 +1,8 @@
 #include "io/json.hpp"
 
 #include <cmath>
+#include <cstdint>
+#include <limits>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -89,9 +91,22 @@ JsonWriter& JsonWriter::element(double value) { return field({}, value); }
 Json parse_json(std::string_view text, const std::string& source) {
   try {
     return Json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {  // parse_error, and out_of_range for a number too large
     throw BadInput(source + ": malformed JSON: " + message_of(e));
   }
+}
+
+std::int64_t integer(const Json& j) {
+  if (!j.is_number_integer() ||
+      (j.is_number_unsigned() && j.get<std::uint64_t>() > std::numeric_limits<std::int64_t>::max()))
+    throw nlohmann::json::type_error::create(302, "not a whole number in int64's range: " + j.dump(), &j);
+  return j.get<std::int64_t>();
+}
+
+std::uint64_t unsigned_integer(const Json& j) {
+  if (!j.is_number_unsigned())
+    throw nlohmann::json::type_error::create(302, "not a whole number >= 0: " + j.dump(), &j);
+  return j.get<std::uint64_t>();
 }
 
 void read_json(const std::string& source, const std::function<void()>& read) {

@@ -45,6 +45,11 @@ class JsonWriter {
 // Parses `text`; throws BadInput("<source>: malformed JSON: ...") on malformed input.
 Json parse_json(std::string_view text, const std::string& source);
 
+// A member that must be a whole number: nlohmann-json's get<std::int64_t>() casts a float (`1e40`:
+// undefined behaviour) where these throw its type_error, which read_json names the file for.
+std::int64_t integer(const Json& j);
+std::uint64_t unsigned_integer(const Json& j);
+
 // Runs `read`, which looks into a document from `source` (at(), get<T>()): a missing member or a
 // value of another type becomes BadInput("<source>: ...") instead of nlohmann's exception.
 void read_json(const std::string& source, const std::function<void()>& read);

@@ -105,37 +105,36 @@ Summary read_summary(const std::filesystem::path& path) {
   read_json(source, [&] {
     s.experiment = j.at("experiment").get<std::string>();
     if (j.contains("label")) s.label = j.at("label").get<std::string>();
-    s.seed = j.at("seed").get<std::uint64_t>();
+    s.seed = unsigned_integer(j.at("seed"));
     s.env = j.at("env").get<std::string>();
-    s.total_timesteps = j.at("total_timesteps").get<std::int64_t>();
-    s.episodes = j.at("episodes").get<std::int64_t>();
-    s.updates = j.at("updates").get<std::int64_t>();
-    s.skipped_updates = j.value("skipped_updates", std::int64_t{0});
-    s.parameter_count = j.at("parameter_count").get<std::int64_t>();
+    s.total_timesteps = integer(j.at("total_timesteps"));
+    s.episodes = integer(j.at("episodes"));
+    s.updates = integer(j.at("updates"));
+    s.skipped_updates = j.contains("skipped_updates") ? integer(j.at("skipped_updates")) : 0;
+    s.parameter_count = integer(j.at("parameter_count"));
     const Json& r = j.at("returns");
     s.mean_return = number(r.at("mean")), s.last_return = number(r.at("last"));
     s.best_return = number(r.at("best")), s.reward_threshold = number(r.at("reward_threshold"));
     const Json& b = j.at("best_model");
     s.best_model.file = b.at("file").get<std::string>();
     s.best_model.rule = b.at("rule").get<std::string>();
-    s.best_model.step = b.at("step").get<std::int64_t>();
+    s.best_model.step = integer(b.at("step"));
     if (b.contains("eval_mean_return")) s.best_model.eval_mean_return = number(b.at("eval_mean_return"));
-    if (b.contains("episode")) s.best_model.episode = b.at("episode").get<std::int64_t>();
+    if (b.contains("episode")) s.best_model.episode = integer(b.at("episode"));
     if (b.contains("return")) s.best_model.episode_return = number(b.at("return"));
     if (j.contains("evaluations")) {
       const Json& e = j.at("evaluations");
-      s.evaluations = Summary::Evaluations{e.at("file").get<std::string>(), e.at("count").get<std::int64_t>(),
+      s.evaluations = Summary::Evaluations{e.at("file").get<std::string>(), integer(e.at("count")),
                                            number(e.at("best_mean_return"))};
     }
     const Json& e = j.at("eval");
-    s.eval = {e.at("model").get<std::string>(), e.at("episodes").get<std::int64_t>(), e.at("seed").get<std::uint64_t>(),
+    s.eval = {e.at("model").get<std::string>(), integer(e.at("episodes")), unsigned_integer(e.at("seed")),
               number(e.at("mean_return"))};
     if (j.contains("models"))  // runs of engines before model digests have none
       for (const auto& [file, sha256] : j.at("models").items()) s.models.emplace_back(file, sha256.get<std::string>());
     const Json& v = j.at("versions");
     s.versions = {v.at("rle").get<std::string>(), v.at("torch").get<std::string>(),
-                  v.at("fingerprint").get<std::string>(), v.at("blas").get<std::string>(),
-                  v.at("abi").get<std::int64_t>()};
+                  v.at("fingerprint").get<std::string>(), v.at("blas").get<std::string>(), integer(v.at("abi"))};
     for (const auto& [role, p] : j.at("plugins").items())
       s.plugins.emplace_back(
           role, Summary::Plugin{p.at("name").get<std::string>(), p.at("version").get<std::string>(),
@@ -144,8 +143,8 @@ Summary read_summary(const std::filesystem::path& path) {
     const Json& t = j.at("timing");
     s.timing.wall_time_s = number(t.at("wall_time_s"));
     s.timing.steps_per_second = number(t.at("steps_per_second"));
-    s.timing.segments = t.at("segments").get<std::int64_t>();
-    s.timing.threads = t.at("threads").get<std::int64_t>();
+    s.timing.segments = integer(t.at("segments"));
+    s.timing.threads = integer(t.at("threads"));
     s.timing.host = t.at("host").get<std::string>();
     s.timing.finished_at = t.at("finished_at").get<std::string>();
     for (const auto& [phase, seconds] : t.at("profile_s").items())

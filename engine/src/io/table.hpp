@@ -48,10 +48,11 @@ std::string cell(const T& value) {
 template <class T>
 T parse(const CsvTable& csv, std::size_t row, std::size_t column) {
   if constexpr (std::is_same_v<T, bool>) return csv.flag(row, column);
-  else if constexpr (std::is_integral_v<T>) return static_cast<T>(csv.integer(row, column));
+  else if constexpr (std::is_same_v<T, std::int64_t>) return csv.integer(row, column);
   else if constexpr (std::is_same_v<T, float>) return csv.single(row, column);
   else if constexpr (std::is_same_v<T, double>) return csv.number(row, column);
-  else return csv.at(row, column);
+  else if constexpr (std::is_same_v<T, std::string>) return csv.at(row, column);
+  else static_assert(!sizeof(T), "a column is bool, std::int64_t, float, double or std::string");
 }
 
 }  // namespace table_detail

@@ -109,7 +109,13 @@ void load_state_dict(QNetwork& network, const Json& state_dict, const std::strin
     std::vector<std::int64_t> shape;
     std::vector<float> data;
     read_json(source, [&] {
-      for (const auto& d : it->at("shape")) shape.push_back(static_cast<std::int64_t>(d.get<double>()));
+      const auto& dims = it->at("shape");
+      if (!dims.is_array()) throw BadInput(source + ": tensor '" + name + "' has a shape that is not an array");
+      for (const auto& d : dims) {
+        if (!d.is_number_integer() || d.get<std::int64_t>() < 0)
+          throw BadInput(source + ": tensor '" + name + "' has a dimension " + d.dump() + ", not a whole number >= 0");
+        shape.push_back(d.get<std::int64_t>());
+      }
       if (c10::IntArrayRef(shape) != tensor.sizes())
         throw BadInput(source + ": tensor '" + name + "' has shape " + shape_text(shape) + ", the network's is " +
                        shape_text(tensor.sizes()));
@@ -127,6 +133,13 @@ void load_state_dict(QNetwork& network, const Json& state_dict, const std::strin
     });
     tensor.copy_(torch::from_blob(data.data(), tensor.sizes(), torch::kFloat32));
   }
+}
+
+void import_state_dict(QNetwork& network, std::string_view text, const std::string& source) {
+  const Json document = parse_json(text, source);
+  if (!document.is_object()) throw BadInput(source + ": expected a JSON object");
+  const auto it = document.find("state_dict");
+  load_state_dict(network, it != document.end() ? *it : document, source);
 }
 
 }  // namespace rle::engine

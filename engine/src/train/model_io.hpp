@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <string_view>
 
 #include "io/json.hpp"
 
@@ -40,5 +41,7 @@ std::string state_dict_json(QNetwork& network);
 // Names and shapes must match exactly, and every value be a finite float32; throws BadInput naming
 // the first mismatch (a value by its tensor and index).
 void load_state_dict(QNetwork& network, const Json& state_dict, const std::string& source);
+// What `engine import` reads: export's document ({"state_dict": {...}, ...}) or the bare state dict.
+void import_state_dict(QNetwork& network, std::string_view text, const std::string& source);
 
 }  // namespace rle::engine

@@ -25,7 +25,7 @@ class ByteWriter {
   void put_vector(const std::vector<T>& values) {
     static_assert(std::is_trivially_copyable_v<T>);
     put<std::uint64_t>(values.size());
-    bytes_.append(reinterpret_cast<const char*>(values.data()), values.size() * sizeof(T));
+    if (!values.empty()) bytes_.append(reinterpret_cast<const char*>(values.data()), values.size() * sizeof(T));
   }
   void put_bools(const std::vector<bool>& values) {
     put<std::uint64_t>(values.size());
@@ -58,7 +58,8 @@ class ByteReader {
     const auto n = get<std::uint64_t>();
     if (n > (bytes_.size() - pos_) / sizeof(T)) fail();
     std::vector<T> values(n);
-    std::memcpy(values.data(), take(n * sizeof(T)), n * sizeof(T));
+    const char* from = take(n * sizeof(T));
+    if (n) std::memcpy(values.data(), from, n * sizeof(T));  // an empty vector's data() may be null
     return values;
   }
   std::vector<bool> get_bools() {
