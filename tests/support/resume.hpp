@@ -82,7 +82,9 @@ inline void interrupted_twice(const std::string& config, std::int64_t steps, dou
   const Result r2 = run_engine({"run", "--resume", b.string()}, "", {signal, second, b / "checkpoint.rle"});
   CAPTURE(r2.err);
   REQUIRE((r2.code == expected_code || r2.code == 0));
-  if (r2.code != 0) REQUIRE(run_engine({"run", "--resume", b.string()}).code == 0);
+  // A signal that lands after the run's last write (a loaded machine) leaves it complete: resuming
+  // it then is refused as already complete, and there is nothing left to resume.
+  if (r2.code != 0 && !fs::exists(b / "summary.json")) REQUIRE(run_engine({"run", "--resume", b.string()}).code == 0);
   check_identical(a, b);
 }
 
