@@ -5,7 +5,7 @@ set(RLE_DATA_DIR "${PROJECT_SOURCE_DIR}/data")
 set(RLE_BAD_PLUGIN_DIR "${CMAKE_CURRENT_BINARY_DIR}/bad_plugins")
 
 # Deliberately broken plugins, one per directory, for the loader's rejections.
-foreach(bad wrong_abi wrong_fingerprint no_entry)
+foreach(bad wrong_abi wrong_fingerprint no_entry keys_throw)
   add_library(rle_${bad} MODULE plugins/${bad}.cpp)
   target_link_libraries(rle_${bad} PRIVATE rle::sdk)
   set_target_properties(rle_${bad} PROPERTIES PREFIX "" LIBRARY_OUTPUT_DIRECTORY "${RLE_BAD_PLUGIN_DIR}/${bad}")

@@ -172,6 +172,19 @@ TEST_CASE("bad input: one line naming the file, key or plugin, exit code 2, noth
                     "rle_" + dirname + ".so' rejected: " + reason);
     check_bad_input({"validate", base}, reason, "RLE_PLUGIN_PATH=" + kBadPlugins + "/" + dirname);
   }
+  // A component whose keys() throws, a std::exception or a value of another type: one line naming it
+  // wherever its keys are read (binding a config, describing it, checking it).
+  const std::string keys_throw = kBadPlugins + "/keys_throw";
+  for (const auto& [plugin, reason] : std::vector<std::pair<std::string, std::string>>{
+           {"keys_throw_error", "keys() failed: keys are not for today"},
+           {"keys_throw_int", "keys() failed: it threw something that is not a std::exception"}}) {
+    const auto throwing = config(plugin + ".toml", "extends = \"" + base + "\"\n[env]\nplugin = \"" + plugin + "\"\n");
+    const std::string line = "environment plugin '" + plugin + "' " + reason;
+    check_bad_input({"run", throwing, "--plugin-path", keys_throw}, line);
+    check_bad_input({"validate", throwing, "--plugin-path", keys_throw}, line);
+    check_bad_input({"plugins", "--plugin-path", keys_throw, "--describe", plugin}, line);
+    check_bad_input({"check", plugin, "--plugin-path", keys_throw}, line);
+  }
   dir.write("junk/junk.so", "not a shared library");
   check_bad_input({"run", base, "--plugin-path", (dir / "junk").string()}, "junk.so' rejected: cannot be loaded: ");
   check_bad_input({"run", base, "--plugin-path", (dir / "nowhere").string()}, "plugin path '");
