@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Remakes the README's images with the engine's own commands: the reset state of each paper
+# Remakes docs/rendering.md's images with the engine's own commands: the reset state of each paper
 # environment, and a GIF of the paper's DQN on Acrobot after 100,000 steps of training (its final
 # model: the paper's "best" model, the one after the best training episode, can be much worse).
 #   docs/images/make.sh [ENGINE]      (default: build/bin/engine)

@@ -11,7 +11,7 @@
 //
 // Expected failures are exceptions derived from std::exception (rle::Error, ...). A finding is a
 // crash, a sanitizer report, any other exception, or a broken invariant (reported with abort()):
-//   - a resolved config is loadable and resolves to the same config (README: config.toml "is the
+//   - a resolved config is loadable and resolves to the same config (the README's run directory: config.toml "is the
 //     fully resolved config ... `engine run` accepts it as is");
 //   - the environment a resolved config names builds from its bound values, resets and steps.
 #include <cstdint>

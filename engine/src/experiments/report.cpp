@@ -29,7 +29,7 @@ constexpr Metric kMetrics[] = {Metric::median, Metric::iqm, Metric::mean, Metric
 constexpr const char* kMetricNames[] = {"median", "iqm", "mean", "optimality_gap"};
 
 // The default targets tau: the paper's, and Gymnasium's reward thresholds for the other
-// environments; Pendulum-v1 has none, so about what rl-baselines3-zoo's best agents score (README).
+// environments; Pendulum-v1 has none, so about what rl-baselines3-zoo's best agents score (docs/statistics.md).
 const std::map<std::string, double> kDefaultTau = {{"CartPole-v1", 500},
                                                    {"Acrobot-v1", -100},
                                                    {"LunarLander-v2", 200},

@@ -9,7 +9,7 @@ namespace rle::engine {
 // OpenBLAS picks its kernels once, when it is loaded, from OPENBLAS_CORETYPE or its own CPU
 // detection. Debian 12's OpenBLAS 0.3.21 does not know recent AVX-512 CPUs (AMD Zen 4 and 5 among
 // them) and falls back to its AVX2 kernels, which run these networks' matrix products markedly
-// slower than its AVX-512 ones (README, Performance). So when the CPU and OS
+// slower than its AVX-512 ones (docs/performance.md). So when the CPU and OS
 // support AVX-512, OPENBLAS_CORETYPE is unset and OpenBLAS chose AVX2 kernels, this sets
 // OPENBLAS_CORETYPE=SKYLAKEX and re-executes the engine with the same arguments; it returns
 // otherwise (including when the re-execution fails). Setting OPENBLAS_CORETYPE keeps the user's choice.

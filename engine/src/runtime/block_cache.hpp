@@ -1,7 +1,7 @@
 // LibTorch's CPU tensors from a cache of freed blocks, by size: a training step allocates the same
 // few hundred tensors every step (activations, gradients, the TQN's attention numerators), and
 // glibc's malloc and free, with the consolidation that large blocks trigger after small frees,
-// were a share of a TQN step that perf could see (README, Performance). Blocks of a freed size
+// were a share of a TQN step that perf could see (docs/performance.md). Blocks of a freed size
 // are handed out again as they are, never
 // returned to the system while the cache is under its bound; numbers do not depend on addresses,
 // so runs do not change (a run's records are byte-identical with the cache and without).

@@ -1,6 +1,6 @@
 // LunarLander-v2 (discrete), a port of Gymnasium 0.29.1's lunar_lander.py onto Debian's Box2D
-// 2.4.1. Gymnasium runs Box2D 2.3, so trajectories agree closely but not bit for bit (see the
-// README); the random draws (terrain, initial force, per-step dispersion) are Gymnasium's exactly.
+// 2.4.1. Gymnasium runs Box2D 2.3, so trajectories agree closely but not bit for bit (see
+// docs/components.md); the random draws (terrain, initial force, per-step dispersion) are Gymnasium's exactly.
 // Built with RLE_BOX2D_23 against Box2D 2.3's sources (tools/box2d23), the same file is the plugin
 // lunar_lander_box2d23, Gymnasium's physics, which docs/reproduction.md uses to measure the
 // difference the physics makes.

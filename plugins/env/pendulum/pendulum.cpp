@@ -1,7 +1,7 @@
 // Pendulum-v1, a port of Gymnasium 0.29.1's pendulum.py with discrete actions (../action_bins.hpp):
 // the torque is the float32 value of the action's bin, and the dynamics, reward and observation
 // are Gymnasium's for that value, bit for bit, as numpy computes them with libm's sin, cos and pow
-// (numpy on AVX-512 CPUs uses Intel's SVML instead, which differs in the last bit; see README).
+// (numpy on AVX-512 CPUs uses Intel's SVML instead, which differs in the last bit; see docs/components.md).
 #include <algorithm>
 #include <cmath>
 
