@@ -11,15 +11,16 @@ target_include_directories(rle_io PUBLIC src)
 target_link_libraries(rle_io PUBLIC rle::sdk fmt::fmt nlohmann_json::nlohmann_json PRIVATE OpenSSL::Crypto)
 
 # The engine's parts live in a static library so the tests can link them; cli/ is the command line.
-# The folders are its rooms: setup (config, plugins), contracts (the plugin boundary: every call into
-# a plugin and every value it returns checked, and `engine check`), train (the DQN), runtime (threads, BLAS,
+# The folders are its rooms, each using only those below it: setup (config, plugins, the boundary
+# every call into a plugin goes through), contracts (every component built, every value it returns
+# checked, acting through a network), train (the DQN), check (`engine check`), runtime (threads, BLAS,
 # memory), io (files the engine writes and reads) and experiments (sweeps, evaluation, statistics).
 add_library(rle_engine STATIC
-  src/contracts/boundary.cpp src/contracts/components.cpp src/contracts/validate.cpp src/contracts/checklist.cpp
-  src/contracts/check_environment.cpp src/contracts/check_network.cpp src/contracts/check_replay.cpp
-  src/contracts/check_explorer.cpp
-  src/setup/config.cpp src/setup/engine_tables.cpp src/setup/load.cpp src/setup/registry.cpp
-  src/train/acting.cpp src/train/adam.cpp src/train/checkpoint.cpp src/train/evaluate.cpp src/train/model_io.cpp
+  src/contracts/acting.cpp src/contracts/components.cpp src/contracts/validate.cpp
+  src/check/checklist.cpp src/check/check_environment.cpp src/check/check_network.cpp src/check/check_replay.cpp
+  src/check/check_explorer.cpp
+  src/setup/boundary.cpp src/setup/config.cpp src/setup/engine_tables.cpp src/setup/load.cpp src/setup/registry.cpp
+  src/train/adam.cpp src/train/checkpoint.cpp src/train/evaluate.cpp src/train/model_io.cpp
   src/train/summary.cpp src/train/td_loss.cpp src/train/trainer.cpp
   src/runtime/blas.cpp src/runtime/block_cache.cpp src/runtime/stop.cpp src/runtime/threads.cpp
   src/experiments/batch_dependence.cpp src/experiments/launch.cpp src/experiments/report.cpp

@@ -9,6 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "contracts/components.hpp"
 #include "io/json.hpp"
 #include "plugins.hpp"
 #include "rle/network.hpp"

@@ -20,7 +20,6 @@
 #include <vector>
 
 #include "../../plugins/env/lunar_lander/heuristic.hpp"
-#include "contracts/boundary.hpp"
 #include "contracts/components.hpp"
 #include "contracts/validate.hpp"
 #include "errors.hpp"
@@ -28,6 +27,7 @@
 #include "io/files.hpp"
 #include "rle/environment.hpp"
 #include "rle/random.hpp"
+#include "setup/boundary.hpp"
 #include "setup/registry.hpp"
 
 using Csv = rle::engine::CsvTable;

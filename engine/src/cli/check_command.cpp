@@ -1,13 +1,13 @@
-// engine check: the conformance run of a plugin's components (contracts/check.hpp).
+// engine check: the conformance run of a plugin's components (check/check.hpp).
 #include <filesystem>
 #include <iostream>
 #include <memory>
 
 #include <fmt/format.h>
 
+#include "check/check.hpp"
 #include "cli/command_line.hpp"
 #include "cli/commands.hpp"
-#include "contracts/check.hpp"
 #include "errors.hpp"
 #include "setup/config.hpp"
 #include "setup/registry.hpp"

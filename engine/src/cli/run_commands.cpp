@@ -6,7 +6,6 @@
 #include <fmt/format.h>
 
 #include "cli/commands.hpp"
-#include "contracts/boundary.hpp"
 #include "contracts/components.hpp"
 #include "errors.hpp"
 #include "io/run_files.hpp"
@@ -14,6 +13,7 @@
 #include "render/frame.hpp"
 #include "rle/environment.hpp"
 #include "runtime/threads.hpp"
+#include "setup/boundary.hpp"
 #include "setup/load.hpp"
 #include "train/trainer.hpp"
 

@@ -2,12 +2,11 @@
 
 #include <torch/torch.h>
 
-#include "contracts/boundary.hpp"
 #include "contracts/validate.hpp"
 #include "errors.hpp"
 #include "rle/network.hpp"
+#include "setup/boundary.hpp"
 #include "setup/registry.hpp"
-#include "train/model_io.hpp"
 
 namespace rle::engine {
 namespace {
@@ -23,9 +22,10 @@ auto build(std::string_view kind, const Role& role, const Context&... context) {
 
 }  // namespace
 
-Keys keys_of(const Component& component) {
-  return plugin_call({kind_name(component.kind), component.name, "keys()", Stage::build},
-                     [&] { return component.factory->keys(); });
+std::int64_t parameter_count(QNetwork& network) {
+  std::int64_t n = 0;
+  for (const auto& p : network.parameters()) n += p.numel();
+  return n;
 }
 
 std::unique_ptr<Environment> make_environment(const Plan& plan) {

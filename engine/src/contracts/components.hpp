@@ -18,8 +18,8 @@ struct NetworkContext;
 
 namespace rle::engine {
 
-// The keys a component declares (BadInput naming it if keys() throws).
-Keys keys_of(const Component& component);
+// The number of the network's parameters (its learned values).
+std::int64_t parameter_count(QNetwork& network);
 
 // With its spec checked (spec_violation).
 std::unique_ptr<Environment> make_environment(const Plan& plan);

@@ -10,9 +10,9 @@
 #include <string>
 #include <string_view>
 
-#include "contracts/boundary.hpp"
 #include "rle/environment.hpp"
 #include "rle/replay.hpp"
+#include "setup/boundary.hpp"
 
 namespace rle::engine {
 

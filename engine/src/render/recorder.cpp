@@ -2,10 +2,10 @@
 
 #include <fmt/format.h>
 
-#include "contracts/boundary.hpp"
 #include "errors.hpp"
 #include "render/frame.hpp"
 #include "rle/environment.hpp"
+#include "setup/boundary.hpp"
 
 namespace fs = std::filesystem;
 

@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <set>
 
-#include "contracts/components.hpp"
 #include "errors.hpp"
 #include "io/utf8.hpp"
 #include "rle/environment.hpp"

@@ -12,6 +12,7 @@
 #include "rle/config.hpp"
 #include "rle/error.hpp"
 #include "rle/plugin.hpp"
+#include "setup/boundary.hpp"
 
 namespace fs = std::filesystem;
 
@@ -51,6 +52,11 @@ std::string_view kind_name(Kind kind) {
     case Kind::explorer: return "explorer";
   }
   return "unknown";
+}
+
+Keys keys_of(const Component& component) {
+  return plugin_call({kind_name(component.kind), component.name, "keys()", Stage::build},
+                     [&] { return component.factory->keys(); });
 }
 
 std::vector<fs::path> plugin_search_path(const std::vector<fs::path>& cli_paths,

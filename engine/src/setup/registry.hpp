@@ -8,6 +8,7 @@
 #include <string_view>
 #include <vector>
 
+#include "rle/config.hpp"
 #include "rle/plugin.hpp"
 
 namespace rle::engine {
@@ -38,6 +39,10 @@ template <class FactoryT>
 const FactoryT& factory(const Component& component) {
   return *static_cast<const FactoryT*>(component.factory);
 }
+
+// The keys a component declares, asked through the plugin boundary (BadInput naming it if keys()
+// throws).
+Keys keys_of(const Component& component);
 
 class Registry {
  public:

@@ -5,7 +5,6 @@
 #include <functional>
 #include <sstream>
 
-#include "contracts/boundary.hpp"
 #include "errors.hpp"
 #include "io/files.hpp"
 #include "io/sha256.hpp"
@@ -13,6 +12,7 @@
 #include "rle/network.hpp"
 #include "rle/random.hpp"
 #include "rle/replay.hpp"
+#include "setup/boundary.hpp"
 #include "setup/config.hpp"
 #include "train/adam.hpp"
 #include "train/counters.hpp"

@@ -5,7 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "contracts/boundary.hpp"
+#include "contracts/acting.hpp"
 #include "contracts/validate.hpp"
 #include "errors.hpp"
 #include "io/files.hpp"
@@ -13,7 +13,7 @@
 #include "rle/environment.hpp"
 #include "rle/network.hpp"
 #include "rle/random.hpp"
-#include "train/acting.hpp"
+#include "setup/boundary.hpp"
 
 namespace rle::engine {
 

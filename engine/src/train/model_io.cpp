@@ -11,6 +11,7 @@
 
 #include <fmt/format.h>
 
+#include "contracts/components.hpp"
 #include "errors.hpp"
 #include "io/files.hpp"
 #include "io/sha256.hpp"
@@ -35,12 +36,6 @@ std::string shape_text(c10::IntArrayRef shape) {
 }
 
 }  // namespace
-
-std::int64_t parameter_count(QNetwork& network) {
-  std::int64_t n = 0;
-  for (const auto& p : network.parameters()) n += p.numel();
-  return n;
-}
 
 std::filesystem::path digest_file(const std::filesystem::path& model) { return model.string() + ".sha256"; }
 

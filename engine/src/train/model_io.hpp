@@ -20,8 +20,6 @@ class QNetwork;
 
 namespace rle::engine {
 
-std::int64_t parameter_count(QNetwork& network);
-
 // A model file proves it is whole by the SHA-256 of its bytes beside it, PATH.sha256 (the line
 // `sha256sum` writes, so `sha256sum -c` checks it too).
 std::filesystem::path digest_file(const std::filesystem::path& model);

@@ -11,7 +11,7 @@
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
-#include "contracts/boundary.hpp"
+#include "contracts/acting.hpp"
 #include "contracts/components.hpp"
 #include "contracts/validate.hpp"
 #include "errors.hpp"
@@ -25,7 +25,7 @@
 #include "rle/replay.hpp"
 #include "runtime/denormals.hpp"
 #include "runtime/stop.hpp"
-#include "train/acting.hpp"
+#include "setup/boundary.hpp"
 #include "train/adam.hpp"
 #include "train/checkpoint.hpp"
 #include "train/counters.hpp"

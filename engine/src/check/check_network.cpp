@@ -9,14 +9,14 @@
 #include <fmt/ranges.h>
 
 #include <nlohmann/json.hpp>
-#include "contracts/boundary.hpp"
-#include "contracts/check.hpp"
+#include "check/check.hpp"
 #include "contracts/components.hpp"
 #include "contracts/validate.hpp"
+#include "setup/boundary.hpp"
 
+#include "contracts/acting.hpp"
 #include "io/json.hpp"
 #include "rle/network.hpp"
-#include "train/acting.hpp"
 #include "train/model_io.hpp"
 
 namespace fs = std::filesystem;

@@ -2,7 +2,7 @@
 
 #include <fmt/format.h>
 
-#include "contracts/check.hpp"
+#include "check/check.hpp"
 #include "rle/error.hpp"
 
 namespace rle::engine {

@@ -4,12 +4,12 @@
 
 #include <fmt/format.h>
 
-#include "contracts/boundary.hpp"
-#include "contracts/check.hpp"
+#include "check/check.hpp"
 #include "contracts/components.hpp"
 #include "contracts/validate.hpp"
 #include "rle/bytes.hpp"
 #include "rle/replay.hpp"
+#include "setup/boundary.hpp"
 #include "setup/registry.hpp"
 
 namespace rle::engine {

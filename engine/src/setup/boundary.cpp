@@ -1,4 +1,4 @@
-#include "contracts/boundary.hpp"
+#include "setup/boundary.hpp"
 
 #include <exception>
 

@@ -4,11 +4,11 @@
 
 #include <fmt/format.h>
 
-#include "contracts/boundary.hpp"
-#include "contracts/check.hpp"
+#include "check/check.hpp"
 #include "contracts/components.hpp"
 #include "contracts/validate.hpp"
 #include "rle/explorer.hpp"
+#include "setup/boundary.hpp"
 
 namespace rle::engine {
 namespace {

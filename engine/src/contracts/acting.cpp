@@ -1,4 +1,4 @@
-#include "train/acting.hpp"
+#include "contracts/acting.hpp"
 
 #include <torch/torch.h>
 

@@ -8,12 +8,12 @@
 
 #include <fmt/format.h>
 
-#include "contracts/boundary.hpp"
-#include "contracts/check.hpp"
+#include "check/check.hpp"
 #include "contracts/components.hpp"
 #include "contracts/validate.hpp"
 #include "rle/environment.hpp"
 #include "rle/random.hpp"
+#include "setup/boundary.hpp"
 
 namespace rle::engine {
 namespace {
