@@ -13,6 +13,7 @@
 
 #include "../support/temp_dir.hpp"
 #include "errors.hpp"
+#include "experiments/launch.hpp"
 #include "io/files.hpp"
 #include "io/json.hpp"
 #include "io/run_files.hpp"
@@ -136,4 +137,23 @@ TEST_CASE("typed rows: header, cells and read back as the engine always wrote th
   const std::vector<TraceRow> trace = {{0, 1, 0.1f, 1.0}};
   CHECK(csv_text(trace) == "episode,t,max_q,reward\n0,1,0.1,1\n");
   CHECK(read_rows<TraceRow>(dir.write("trace.csv", csv_text(trace)))[0].max_q == 0.1f);
+}
+
+TEST_CASE("a launch's manifest.json read back for its starts: none if absent, a damaged one refused naming it") {
+  TempDir dir;
+  const auto manifest = dir / "manifest.json";
+  CHECK(read_manifest_starts(manifest).empty());
+  write_file_atomic(manifest,
+                    R"({"starts": [{"started_at": "a", "finished_at": "b"}, {"started_at": "c", "finished_at": ""}]})");
+  const auto starts = read_manifest_starts(manifest);
+  REQUIRE(starts.size() == 2);
+  CHECK(starts[1] == std::pair<std::string, std::string>{"c", ""});
+  // An engine's manifest from before the list of starts: its one start.
+  write_file_atomic(manifest, R"({"started_at": "x", "finished_at": "y"})");
+  CHECK(read_manifest_starts(manifest) == std::vector<std::pair<std::string, std::string>>{{"x", "y"}});
+  const std::string malformed = manifest.string() + ": malformed JSON: ", named = manifest.string() + ": ";
+  write_file_atomic(manifest, R"({"starts": [{"started_at": "a")");
+  CHECK_THROWS_WITH_AS(read_manifest_starts(manifest), doctest::Contains(malformed.c_str()), BadInput);
+  write_file_atomic(manifest, R"({"starts": [{"started_at": 5, "finished_at": ""}]})");
+  CHECK_THROWS_WITH_AS(read_manifest_starts(manifest), doctest::Contains(named.c_str()), BadInput);
 }
