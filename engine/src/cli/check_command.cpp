@@ -24,26 +24,16 @@ struct CheckOptions {
   std::vector<fs::path> plugin_paths;
 };
 
-// The table of each kind's role, and what a check without --config trains with.
-struct RoleOf {
-  Kind kind;
-  const char* table;
-  const char* plugin;
-};
-constexpr RoleOf kRoles[] = {{Kind::environment, "env", "cartpole"},
-                             {Kind::network, "network", "mlp"},
-                             {Kind::replay, "replay", "uniform"},
-                             {Kind::explorer, "explorer", "epsilon_greedy"}};
-
-const RoleOf& role_of(Kind kind) {
-  return *std::find_if(std::begin(kRoles), std::end(kRoles), [&](auto& r) { return r.kind == kind; });
-}
+// What a check without --config trains with: each role's default, and CartPole for the environment
+// (which a config must name).
+const char* check_plugin(const RoleTable& role) { return role.default_plugin ? role.default_plugin : "cartpole"; }
 
 RawConfig base_config(const CheckOptions& o) {
   if (o.config) return load_config(*o.config);
   RawConfig raw;
   raw.file = "engine check";
-  for (const auto& role : kRoles) raw.tables[role.table]["plugin"] = {std::string(role.plugin), "engine check"};
+  for (const auto& role : kRoleTables)
+    raw.tables[role.table]["plugin"] = {std::string(check_plugin(role)), "engine check"};
   return raw;
 }
 
@@ -51,7 +41,7 @@ RawConfig base_config(const CheckOptions& o) {
 // a table naming only it; then the --set overrides.
 Plan plan_for(const Component& component, const CheckOptions& o, const Registry& registry) {
   RawConfig raw = base_config(o);
-  auto& table = raw.tables[role_of(component.kind).table];
+  auto& table = raw.tables[role_table(component.kind).table];
   const auto named = table.find("plugin");
   if (named == table.end() || named->second.value != Value(component.name))
     table = {{"plugin", {component.name, "engine check"}}};

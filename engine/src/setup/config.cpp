@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <set>
+#include <stdexcept>
 
 #include "errors.hpp"
 #include "io/utf8.hpp"
@@ -16,15 +17,6 @@ namespace fs = std::filesystem;
 namespace rle::engine {
 namespace {
 
-struct RoleTable {
-  const char* table;
-  Kind kind;
-  const char* default_plugin;  // nullptr: the table must name one
-};
-constexpr RoleTable kRoles[] = {{"env", Kind::environment, nullptr},
-                                {"network", Kind::network, "mlp"},
-                                {"replay", Kind::replay, "uniform"},
-                                {"explorer", Kind::explorer, "epsilon_greedy"}};
 const std::vector<std::string> kTables = {"experiment", "env", "network", "replay", "explorer", "agent", "plugins"};
 
 std::string origin_of(const toml::source_region& source) {
@@ -284,6 +276,12 @@ void bind_role(const RoleTable& role, const RawConfig& config, const Registry& r
 
 }  // namespace
 
+const RoleTable& role_table(Kind kind) {
+  for (const auto& role : kRoleTables)
+    if (role.kind == kind) return role;
+  throw std::logic_error("no role for kind " + std::string(kind_name(kind)));
+}
+
 Plan resolve(const RawConfig& config, const Registry& registry) {
   Plan plan;
   plan.config_file = config.file;
@@ -293,7 +291,7 @@ Plan resolve(const RawConfig& config, const Registry& registry) {
   plan.experiment = bind_table("experiment", experiment_table().keys(), table_of(config, "experiment"), config);
   plan.agent = bind_table("agent", agent_table().keys(), table_of(config, "agent"), config);
   check_run_name(plan, config);
-  for (const auto& role : kRoles) bind_role(role, config, registry, plan);
+  for (const auto& role : kRoleTables) bind_role(role, config, registry, plan);
   return plan;
 }
 

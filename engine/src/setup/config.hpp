@@ -38,6 +38,19 @@ RawConfig load_config(const std::filesystem::path& file);
 void apply_override(RawConfig& config, std::string_view assignment);
 void set_value(RawConfig& config, const std::string& table, const std::string& key, Value value, std::string origin);
 
+// The config table of each kind's role and the plugin it defaults to (nullptr: the table must name
+// one), in the order roles are bound.
+struct RoleTable {
+  Kind kind;
+  const char* table;
+  const char* default_plugin;
+};
+inline constexpr RoleTable kRoleTables[] = {{Kind::environment, "env", nullptr},
+                                            {Kind::network, "network", "mlp"},
+                                            {Kind::replay, "replay", "uniform"},
+                                            {Kind::explorer, "explorer", "epsilon_greedy"}};
+const RoleTable& role_table(Kind kind);
+
 // One role's component and its bound config.
 struct Role {
   const Component* component = nullptr;
