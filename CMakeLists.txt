@@ -43,6 +43,18 @@ install(FILES LICENSE DESTINATION ${CMAKE_INSTALL_DOCDIR})
 add_subdirectory(sdk)
 add_subdirectory(engine)
 add_subdirectory(plugins)
+# The Python module (python/): tools/sanitize leaves it out, a sanitized module needs its runtime
+# preloaded into python3.
+option(RLE_PYTHON "build the Python module" ON)
+if(RLE_PYTHON)
+  # Debian's python3 (the one its python3-numpy serves), not another one first on PATH.
+  if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python3_EXECUTABLE /usr/bin/python3)
+  endif()
+  find_package(Python3 3.11 REQUIRED COMPONENTS Interpreter Development.Module)
+  find_package(pybind11 2.10 CONFIG REQUIRED)
+  add_subdirectory(python)
+endif()
 # Every plugin of this tree as one target: `cmake --build build --target engine plugins` (tools/run)
 # builds what a run needs and no test (nor the per-CPU-level builds, which are not built by default).
 get_directory_property(rle_plugin_targets DIRECTORY plugins BUILDSYSTEM_TARGETS)

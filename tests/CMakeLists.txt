@@ -116,3 +116,11 @@ rle_test(integration_report LABEL integration TIMEOUT 600 SOURCES integration/te
 add_test(NAME integration_plot_figures COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/integration/plot_figures.sh"
   "$<TARGET_FILE:engine>" "${PROJECT_SOURCE_DIR}/configs" "${RLE_DATA_DIR}" "${PROJECT_SOURCE_DIR}/tools/plot")
 set_tests_properties(integration_plot_figures PROPERTIES LABELS integration TIMEOUT 600)
+
+# The Python module through Debian's python3, from the build tree (tests/python).
+if(RLE_PYTHON)
+  add_test(NAME python_module COMMAND Python3::Interpreter -m unittest -v test_rle
+    WORKING_DIRECTORY "${CMAKE_CURRENT_SOURCE_DIR}/python")
+  set_tests_properties(python_module PROPERTIES LABELS python TIMEOUT 300 ENVIRONMENT
+    "PYTHONPATH=${CMAKE_BINARY_DIR}/python;RLE_TEST_ENGINE=$<TARGET_FILE:engine>;RLE_TEST_REFERENCE_DIR=${RLE_DATA_DIR}/gymnasium;RLE_TEST_CONFIG_DIR=${PROJECT_SOURCE_DIR}/configs")
+endif()

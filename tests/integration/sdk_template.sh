@@ -70,3 +70,17 @@ ctest --test-dir "$scratch/build" --output-on-failure > "$scratch/ctest.log" 2>&
 }
 grep -q "100% tests passed, 0 tests failed out of 4" "$scratch/ctest.log" || fail "not the four check_* tests"
 echo "engine check passes on the four template plugins: ok"
+
+# --- the installed Python module: where Debian's python3 looks under the prefix, with rle's own
+# plugins and the out-of-tree environment ---
+site=$(echo "$scratch"/prefix/lib/python3*/dist-packages)
+PYTHONPATH="$site" /usr/bin/python3 - "$scratch/build" <<'PY' || fail "the installed Python module"
+import sys
+import rle
+assert "cartpole" in rle.environments() and "my_env" in rle.environments(sys.argv[1]), rle.environments(sys.argv[1])
+env = rle.make("my_env", plugin_path=sys.argv[1], length=8)
+obs, _ = env.reset(seed=1)
+assert obs.shape == env.observation_space.shape, obs.shape
+assert rle.make_vec("cartpole", 2).reset(seed=0)[0].shape == (2, 4)
+PY
+echo "the installed Python module steps rle's and an out-of-tree environment: ok"
