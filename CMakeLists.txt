@@ -39,13 +39,9 @@ find_package(OpenSSL 3 REQUIRED COMPONENTS Crypto)
 find_package(nlohmann_json 3.11 REQUIRED)
 find_package(CLI11 2.1 REQUIRED)
 
-install(FILES LICENSE DESTINATION ${CMAKE_INSTALL_DOCDIR})
-add_subdirectory(sdk)
-add_subdirectory(engine)
-add_subdirectory(plugins)
-# The Python module (python/): tools/sanitize leaves it out, a sanitized module needs its runtime
-# preloaded into python3.
-option(RLE_PYTHON "build the Python module" ON)
+# The Python module (python/) and the python environment plugin: tools/sanitize leaves them out,
+# sanitized code in python3 needs the sanitizer runtime preloaded.
+option(RLE_PYTHON "build the Python module and the python environment plugin" ON)
 if(RLE_PYTHON)
   # Debian's python3 (the one its python3-numpy serves), not another one first on PATH.
   if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
@@ -53,6 +49,13 @@ if(RLE_PYTHON)
   endif()
   find_package(Python3 3.11 REQUIRED COMPONENTS Interpreter Development.Module)
   find_package(pybind11 2.10 CONFIG REQUIRED)
+endif()
+
+install(FILES LICENSE DESTINATION ${CMAKE_INSTALL_DOCDIR})
+add_subdirectory(sdk)
+add_subdirectory(engine)
+add_subdirectory(plugins)
+if(RLE_PYTHON)
   add_subdirectory(python)
 endif()
 # Every plugin of this tree as one target: `cmake --build build --target engine plugins` (tools/run)

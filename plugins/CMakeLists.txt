@@ -41,3 +41,17 @@ foreach(level x86-64-v3 x86-64)
 endforeach()
 set(RLE_LEVEL_PLUGINS ${RLE_LEVEL_PLUGINS} PARENT_SCOPE)
 set(RLE_LEVEL_PLUGIN_DIR ${RLE_LEVEL_PLUGIN_DIR} PARENT_SCOPE)
+
+# The python environment: the plugin, which links no Python, and its host, which needs CPython's
+# symbols from the process (a Python process's own, or libpython made global by the plugin).
+if(RLE_PYTHON)
+  rle_add_plugin(NAME python SOURCES env/python/python.cpp LIBRARIES ${CMAKE_DL_LIBS})
+  target_compile_definitions(rle_python PRIVATE
+    RLE_LIBPYTHON="libpython${Python3_VERSION_MAJOR}.${Python3_VERSION_MINOR}.so.1.0")
+  add_library(rle_python_host MODULE env/python/host.cpp)
+  target_link_libraries(rle_python_host PRIVATE rle::sdk pybind11::module)
+  set_target_properties(rle_python_host PROPERTIES PREFIX "" CXX_VISIBILITY_PRESET hidden
+    LIBRARY_OUTPUT_DIRECTORY "${RLE_PLUGIN_OUTPUT_DIR}/python" INSTALL_RPATH "$ORIGIN/../../..")
+  install(TARGETS rle_python_host LIBRARY DESTINATION ${RLE_PLUGIN_INSTALL_DIR}/python)
+  add_dependencies(rle_python rle_python_host)
+endif()

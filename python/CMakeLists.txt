@@ -2,11 +2,11 @@
 # and run files). The build tree's python/ is importable as it is (PYTHONPATH=build/python); the
 # install puts rle/ where Debian's python3 finds it.
 set(RLE_PYTHON_OUTPUT_DIR "${CMAKE_BINARY_DIR}/python/rle")
-pybind11_add_module(rle_python MODULE src/module.cpp src/envs.cpp)
-target_link_libraries(rle_python PRIVATE rle_engine rle_render ${TORCH_LIBRARIES} fmt::fmt)
-target_compile_options(rle_python PRIVATE -Wno-psabi)
-set_target_properties(rle_python PROPERTIES OUTPUT_NAME _rle LIBRARY_OUTPUT_DIRECTORY "${RLE_PYTHON_OUTPUT_DIR}")
-add_dependencies(rle_python plugins)
+pybind11_add_module(rle_python_module MODULE src/module.cpp src/envs.cpp)
+target_link_libraries(rle_python_module PRIVATE rle_engine rle_render ${TORCH_LIBRARIES} fmt::fmt)
+target_compile_options(rle_python_module PRIVATE -Wno-psabi)
+set_target_properties(rle_python_module PROPERTIES OUTPUT_NAME _rle LIBRARY_OUTPUT_DIRECTORY "${RLE_PYTHON_OUTPUT_DIR}")
+add_dependencies(rle_python_module plugins)
 
 # Debian's python3 reads /usr/lib/python3/dist-packages, and /usr/local/lib/python3.X/dist-packages
 # for a /usr/local prefix.
@@ -34,6 +34,6 @@ endforeach()
 
 # The installed module finds the SDK library of the installed engine.
 file(RELATIVE_PATH sdk_dir "${CMAKE_INSTALL_PREFIX}/${RLE_PYTHON_INSTALL_DIR}/rle" "${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_LIBDIR}")
-set_target_properties(rle_python PROPERTIES INSTALL_RPATH "$ORIGIN/${sdk_dir}")
-install(TARGETS rle_python LIBRARY DESTINATION "${RLE_PYTHON_INSTALL_DIR}/rle")
+set_target_properties(rle_python_module PROPERTIES INSTALL_RPATH "$ORIGIN/${sdk_dir}")
+install(TARGETS rle_python_module LIBRARY DESTINATION "${RLE_PYTHON_INSTALL_DIR}/rle")
 install(FILES ${package_files} "${CMAKE_CURRENT_BINARY_DIR}/install/_paths.py" DESTINATION "${RLE_PYTHON_INSTALL_DIR}/rle")

@@ -45,7 +45,8 @@ function(rle_test name)
     RLE_TEST_REFERENCE_DIR="${RLE_DATA_DIR}/gymnasium"
     RLE_TEST_NETWORKS_DIR="${RLE_DATA_DIR}/networks"
     RLE_TEST_PAPER_DIR="${RLE_DATA_DIR}/paper"
-    RLE_TEST_OWN_REFERENCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/parity/reference")
+    RLE_TEST_OWN_REFERENCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/parity/reference"
+    RLE_TEST_PYTHON_DIR="${CMAKE_CURRENT_SOURCE_DIR}/python")
   add_dependencies(${name} engine plugins ${RLE_TEST_PLUGINS} ${RLE_LEVEL_PLUGINS})
   add_test(NAME ${name} COMMAND ${name})
   set_tests_properties(${name} PROPERTIES LABELS "${T_LABEL}" TIMEOUT ${T_TIMEOUT})

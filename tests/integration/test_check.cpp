@@ -26,7 +26,11 @@ TEST_CASE("every shipped plugin passes engine check") {
   for (const auto& entry : fs::directory_iterator(RLE_TEST_PLUGIN_DIR)) {
     if (entry.path().extension() != ".so") continue;
     CAPTURE(entry.path());
-    const Result r = check({entry.path().string()});
+    std::vector<std::string> args{entry.path().string()};
+    if (entry.path().filename() == "rle_python.so")  // it hosts a Python object: the tests' CartPole
+      args.insert(args.end(), {"--set", "env.entry_point=cartpole_port:CartPole", "--set",
+                               "env.python_path=" + std::string(RLE_TEST_PYTHON_DIR)});
+    const Result r = check(args);
     CAPTURE(r.out);
     CAPTURE(r.err);
     CHECK(r.code == 0);

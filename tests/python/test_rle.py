@@ -4,14 +4,19 @@ a loop of single environments, errors, and run directories read back against wha
 wrote. Run by CTest (tests/CMakeLists.txt), with or without gymnasium importable."""
 import csv
 import os
+import signal
 import subprocess
+import sys
 import tempfile
+import time
 import unittest
 from pathlib import Path
 
 import numpy as np
 
 import rle
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # cartpole_port
 
 ENGINE = os.environ["RLE_TEST_ENGINE"]
 DATA = Path(os.environ["RLE_TEST_REFERENCE_DIR"])
@@ -40,7 +45,7 @@ def observation_of(row):
 class Environments(unittest.TestCase):
     def test_every_plugin_is_found(self):
         self.assertEqual(rle.environments(), ["acrobot", "cartpole", "lunar_lander", "mountain_car",
-                                              "mountain_car_continuous", "pendulum"])
+                                              "mountain_car_continuous", "pendulum", "python"])
 
     def test_api_types(self):
         env = rle.make("cartpole")
@@ -254,6 +259,107 @@ class RunDirectories(unittest.TestCase):
             self.record.q_values(np.zeros((2, 3)))
 
 
+HERE = Path(__file__).resolve().parent
+PORT = ["--set", "env.plugin=python", "--set", "env.entry_point=cartpole_port:CartPole", "--set", f"env.python_path={HERE}"]
+
+
+def engine(*args, check=True):
+    return subprocess.run([ENGINE, *map(str, args)], capture_output=True, text=True, check=check)
+
+
+class PythonPlugin(unittest.TestCase):
+    """The python environment plugin hosting tests/python/cartpole_port.py, in the engine (which
+    starts an interpreter) and in this process (whose interpreter it uses)."""
+
+    def test_trains_byte_for_byte_as_the_native_plugin(self):
+        with tempfile.TemporaryDirectory() as tmp:
+            steps = ["--set", "experiment.total_timesteps=5000", "--set", "agent.learning_starts=1000"]
+            engine("run", CONFIGS / "dqn_cartpole.toml", "--out", f"{tmp}/python", *steps, *PORT)
+            engine("run", CONFIGS / "dqn_cartpole.toml", "--out", f"{tmp}/native", *steps)
+            python, native = (next(Path(tmp, kind).glob("*/seed_*")) for kind in ("python", "native"))
+            self.assertEqual(rle.Run(python).summary["plugins"]["env"]["name"], "python")
+            for f in ("episodes.csv", "updates.csv", "eval.csv", "model_final.pt"):
+                self.assertEqual((python / f).read_bytes(), (native / f).read_bytes(), f)
+
+    def test_resumes_exactly(self):
+        with tempfile.TemporaryDirectory() as tmp:
+            long = ["--set", "experiment.total_timesteps=30000", "--set", "experiment.checkpoint_interval=2000", *PORT]
+            engine("run", CONFIGS / "dqn_cartpole.toml", "--out", f"{tmp}/whole", *long)
+            process = subprocess.Popen([ENGINE, "run", CONFIGS / "dqn_cartpole.toml", "--out", f"{tmp}/stopped", *long],
+                                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            checkpoint = Path(tmp, "stopped", "dqn_cartpole", "seed_1693526400", "checkpoint.rle")
+            while not checkpoint.exists() and process.poll() is None:
+                time.sleep(0.01)
+            process.send_signal(signal.SIGINT)
+            self.assertEqual(process.wait(), 130, "the run finished before the signal")
+            engine("run", "--resume", checkpoint.parent)
+            whole = Path(tmp, "whole", "dqn_cartpole", "seed_1693526400")
+            for f in ("episodes.csv", "updates.csv", "eval.csv"):
+                self.assertEqual((checkpoint.parent / f).read_bytes(), (whole / f).read_bytes(), f)
+
+    def test_failures_are_one_line(self):
+        cases = [
+            (['--set', 'env.kwargs={"fail_at": 300}'], 1,
+             "error: step 300: environment plugin 'python' step() failed: cartpole_port:CartPole step() raised "
+             "ValueError: failing at step 300, as asked"),
+            (['--set', 'env.kwargs={"action_space": "box"}'], 2,
+             "error: environment plugin 'python' failed to build: cartpole_port:CartPole: its action space is a Box, "
+             "not a Discrete"),
+            (["--set", "env.entry_point=no_such_module:CartPole"], 2,
+             "error: environment plugin 'python' failed to build: no_such_module:CartPole raised "
+             "ModuleNotFoundError: No module named 'no_such_module'"),
+            (["--set", "env.kwargs=[1"], 2, "error: --set env.kwargs=[1: env.kwargs is not a JSON object"),
+            (["--set", "env.entry_point="], 2, 'set env.entry_point ("module:name") or env.id'),
+        ]
+        with tempfile.TemporaryDirectory() as tmp:
+            for extra, code, line in cases:
+                out = engine("run", CONFIGS / "dqn_cartpole.toml", "--out", tmp, *PORT, *extra, check=False)
+                self.assertEqual(out.returncode, code, out.stderr)
+                self.assertEqual(len(out.stderr.splitlines()), 1, out.stderr)
+                self.assertIn(line, out.stderr)
+
+    def test_frames_are_the_objects(self):
+        import matplotlib.image
+        from cartpole_port import CartPole
+        port = CartPole(render_mode="rgb_array")
+        port.reset(seed=5)
+        with tempfile.TemporaryDirectory() as tmp:
+            engine("render", CONFIGS / "dqn_cartpole.toml", "--seed", 5, "--out", f"{tmp}/frame.png", *PORT,
+                   "--set", "env.render=true")
+            frame = np.round(matplotlib.image.imread(f"{tmp}/frame.png")[:, :, :3] * 255).astype(np.uint8)
+        np.testing.assert_array_equal(frame, port.render())
+        env = rle.make("python", entry_point="cartpole_port:CartPole", python_path=str(HERE), render=True,
+                       render_mode="rgb_array")
+        env.reset(seed=5)
+        np.testing.assert_array_equal(env.render(), port.render())
+
+    def test_engine_check_passes(self):
+        out = engine("check", "python", *PORT[2:])
+        self.assertIn("environment plugin 'python': ", out.stdout)
+        self.assertIn(" 0 failed", out.stdout)
+
+    def test_in_this_process(self):
+        ours = rle.make("python", entry_point="cartpole_port:CartPole", python_path=str(HERE))
+        native = rle.make("cartpole")
+        self.assertEqual((ours.rle_spec["id"], ours.rle_spec["max_episode_steps"]), ("CartPole-v1", 500))
+        np.testing.assert_array_equal(ours.reset(seed=9)[0], native.reset(seed=9)[0])
+        rng = np.random.default_rng(3)
+        for _ in range(2000):
+            a = int(rng.integers(2))
+            mine, theirs = ours.step(a), native.step(a)
+            np.testing.assert_array_equal(mine[0], theirs[0])
+            self.assertEqual(mine[1:4], theirs[1:4])
+            if mine[2] or mine[3]:
+                ours.reset()
+                native.reset()
+        failing = rle.make("python", entry_point="cartpole_port:CartPole", python_path=str(HERE), kwargs='{"fail_at": 2}')
+        failing.reset(seed=0)
+        failing.step(0)
+        with self.assertRaises(rle.RunFailure) as raised:
+            failing.step(0)
+        self.assertIn("cartpole_port:CartPole step() raised ValueError: failing at step 2", str(raised.exception))
+
+
 @unittest.skipIf(gymnasium is not None, "gymnasium is installed: its own spaces are used")
 class LookAlikeSpaces(unittest.TestCase):
     def test_spaces(self):
@@ -282,7 +388,10 @@ class WithGymnasium(unittest.TestCase):
             ours, theirs = gymnasium.make(f"rle/{env_id}"), gymnasium.make(env_id)
             rng = np.random.default_rng(1)
             for seed in range(3):
-                np.testing.assert_array_equal(ours.reset(seed=seed)[0], theirs.reset(seed=seed)[0])
+                # Acrobot's reset observation: Gymnasium takes numpy's float32 cos and sin of the
+                # float32 state, rle float64 ones rounded (data/gymnasium/README.md): within a ULP.
+                first = [env.reset(seed=seed)[0] for env in (ours, theirs)]
+                self.assertLessEqual(int(np.abs(first[0].view(np.int32) - first[1].view(np.int32)).max()), 1)
                 done = False
                 while not done:
                     a = int(rng.integers(ours.action_space.n))
