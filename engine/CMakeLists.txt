@@ -21,7 +21,7 @@ add_library(rle_engine STATIC
   src/check/check_explorer.cpp
   src/setup/boundary.cpp src/setup/config.cpp src/setup/engine_tables.cpp src/setup/load.cpp src/setup/registry.cpp
   src/train/adam.cpp src/train/checkpoint.cpp src/train/evaluate.cpp src/train/model_io.cpp
-  src/train/summary.cpp src/train/td_loss.cpp src/train/trainer.cpp
+  src/train/run_directory.cpp src/train/summary.cpp src/train/td_loss.cpp src/train/trainer.cpp
   src/runtime/blas.cpp src/runtime/block_cache.cpp src/runtime/stop.cpp src/runtime/threads.cpp
   src/experiments/batch_dependence.cpp src/experiments/launch.cpp src/experiments/report.cpp
   src/experiments/run_eval.cpp src/experiments/slurm.cpp src/experiments/study.cpp src/experiments/study_file.cpp

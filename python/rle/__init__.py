@@ -5,6 +5,7 @@ run directories read back as the engine writes them.
     env = rle.make("cartpole")                 # Gymnasium's CartPole-v1, seed for seed
     obs, info = env.reset(seed=1)
     envs = rle.make_vec("cartpole", 64)        # SyncVectorEnv's semantics, stepped in one call
+    run = rle.run("configs/dqn_cartpole.toml", set={"experiment.total_timesteps": 5000})  # engine run
     run = rle.Run("runs/dqn_cartpole/seed_1")  # summary, episodes, updates, evals, Q-values
 
 With gymnasium importable the environments are gymnasium.Env (and gymnasium.vector.VectorEnv)
@@ -12,6 +13,7 @@ objects with gymnasium.spaces, registered as "rle/<id>" (gymnasium.make("rle/Car
 without it, the spaces are look-alikes with the same attributes (rle._spaces).
 """
 import json
+import math
 import os
 import secrets
 import tomllib
@@ -29,7 +31,8 @@ except ImportError:
     gymnasium = None
     from . import _spaces as spaces
 
-__all__ = ["Env", "VecEnv", "Run", "make", "make_vec", "environments", "Error", "RunFailure", "spaces"]
+__all__ = ["Env", "VecEnv", "Run", "make", "make_vec", "run", "resume", "environments", "Error", "RunFailure",
+           "spaces"]
 __version__ = _rle.version
 
 
@@ -228,6 +231,45 @@ class Run:
 
     def __repr__(self):
         return f"<rle.Run {self.path}>"
+
+
+def _toml(value):
+    """A Python value as TOML text, for --set."""
+    if isinstance(value, (bool, np.bool_)):
+        return "true" if value else "false"
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, (float, np.floating)):
+        return {math.inf: "inf", -math.inf: "-inf"}.get(float(value), "nan" if math.isnan(value) else repr(float(value)))
+    if isinstance(value, str):
+        return json.dumps(value)  # a TOML basic string
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml(v) for v in value) + "]"
+    raise TypeError(f"a value of type {type(value).__name__} is not a config value")
+
+
+def _sets(set):
+    if isinstance(set, dict):
+        return [f"{key}={_toml(value)}" for key, value in set.items()]
+    return list(set)
+
+
+def run(config, set=(), seed=None, out="runs", overwrite=False, plugin_path=()):
+    """Trains one run of `config` in this process, as `engine run CONFIG` does (the same files, byte
+    for byte), and returns its rle.Run. `set`: {"table.key": value} or ["table.key=value"], as
+    --set; `seed`, `out`, `overwrite`: --seed, --out, --overwrite. Ctrl-C (SIGINT) writes the
+    checkpoint and raises KeyboardInterrupt; rle.resume(run_dir) continues the run exactly."""
+    search = _search(plugin_path) + [_paths.PLUGIN_DIR]
+    if seed is not None:
+        seed = _seed_of(seed, f"rle.run('{os.fspath(config)}')")
+    run_dir = _rle.train(os.fspath(config), _sets(set), seed, os.fspath(out), overwrite, search)
+    return Run(run_dir, plugin_path)
+
+
+def resume(run_dir, plugin_path=()):
+    """Continues the interrupted run in `run_dir` exactly (engine run --resume RUN_DIR); its rle.Run."""
+    _rle.resume(os.fspath(run_dir), _search(plugin_path) + [_paths.PLUGIN_DIR])
+    return Run(run_dir, plugin_path)
 
 
 def _register_with_gymnasium():

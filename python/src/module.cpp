@@ -6,7 +6,10 @@
 #include <pybind11/stl.h>
 #include <pybind11/stl/filesystem.h>
 
+#include <signal.h>
+
 #include <cstring>
+#include <mutex>
 
 #include <fmt/format.h>
 
@@ -18,8 +21,11 @@
 #include "io/run_files.hpp"
 #include "render/frame.hpp"
 #include "rle/network.hpp"
+#include "runtime/stop.hpp"
+#include "runtime/threads.hpp"
 #include "setup/load.hpp"
 #include "train/model_io.hpp"
+#include "train/run_directory.hpp"
 
 namespace py = pybind11;
 namespace fs = std::filesystem;
@@ -309,6 +315,50 @@ class Model {
   engine::ActingQValues act_;
 };
 
+// --- training ------------------------------------------------------------------------------
+
+// engine run in this process: LibTorch set up as the engine sets it (once), the engine's SIGINT
+// and SIGTERM handlers while it trains (the first signal checkpoints and stops the run, as on the
+// command line; Python's handlers come back after), the GIL released meanwhile (a python
+// environment takes it call by call). A stopped run is a KeyboardInterrupt.
+template <class F>
+void train(F&& f) {
+  static std::once_flag torch;
+  std::call_once(torch, [] { engine::configure_torch(1); });
+  struct sigaction saved[2];
+  const int signals[2] = {SIGINT, SIGTERM};
+  for (int i = 0; i < 2; ++i) sigaction(signals[i], nullptr, &saved[i]);
+  engine::clear_stop_request();
+  engine::install_stop_handlers();
+  std::optional<std::string> interrupted;
+  try {
+    py::gil_scoped_release released;
+    f();
+  } catch (const engine::Interrupted& e) {
+    interrupted = e.what();
+  } catch (...) {
+    for (int i = 0; i < 2; ++i) sigaction(signals[i], &saved[i], nullptr);
+    throw;
+  }
+  for (int i = 0; i < 2; ++i) sigaction(signals[i], &saved[i], nullptr);
+  if (interrupted) {
+    PyErr_SetString(PyExc_KeyboardInterrupt, interrupted->c_str());
+    throw py::error_already_set();
+  }
+}
+
+fs::path train_run(const fs::path& config, const std::vector<std::string>& sets, std::optional<std::int64_t> seed,
+                   const fs::path& out, bool overwrite, const std::vector<fs::path>& plugin_path) {
+  auto setup = engine::load_setup(config, {sets, seed}, plugin_path);
+  fs::path run_dir;
+  train([&] { run_dir = engine::train_new_run(std::move(setup.plan), out, overwrite, 1); });
+  return run_dir;
+}
+
+void resume_run(const fs::path& run_dir, const std::vector<fs::path>& plugin_path) {
+  train([&] { engine::resume_run(run_dir, plugin_path, 1); });
+}
+
 }  // namespace
 }  // namespace rle::python
 
@@ -374,6 +424,9 @@ PYBIND11_MODULE(_rle, m) {
   m.def(
       "read_summary", [](const fs::path& path) { return rle::engine::summary_json(rle::engine::read_summary(path)); },
       py::arg("path"));
+  m.def("train", &train_run, py::arg("config"), py::arg("sets"), py::arg("seed"), py::arg("out"), py::arg("overwrite"),
+        py::arg("plugin_path"));
+  m.def("resume", &resume_run, py::arg("run_dir"), py::arg("plugin_path"));
   py::class_<Model>(m, "Model")
       .def(py::init<const fs::path&, const std::string&, const std::vector<fs::path>&>(), py::arg("run_dir"),
            py::arg("model"), py::arg("plugin_path"))

@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 import unittest
 from pathlib import Path
@@ -358,6 +359,46 @@ class PythonPlugin(unittest.TestCase):
         with self.assertRaises(rle.RunFailure) as raised:
             failing.step(0)
         self.assertIn("cartpole_port:CartPole step() raised ValueError: failing at step 2", str(raised.exception))
+
+
+class Training(unittest.TestCase):
+    sets = {"experiment.total_timesteps": 5000, "agent.learning_starts": 1000}
+
+    def test_run_writes_what_engine_run_writes(self):
+        with tempfile.TemporaryDirectory() as tmp:
+            ours = rle.run(CONFIGS / "dqn_cartpole.toml", set=self.sets, seed=4, out=f"{tmp}/python")
+            engine("run", CONFIGS / "dqn_cartpole.toml", "--seed", 4, "--out", f"{tmp}/cli",
+                   *[a for k, v in self.sets.items() for a in ("--set", f"{k}={v}")])
+            theirs = Path(tmp, "cli", "dqn_cartpole", "seed_4")
+            self.assertEqual(Path(ours.path), Path(tmp, "python", "dqn_cartpole", "seed_4"))
+            for f in ("config.toml", "episodes.csv", "updates.csv", "eval.csv", "model_final.pt", "model_best.pt"):
+                self.assertEqual(Path(ours.path, f).read_bytes(), (theirs / f).read_bytes(), f)
+            with self.assertRaises(rle.Error) as raised:
+                rle.run(CONFIGS / "dqn_cartpole.toml", set=self.sets, seed=4, out=f"{tmp}/python")
+            self.assertIn("already exists", str(raised.exception))
+            with self.assertRaises(rle.Error) as raised:
+                rle.run(CONFIGS / "dqn_cartpole.toml", set={"agent.gama": 0.9}, out=tmp)
+            self.assertIn("unknown key agent.gama (did you mean 'gamma'?)", str(raised.exception))
+
+    def test_ctrl_c_checkpoints_and_resume_continues_exactly(self):
+        sets = {"experiment.total_timesteps": 40000, "experiment.checkpoint_interval": 2000}
+        with tempfile.TemporaryDirectory() as tmp:
+            whole = rle.run(CONFIGS / "dqn_cartpole.toml", set=sets, out=f"{tmp}/whole")
+            run_dir = Path(tmp, "stopped", "dqn_cartpole", whole.path.rsplit("/", 1)[1])
+
+            def interrupt():
+                while not (run_dir / "checkpoint.rle").exists():
+                    time.sleep(0.005)
+                os.kill(os.getpid(), signal.SIGINT)
+
+            threading.Thread(target=interrupt, daemon=True).start()
+            with self.assertRaises(KeyboardInterrupt):
+                rle.run(CONFIGS / "dqn_cartpole.toml", set=sets, out=f"{tmp}/stopped")
+            self.assertIs(signal.getsignal(signal.SIGINT), signal.default_int_handler)  # Python's again
+            self.assertFalse(rle.Run(run_dir).finished)
+            resumed = rle.resume(run_dir)
+            for f in ("episodes.csv", "updates.csv", "eval.csv", "model_final.pt"):
+                self.assertEqual(Path(resumed.path, f).read_bytes(), Path(whole.path, f).read_bytes(), f)
 
 
 @unittest.skipIf(gymnasium is not None, "gymnasium is installed: its own spaces are used")

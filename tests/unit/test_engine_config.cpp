@@ -147,10 +147,11 @@ TEST_CASE("errors name the file, line and column") {
 
   auto plugin = dir.write("p.toml", "[env]\nplugin = \"cartpol\"\n");
   // The list goes on with python where the tree builds it (RLE_PYTHON).
-  CHECK(message_of([&] { resolve(load_config(plugin), test::registry()); }).starts_with(
-      plugin.string() +
-      ":2:10: env.plugin: unknown environment plugin 'cartpol' (did you mean 'cartpole'?); "
-      "available: acrobot, cartpole, lunar_lander, mountain_car, mountain_car_continuous, pendulum"));
+  CHECK(
+      message_of([&] { resolve(load_config(plugin), test::registry()); })
+          .starts_with(plugin.string() +
+                       ":2:10: env.plugin: unknown environment plugin 'cartpol' (did you mean 'cartpole'?); "
+                       "available: acrobot, cartpole, lunar_lander, mountain_car, mountain_car_continuous, pendulum"));
 
   auto no_env = dir.write("n.toml", "[agent]\ngamma = 0.5\n");
   CHECK(message_of([&] { resolve(load_config(no_env), test::registry()); }) ==

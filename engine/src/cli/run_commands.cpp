@@ -8,14 +8,12 @@
 #include "cli/commands.hpp"
 #include "contracts/components.hpp"
 #include "errors.hpp"
-#include "io/run_files.hpp"
-#include "io/run_lock.hpp"
 #include "render/frame.hpp"
 #include "rle/environment.hpp"
 #include "runtime/threads.hpp"
 #include "setup/boundary.hpp"
 #include "setup/load.hpp"
-#include "train/trainer.hpp"
+#include "train/run_directory.hpp"
 
 namespace fs = std::filesystem;
 
@@ -44,17 +42,6 @@ void add_config_input(CLI::App& command, ConfigInput& input) {
   add_count(command, "--seed", input.seed, 0, "N", "override experiment.seed");
 }
 
-// A trainer for `plan`; a config value that a component refuses while it is built is reported at
-// the value's place in the config.
-std::unique_ptr<Trainer> build_trainer(Plan plan, int threads) {
-  const Plan located = plan;
-  try {
-    return std::make_unique<Trainer>(std::move(plan), threads);
-  } catch (const ConfigError& e) {
-    located.rethrow_located(e);
-  }
-}
-
 struct RunOptions {
   ConfigInput input;
   std::optional<std::string> out;
@@ -68,18 +55,7 @@ int resume(const RunOptions& o) {
     throw BadInput(
         "engine run --resume RUN_DIR takes no CONFIG, --set, --seed, --out or --overwrite: the run's "
         "own config.toml is used");
-  const fs::path run_dir = *o.resume;
-  const RunFiles files(run_dir);
-  if (!fs::is_directory(run_dir))
-    throw BadInput("run directory " + run_dir.string() + " has no checkpoint to resume from");
-  const RunLock lock(run_dir);
-  if (files.finished()) throw BadInput("run directory " + run_dir.string() + " is already complete");
-  if (!fs::exists(files.checkpoint()))
-    throw BadInput("run directory " + run_dir.string() + " has no checkpoint to resume from");
-  ConfigInput from_run = o.input;
-  from_run.config = {files.config().string()};
-  auto [registry, plan] = from_run.load("run");
-  build_trainer(std::move(plan), o.threads)->run(run_dir, /*resume=*/true);
+  resume_run(*o.resume, o.input.plugin_paths, o.threads);
   return 0;
 }
 
@@ -87,22 +63,7 @@ int run(const RunOptions& o) {
   configure_torch(o.threads);
   if (o.resume) return resume(o);
   auto [registry, plan] = o.input.load("run");
-  const fs::path run_dir = fs::path(o.out.value_or(kRunsDir)) / plan.name() / ("seed_" + std::to_string(plan.seed()));
-  auto trainer = build_trainer(std::move(plan), o.threads);
-  std::error_code ec;
-  const bool existed = fs::exists(run_dir, ec);
-  fs::create_directories(run_dir, ec);
-  if (ec) throw BadInput(run_dir.string() + ": cannot create run directory: " + ec.message());
-  const RunLock lock(run_dir);  // before looking into it: another writer may be at work there
-  std::vector<fs::path> contents;
-  for (const auto& entry : fs::directory_iterator(run_dir))
-    if (entry.path() != RunFiles(run_dir).lock()) contents.push_back(entry.path());
-  if (existed && !contents.empty()) {
-    if (!o.overwrite)
-      throw BadInput("run directory " + run_dir.string() + " already exists (use --overwrite or another --out)");
-    for (const auto& path : contents) fs::remove_all(path);
-  }
-  trainer->run(run_dir, /*resume=*/false);
+  train_new_run(std::move(plan), o.out.value_or(kRunsDir), o.overwrite, o.threads);
   return 0;
 }
 

@@ -23,5 +23,6 @@ void install_stop_handlers() {
 
 void request_stop(int signal) noexcept { g_stop_signal.store(signal); }
 int stop_requested() noexcept { return g_stop_signal.load(); }
+void clear_stop_request() noexcept { g_stop_signal.store(0); }
 
 }  // namespace rle::engine

@@ -10,5 +10,7 @@ void install_stop_handlers();
 void request_stop(int signal) noexcept;
 // The signal of a pending stop request, or 0.
 int stop_requested() noexcept;
+// Forgets it: a process that trains again after a stop (rle.run from Python).
+void clear_stop_request() noexcept;
 
 }  // namespace rle::engine
