@@ -1,7 +1,7 @@
 """CartPole-v1 written in Python, as Gymnasium 0.29.1's cartpole.py computes it (its equations, numpy's
 PCG64 generator seeded through SeedSequence), with neither gymnasium nor rle imported: the object
 the python environment plugin hosts in tests/python/test_rle.py. fail_at=N raises in the Nth step;
-action_space="box" gives a space the plugin refuses; render_mode="rgb_array" draws a 60 x 40 frame
+action_space="box" and observation_space="discrete" give spaces the plugin refuses; render_mode="rgb_array" draws a 60 x 40 frame
 (the cart as a bar of its own colour)."""
 import math
 import types
@@ -26,13 +26,13 @@ class CartPole:
     spec = types.SimpleNamespace(id="CartPole-v1", max_episode_steps=500, reward_threshold=475.0)
     metadata = {"render_modes": ["rgb_array"]}
 
-    def __init__(self, fail_at=0, action_space="discrete", render_mode=None):
+    def __init__(self, fail_at=0, action_space="discrete", observation_space="box", render_mode=None):
         self.render_mode = render_mode
         self.total_mass = self.masspole + self.masscart
         self.polemass_length = self.masspole * self.length
         big = np.finfo(np.float32).max
         high = np.array([self.x_threshold * 2, big, self.theta_threshold_radians * 2, big], dtype=np.float32)
-        self.observation_space = Box(-high, high)
+        self.observation_space = Box(-high, high) if observation_space == "box" else Discrete(4)
         self.action_space = Discrete(2) if action_space == "discrete" else Box([-1.0], [1.0])
         self.fail_at, self.steps = fail_at, 0
         self.np_random = np.random.Generator(np.random.PCG64(np.random.SeedSequence()))

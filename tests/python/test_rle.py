@@ -306,6 +306,9 @@ class PythonPlugin(unittest.TestCase):
             (['--set', 'env.kwargs={"action_space": "box"}'], 2,
              "error: environment plugin 'python' failed to build: cartpole_port:CartPole: its action space is a Box, "
              "not a Discrete"),
+            (['--set', 'env.kwargs={"observation_space": "discrete"}'], 2,
+             "error: environment plugin 'python' failed to build: cartpole_port:CartPole: its observation space is a "
+             "Discrete, not a Box"),
             (["--set", "env.entry_point=no_such_module:CartPole"], 2,
              "error: environment plugin 'python' failed to build: no_such_module:CartPole raised "
              "ModuleNotFoundError: No module named 'no_such_module'"),
@@ -379,6 +382,16 @@ class Training(unittest.TestCase):
             with self.assertRaises(rle.Error) as raised:
                 rle.run(CONFIGS / "dqn_cartpole.toml", set={"agent.gama": 0.9}, out=tmp)
             self.assertIn("unknown key agent.gama (did you mean 'gamma'?)", str(raised.exception))
+
+    def test_run_with_a_python_environment(self):
+        # rle.run releases the GIL; the python plugin takes it for each call into this interpreter.
+        with tempfile.TemporaryDirectory() as tmp:
+            sets = {**self.sets, "env.plugin": "python", "env.entry_point": "cartpole_port:CartPole",
+                    "env.python_path": str(HERE)}
+            ours = rle.run(CONFIGS / "dqn_cartpole.toml", set=sets, out=f"{tmp}/python")
+            native = rle.run(CONFIGS / "dqn_cartpole.toml", set=self.sets, out=f"{tmp}/native")
+            for f in ("episodes.csv", "updates.csv", "eval.csv", "model_final.pt"):
+                self.assertEqual(Path(ours.path, f).read_bytes(), Path(native.path, f).read_bytes(), f)
 
     def test_ctrl_c_checkpoints_and_resume_continues_exactly(self):
         sets = {"experiment.total_timesteps": 40000, "experiment.checkpoint_interval": 2000}

@@ -55,8 +55,12 @@ std::vector<double> numbers(const std::string& text) {
 
 // The environment of a reference case, in its state.
 std::unique_ptr<rle::Environment> reference_env(const rle::engine::CsvTable& cases, std::size_t row) {
-  static const std::map<std::string, std::string> plugins{
-      {"CartPole-v1", "cartpole"}, {"Acrobot-v1", "acrobot"}, {"LunarLander-v2", "lunar_lander"}};
+  static const std::map<std::string, std::string> plugins{{"CartPole-v1", "cartpole"},
+                                                          {"Acrobot-v1", "acrobot"},
+                                                          {"LunarLander-v2", "lunar_lander"},
+                                                          {"MountainCar-v0", "mountain_car"},
+                                                          {"MountainCarContinuous-v0", "mountain_car_continuous"},
+                                                          {"Pendulum-v1", "pendulum"}};
   auto env = make_env(plugins.at(cases.at(row, "env")));
   const std::vector<double> values = numbers(cases.at(row, "values"));
   if (cases.at(row, "kind") == "state") {
@@ -148,7 +152,7 @@ TEST_CASE("the canvas: hard edges are black or white, smooth ones blend, at any 
 
 TEST_CASE("every reference frame of Gymnasium 0.29.1 is matched but for antialiasing") {
   const rle::engine::CsvTable cases((kReference / "cases.csv").string());
-  REQUIRE(cases.size() >= 9);
+  REQUIRE(cases.size() >= 18);
   for (std::size_t row = 0; row < cases.size(); ++row) {
     const std::string name = cases.at(row, "case");
     CAPTURE(name);
@@ -308,10 +312,6 @@ TEST_CASE("an environment that does not render says so, naming it") {
   CHECK_THROWS_WITH_AS(render_frame(no_frame), "Plain-v0 does not render (its spec has no frame size)",
                        rle::EnvironmentError);
   CHECK_THROWS_WITH_AS(render_frame(frame_but_no_render), "Plain-v0 does not render", rle::EnvironmentError);
-  auto mountain_car = make_env("mountain_car");
-  mountain_car->reset(0);
-  CHECK_THROWS_WITH_AS(render_frame(*mountain_car), "MountainCar-v0 does not render (its spec has no frame size)",
-                       rle::EnvironmentError);
 }
 
 TEST_CASE("a PNG file holds the frame, written through a temporary file") {

@@ -62,9 +62,12 @@ TEST_CASE("engine render draws the reset state of a config or a run, the same fo
   REQUIRE(run_engine({"render", kConfigs + "/dqn_acrobot.toml", "--out", from_config.string()}).code == 0);
   CHECK(read_file(from_config) == read_file(run_png));  // both reset with the config's seed
 
-  check_one_line_error(run_engine({"render", kConfigs + "/dqn_mountaincar.toml", "--out", (out / "m.png").string()}),
-                       "environment plugin 'mountain_car' (MountainCar-v0) does not render");
-  CHECK_FALSE(fs::exists(out / "m.png"));
+  // The hostile plugin's environment, well behaved (mode none), has no frame.
+  check_one_line_error(
+      run_engine({"render", kConfigs + "/dqn_cartpole.toml", "--plugin-path", RLE_TEST_HOSTILE_PLUGIN_DIR, "--set",
+                  "env.plugin=hostile_env", "--out", (out / "h.png").string()}),
+      "environment plugin 'hostile_env' (Hostile-v0) does not render");
+  CHECK_FALSE(fs::exists(out / "h.png"));
   check_one_line_error(run_engine({"render", kConfigs + "/dqn_cartpole.toml"}), "--out");
 }
 
@@ -107,13 +110,15 @@ TEST_CASE("engine eval --frames and --video: every K-th frame of each greedy epi
 
 TEST_CASE("engine eval --frames on an environment that does not render: one line naming it, nothing written") {
   TempDir runs;
-  const auto r = run_engine({"run", kConfigs + "/dqn_mountaincar.toml", "--out", runs.path().string(), "--set",
-                             "experiment.total_timesteps=1200", "--set", "agent.learning_starts=1000", "--set",
-                             "experiment.eval_episodes=1"});
+  const std::string hostile = RLE_TEST_HOSTILE_PLUGIN_DIR;  // its environment (mode none) has no frame
+  const auto r = run_engine({"run", kConfigs + "/dqn_cartpole.toml", "--out", runs.path().string(), "--plugin-path",
+                             hostile, "--set", "env.plugin=hostile_env", "--set", "experiment.total_timesteps=1200",
+                             "--set", "agent.learning_starts=1000", "--set", "experiment.eval_episodes=1"});
   REQUIRE(r.code == 0);
-  const fs::path run = runs / "dqn_mountaincar" / "seed_1693526400", frames = run / "frames";
-  check_one_line_error(run_engine({"eval", run.string(), "--episodes", "1", "--frames", frames.string()}),
-                       "environment plugin 'mountain_car' (MountainCar-v0) does not render");
+  const fs::path run = runs / "dqn_cartpole" / "seed_1693526400", frames = run / "frames";
+  check_one_line_error(
+      run_engine({"eval", run.string(), "--episodes", "1", "--frames", frames.string(), "--plugin-path", hostile}),
+      "environment plugin 'hostile_env' (Hostile-v0) does not render");
   CHECK_FALSE(fs::exists(frames));
   CHECK_FALSE(fs::exists(run / "eval_best.csv"));
   check_one_line_error(run_engine({"eval", run.string(), "--video", (run / "v.gif").string(), "--fps", "60"}), "--fps");

@@ -13,7 +13,9 @@ class MountainCar final : public rle::envs::MountainCarTrack {
 
   static rle::Keys keys() { return {}; }
 
-  explicit MountainCar(const rle::ConfigView&) : MountainCarTrack("MountainCar-v0", -110.0, 200) { spec_.action = {3}; }
+  explicit MountainCar(const rle::ConfigView&) : MountainCarTrack("MountainCar-v0", -110.0, 200, goal_position) {
+    spec_.action = {3};
+  }
 
   // Actions 0, 1 and 2 accelerate left, not at all and right.
   rle::Step step(std::int64_t action) override {

@@ -21,7 +21,7 @@ class MountainCarContinuous final : public rle::envs::MountainCarTrack {
   static rle::Keys keys() { return rle::envs::ActionBins::keys("force in [-1, 1]"); }
 
   explicit MountainCarContinuous(const rle::ConfigView& config)
-      : MountainCarTrack("MountainCarContinuous-v0", 90.0, 999), bins_(config, min_action, max_action) {
+      : MountainCarTrack("MountainCarContinuous-v0", 90.0, 999, goal_position), bins_(config, min_action, max_action) {
     spec_.action = {bins_.size()};
   }
 

@@ -26,12 +26,13 @@ double angle_normalize(double x) { return py_mod(x + M_PI, 2 * M_PI) - M_PI; }
 class Pendulum final : public rle::Environment {
  public:
   static constexpr double max_speed = 8, max_torque = 2.0, dt = 0.05, g = 10.0, m = 1.0, l = 1.0;
+  static constexpr int screen_dim = 500;
 
   static rle::Keys keys() { return rle::envs::ActionBins::keys("torque in [-2, 2]"); }
 
   explicit Pendulum(const rle::ConfigView& config) : bins_(config, -max_torque, max_torque) {
     const float v = max_speed;
-    spec_ = {"Pendulum-v1", {{3}, {-1, -1, -v}, {1, 1, v}}, {bins_.size()}, std::nullopt, 200};
+    spec_ = {"Pendulum-v1", {{3}, {-1, -1, -v}, {1, 1, v}}, {bins_.size()}, std::nullopt, 200, screen_dim, screen_dim};
   }
 
   const rle::EnvSpec& spec() const override { return spec_; }
@@ -61,6 +62,24 @@ class Pendulum final : public rle::Environment {
     if (state.size() != state_.size()) throw rle::EnvironmentError("Pendulum-v1: set_state() takes 2 values");
     std::copy(state.begin(), state.end(), state_.begin());
     return observe();
+  }
+
+  // Gymnasium's frame without its torque arrow: a bitmap (assets/clockwise.png) scaled to the last
+  // action, which the Canvas cannot draw; the reset state, which has no last action, is exact.
+  void render(rle::Canvas& canvas) const override {
+    constexpr double scale = screen_dim / (2.2 * 2), offset = screen_dim / 2;
+    constexpr double rod_length = 1 * scale, rod_width = 0.2 * scale;
+    const auto at = [](double x, double y) { return rle::from_y_up_truncated(x, y, screen_dim); };
+    const double angle = state_[0] + M_PI / 2, c = std::cos(angle), s = std::sin(angle);
+    const auto turned = [&](double x, double y) { return at(x * c - y * s + offset, x * s + y * c + offset); };
+    constexpr rle::Rgb red{204, 77, 77};
+    canvas.fill({255, 255, 255});
+    const rle::Point rod[] = {turned(0, -rod_width / 2), turned(0, rod_width / 2), turned(rod_length, rod_width / 2),
+                              turned(rod_length, -rod_width / 2)};
+    canvas.polygon(rod, red, rle::Edge::smooth);
+    canvas.circle(at(offset, offset), std::trunc(rod_width / 2), red, rle::Edge::smooth);
+    canvas.circle(turned(rod_length, 0), std::trunc(rod_width / 2), red, rle::Edge::smooth);
+    canvas.circle(at(offset, offset), std::trunc(0.05 * scale), {0, 0, 0}, rle::Edge::smooth);  // the axle
   }
 
  private:

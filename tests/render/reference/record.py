@@ -1,10 +1,12 @@
 #!/usr/bin/env python3
 """Records Gymnasium 0.29.1's own rgb_array frames for tests/render (see README.md here).
 
-Usage: PYTHONPATH=GYMNASIUM_SOURCE[:PYBOX2D] python3 record.py [OUT_DIR]
+Usage: PYTHONPATH=GYMNASIUM_SOURCE[:PYBOX2D] python3 record.py [--only CASE...] [OUT_DIR]
 
-Writes OUT_DIR/cases.csv (default: this script's folder) and one PNG per case.
+Writes OUT_DIR/cases.csv (default: this script's folder), every case's row, and the PNG of each
+case (of the cases named with --only: PYBOX2D is needed for the LunarLander ones alone).
 """
+import argparse
 import csv
 import math
 import os
@@ -27,6 +29,15 @@ STATES = [
     ("acrobot_rest", "Acrobot-v1", [0.0, 0.0, 0.0, 0.0]),
     ("acrobot_bent", "Acrobot-v1", [1.0, -0.5, 0.0, 0.0]),
     ("acrobot_high", "Acrobot-v1", [2.5, 1.2, 0.0, 0.0]),
+    ("mountaincar_valley", "MountainCar-v0", [-0.5, 0.0]),
+    ("mountaincar_left", "MountainCar-v0", [-1.1, 0.02]),
+    ("mountaincar_goal", "MountainCar-v0", [0.48, 0.01]),
+    ("mountaincarcontinuous_valley", "MountainCarContinuous-v0", [-0.55, 0.0]),
+    ("mountaincarcontinuous_right", "MountainCarContinuous-v0", [0.3, -0.01]),
+    # Pendulum's state (theta, theta_dot); its torque arrow is drawn only after a step (last_u).
+    ("pendulum_up", "Pendulum-v1", [0.0, 0.0]),
+    ("pendulum_down", "Pendulum-v1", [3.14159, 0.0]),
+    ("pendulum_side", "Pendulum-v1", [1.2, -2.0]),
 ]
 # LunarLander-v2: reset(seed), then the actions; rendered after the reset and after every step
 # (as a video recorder does), the last frame kept. Early steps only: the lander's pose on Box2D
@@ -45,16 +56,25 @@ def save(frame, path):
 
 
 def main():
-    out = sys.argv[1] if len(sys.argv) > 1 else os.path.dirname(os.path.abspath(__file__))
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--only", nargs="*", help="the cases whose PNG to write (default: all)")
+    parser.add_argument("out", nargs="?", default=os.path.dirname(os.path.abspath(__file__)))
+    args = parser.parse_args()
+    out, chosen = args.out, (lambda name: args.only is None or name in args.only)
     rows = []
     for name, env_id, state in STATES:
+        rows.append([name, env_id, "state", " ".join(repr(v) for v in state)])
+        if not chosen(name):
+            continue
         env = gym.make(env_id, render_mode="rgb_array")
         env.reset(seed=0)
         env.unwrapped.state = np.array(state, dtype=np.float64)
         save(env.render(), os.path.join(out, name + ".png"))
-        rows.append([name, env_id, "state", " ".join(repr(v) for v in state)])
         env.close()
     for name, seed, actions in EPISODES:
+        rows.append([name, "LunarLander-v2", "seed_actions", f"{seed} " + " ".join(map(str, actions))])
+        if not chosen(name):
+            continue
         env = gym.make("LunarLander-v2", render_mode="rgb_array")
         env.reset(seed=seed)
         frame = env.render()
@@ -62,7 +82,6 @@ def main():
             env.step(a)
             frame = env.render()
         save(frame, os.path.join(out, name + ".png"))
-        rows.append([name, "LunarLander-v2", "seed_actions", f"{seed} " + " ".join(map(str, actions))])
         env.close()
     with open(os.path.join(out, "cases.csv"), "w", newline="") as f:
         w = csv.writer(f, lineterminator="\n")
