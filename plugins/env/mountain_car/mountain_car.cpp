@@ -35,6 +35,6 @@ class MountainCar final : public rle::envs::MountainCarTrack {
 
 }  // namespace
 
-RLE_PLUGIN("mountain_car", "1.0.0",
-           rle::environment<MountainCar>("mountain_car", "1.0.0",
+RLE_PLUGIN("mountain_car", "1.1.0",
+           rle::environment<MountainCar>("mountain_car", "1.1.0",
                                          "MountainCar-v0: rock a car up a hill (Gymnasium, bit-exact)"))

@@ -47,7 +47,7 @@ class MountainCarContinuous final : public rle::envs::MountainCarTrack {
 
 }  // namespace
 
-RLE_PLUGIN("mountain_car_continuous", "1.0.0",
-           rle::environment<MountainCarContinuous>("mountain_car_continuous", "1.0.0",
+RLE_PLUGIN("mountain_car_continuous", "1.1.0",
+           rle::environment<MountainCarContinuous>("mountain_car_continuous", "1.1.0",
                                                    "MountainCarContinuous-v0 with action_bins discrete forces "
                                                    "(Gymnasium's dynamics, bit-exact)"))

@@ -98,7 +98,7 @@ class Pendulum final : public rle::Environment {
 
 }  // namespace
 
-RLE_PLUGIN("pendulum", "1.0.0",
-           rle::environment<Pendulum>("pendulum", "1.0.0",
+RLE_PLUGIN("pendulum", "1.1.0",
+           rle::environment<Pendulum>("pendulum", "1.1.0",
                                       "Pendulum-v1 with action_bins discrete torques: swing up and balance "
                                       "(Gymnasium's dynamics, bit-exact)"))
