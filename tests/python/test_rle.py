@@ -300,7 +300,7 @@ class PythonPlugin(unittest.TestCase):
 
     def test_failures_are_one_line(self):
         cases = [
-            (['--set', 'env.kwargs={"fail_at": 300}'], 1,
+            (["--set", "env.kwargs={fail_at = 300}"], 1,
              "error: step 300: environment plugin 'python' step() failed: cartpole_port:CartPole step() raised "
              "ValueError: failing at step 300, as asked"),
             (['--set', 'env.kwargs={"action_space": "box"}'], 2,

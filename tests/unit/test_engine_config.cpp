@@ -117,6 +117,9 @@ TEST_CASE("--set parses TOML values, and bare words as strings") {
         "--set agnet.gamma=0.5: unknown table [agnet] (did you mean 'agent'?)");
   CHECK(message_of([&] { apply_override(raw, "experiment.name=caf\xe9"); }) ==
         "--set: the assignment is not valid UTF-8");
+  // A table is its JSON text, a string for a string key (the python environment's kwargs).
+  apply_override(raw, "experiment.name={a = 1, b = [2.5, \"x\"], c = {d = true}}");
+  CHECK(resolve(raw, test::registry()).experiment.get_string("name") == R"({"a":1,"b":[2.5,"x"],"c":{"d":true}})");
   apply_override(raw, "experiment.name=caf\xc3\xa9");  // café, well-formed
   apply_override(raw, "agent.batch_size=0");
   CHECK(message_of([&] { resolve(raw, test::registry()); }) ==

@@ -4,7 +4,10 @@
 
 #include <algorithm>
 #include <set>
+#include <sstream>
 #include <stdexcept>
+
+#include <nlohmann/json.hpp>
 
 #include "errors.hpp"
 #include "io/utf8.hpp"
@@ -41,8 +44,15 @@ Value to_value(const toml::node& node, const std::string& where) {
     }
     return list;
   }
+  // A table reaches a plugin as its JSON text, a string (the python environment's kwargs): toml++
+  // writes it (infinities and dates as strings), compacted to one line.
+  if (auto table = node.as_table()) {
+    std::ostringstream json;
+    json << toml::json_formatter{*table};
+    return nlohmann::json::parse(json.str()).dump();
+  }
   throw error_at(origin_of(node.source()),
-                 where + ": unsupported value (expected a boolean, number, string or list of integers)");
+                 where + ": unsupported value (expected a boolean, number, string, list of integers or table)");
 }
 
 toml::table parse_file(const fs::path& file) {

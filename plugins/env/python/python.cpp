@@ -37,7 +37,7 @@ class Python final : public rle::Environment {
                  "the environment's class or factory, \"module:name\", called with kwargs"),
         rle::Key("id", std::string(),
                  "a Gymnasium id, made with gymnasium.make(id, **kwargs) (instead of entry_point)"),
-        rle::Key("kwargs", std::string("{}"), "the keyword arguments, a JSON object"),
+        rle::Key("kwargs", std::string("{}"), "the keyword arguments: a table (or its JSON text, a string)"),
         rle::Key("python_path", std::string(), "a directory put first on Python's sys.path"),
         rle::Key("render", false, "frames through render_mode=\"rgb_array\" (the object must support it)"),
     };
