@@ -80,4 +80,7 @@ install(TARGETS engine RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 # tools/plot beside the engine, where engine study finds it: share/rle/plot of the build tree and
 # of the installed prefix.
 configure_file("${PROJECT_SOURCE_DIR}/tools/plot" "${CMAKE_BINARY_DIR}/share/rle/plot" COPYONLY)
+# The paper's Table 2 beside the engine, where engine table finds it (share/rle/paper).
+configure_file("${PROJECT_SOURCE_DIR}/data/paper/table2.csv" "${CMAKE_BINARY_DIR}/share/rle/paper/table2.csv" COPYONLY)
+install(FILES "${PROJECT_SOURCE_DIR}/data/paper/table2.csv" DESTINATION ${CMAKE_INSTALL_DATADIR}/rle/paper)
 install(PROGRAMS "${PROJECT_SOURCE_DIR}/tools/plot" DESTINATION ${CMAKE_INSTALL_DATADIR}/rle)

@@ -64,7 +64,8 @@ rle_test(learning_cartpole LABEL learning TIMEOUT 1200 SOURCES integration/test_
 rle_test(learning_mountaincar LABEL learning TIMEOUT 1200 SOURCES integration/test_learning_mountaincar.cpp)
 
 add_test(NAME integration_sdk_template
-  COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/integration/sdk_template.sh" "${PROJECT_BINARY_DIR}" "${PROJECT_SOURCE_DIR}")
+  COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/integration/sdk_template.sh" "${PROJECT_BINARY_DIR}" "${PROJECT_SOURCE_DIR}"
+  "$<BOOL:${RLE_PYTHON}>")
 set_tests_properties(integration_sdk_template PROPERTIES LABELS integration TIMEOUT 900)
 # docs/plugins.md's tutorial, run from a clean directory against a scratch installed prefix.
 add_test(NAME integration_tutorial

@@ -17,7 +17,11 @@ class Corridor final : public rle::Environment {
 
   explicit Corridor(const rle::ConfigView& config)
       : length_(config.get_int("length")), step_cost_(config.get_double("step_cost")) {
-    spec_ = {"Corridor-v0", {{1}, {0.0f}, {1.0f}}, {2}, std::nullopt, 100};
+    spec_ = {.id = "Corridor-v0",
+             .observation = {.shape = {1}, .low = {0.0f}, .high = {1.0f}},
+             .action = {.n = 2},
+             .max_episode_steps = 100,
+             .score_target = 1.0};  // engine report's tau: about the best return (the goal's +1)
   }
 
   const rle::EnvSpec& spec() const override { return spec_; }

@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
 # Installs rle into a scratch prefix, builds the SDK's plugin templates (one of each kind) out of
 # tree against it with find_package(rle), trains each template's config with the installed engine,
-# and runs the template's own CTest tests (engine check on each plugin).
+# and runs the template's own CTest tests (engine check on each plugin); with PYTHON 1 (the tree
+# builds the Python module), steps the installed module's environments.
+#   sdk_template.sh BUILD_DIR SOURCE_DIR PYTHON
 set -euo pipefail
-build_dir=$1 source_dir=$2
+build_dir=$1 source_dir=$2 python=$3
 scratch=$(mktemp -d)
 trap 'rm -rf "$scratch"' EXIT
 fail() { echo "sdk_template: $*" >&2; exit 1; }
@@ -32,6 +34,13 @@ for name in my_env my_network my_replay my_explorer; do
   grep -q "rle_$name.so" "$summary" || fail "$name: summary.json does not name rle_$name.so"
 done
 echo "four out-of-tree plugins built against the installed SDK and trained: ok"
+
+# The template environment's spec names its score target: engine report normalises by it, as by
+# a shipped environment's.
+"$engine" report "$scratch/runs/my_env" --reps 100 --out "$scratch/report" > "$scratch/report.log" 2>&1 ||
+  fail "engine report on my_env: $(cat "$scratch/report.log")"
+grep -q "Corridor-v0 min .* tau 1$" "$scratch/report.log" || fail "engine report does not normalise Corridor-v0 by tau 1"
+echo "engine report normalises the template environment by its spec's score target: ok"
 
 # The template buffer is uniform replay written out: it trains byte for byte as the shipped one,
 # and the template network gives the episodes of the shipped mlp of the same widths.
@@ -73,6 +82,7 @@ echo "engine check passes on the four template plugins: ok"
 
 # --- the installed Python module: where Debian's python3 looks under the prefix, with rle's own
 # plugins and the out-of-tree environment ---
+[ "$python" = 1 ] || exit 0
 site=$(echo "$scratch"/prefix/lib/python3*/dist-packages)
 PYTHONPATH="$site" /usr/bin/python3 - "$scratch/build" <<'PY' || fail "the installed Python module"
 import sys

@@ -84,6 +84,15 @@ TEST_CASE("engine check fails each broken contract with one line naming it") {
     CHECK(r.out.find(" failed\n") != std::string::npos);
     CHECK(r.err.empty());
   }
+  // A third-party environment whose spec says its observations may leave their box is treated as
+  // LunarLander is: a warning.
+  const Result declared = check(
+      {"hostile_env", "--plugin-path", kHostile, "--set", "env.mode=out_of_bounds", "--set", "env.may_leave_box=true"});
+  CAPTURE(declared.out);
+  CHECK(declared.code == 0);
+  CHECK(declared.out.find("\n  WARN  observations: 6 values outside the declared bounds, first observation[1] = 3 "
+                          "outside [-1, 1] in episode 0 step 5 (its spec says they may leave them)") !=
+        std::string::npos);
   // A plugin file: every component in it, each with its own summary.
   const Result all = check({kHostile + "/rle_hostile.so"});
   CAPTURE(all.out);

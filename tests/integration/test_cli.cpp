@@ -40,7 +40,7 @@ TEST_CASE("--help on every command, and the version") {
   }
   const auto v = run_engine({"--version"});
   CHECK(v.code == 0);
-  CHECK(v.out.find("rle 0.2.0, SDK 0.2.0, plugin ABI 2 (gcc-12;cxx11abi-1;torch-1.13;sdk-0.2.0)") == 0);
+  CHECK(v.out.find("rle 0.2.0, SDK 0.2.0, plugin ABI 3 (gcc-12;cxx11abi-1;torch-1.13;sdk-0.2.0)") == 0);
   CHECK(run_engine({}).code == 2);
 }
 
@@ -67,7 +67,7 @@ TEST_CASE("engine plugins lists components and rejected files; --describe shows 
                            "explorer     epsilon_greedy"})
     CHECK(r.out.find(line) != std::string::npos);
   CHECK(r.out.find("rejected:\n  " + kBadPlugins +
-                   "/wrong_abi/rle_wrong_abi.so: plugin ABI version 999, engine expects 2") != std::string::npos);
+                   "/wrong_abi/rle_wrong_abi.so: plugin ABI version 999, engine expects 3") != std::string::npos);
 
   const auto d = run_engine({"plugins", "--describe", "uniform"});
   CHECK(d.code == 0);
@@ -165,7 +165,7 @@ TEST_CASE("bad input: one line naming the file, key or plugin, exit code 2, noth
 
   // Plugin files that are not usable plugins.
   for (const auto& [dirname, reason] : std::vector<std::pair<std::string, std::string>>{
-           {"wrong_abi", "plugin ABI version 999, engine expects 2"},
+           {"wrong_abi", "plugin ABI version 999, engine expects 3"},
            {"wrong_fingerprint", "build fingerprint 'gcc-0;cxx11abi-0;torch-0.0;sdk-0.0.0', engine expects"},
            {"no_entry", "not an rle plugin (no rle_plugin_manifest entry point)"}}) {
     check_bad_input({"run", base, "--plugin-path", kBadPlugins + "/" + dirname},

@@ -23,13 +23,18 @@ class HostileEnv final : public rle::Environment {
                 .one_of({"none", "throw", "throw_int", "step_throws_int", "bad_bounds", "inverted_bounds", "nan_obs",
                          "nan_reward", "wrong_size", "bad_reset", "abort", "nondeterministic", "out_of_bounds",
                          "unseeded_reset"}),
-            rle::Key("at_step", std::int64_t{5}, "the step at which to misbehave").min(0)};
+            rle::Key("at_step", std::int64_t{5}, "the step at which to misbehave").min(0),
+            rle::Key("may_leave_box", false, "the spec's observations_may_leave_box")};
   }
   explicit HostileEnv(const rle::ConfigView& config)
       : mode_(config.get_string("mode")), at_step_(config.get_int("at_step")) {
     if (mode_ == "throw") throw std::runtime_error("the factory refuses");
     if (mode_ == "throw_int") throw 42;
-    spec_ = {"Hostile-v0", {{4}, {-1, -1, -1, -1}, {1, 1, 1, 1}}, {2}, std::nullopt, 50};
+    spec_ = {.id = "Hostile-v0",
+             .observation = {.shape = {4}, .low = {-1, -1, -1, -1}, .high = {1, 1, 1, 1}},
+             .action = {.n = 2},
+             .max_episode_steps = 50,
+             .observations_may_leave_box = config.get_bool("may_leave_box")};
     if (mode_ == "bad_bounds") spec_.observation.low = {-1, -1}, spec_.observation.high = {1, 1};
     if (mode_ == "inverted_bounds") spec_.observation.low[2] = 2;
   }

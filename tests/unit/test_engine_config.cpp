@@ -201,7 +201,7 @@ TEST_CASE("plugin files are rejected with the reason: ABI, fingerprint, entry po
     CHECK(r.components().empty());
     return r.rejected().front().reason;
   };
-  CHECK(reason(dir + "/wrong_abi") == "plugin ABI version 999, engine expects 2");
+  CHECK(reason(dir + "/wrong_abi") == "plugin ABI version 999, engine expects 3");
   CHECK(reason(dir + "/wrong_fingerprint") ==
         "build fingerprint 'gcc-0;cxx11abi-0;torch-0.0;sdk-0.0.0', engine expects '" RLE_BUILD_FINGERPRINT "'");
   CHECK(reason(dir + "/no_entry") == "not an rle plugin (no rle_plugin_manifest entry point)");

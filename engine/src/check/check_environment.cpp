@@ -19,9 +19,6 @@ namespace rle::engine {
 namespace {
 
 constexpr std::int64_t kEpisodeCap = 1000;  // steps per episode when the spec sets no time limit
-// Gymnasium's environments whose own observations leave their declared box (LunarLander's
-// positions and speeds while it flies off): a warning for these, a failure for any other.
-constexpr std::string_view kExceedBounds[] = {"LunarLander-v2", "LunarLander-v3"};
 
 struct Played {
   std::vector<std::vector<float>> observations;  // the reset's, then each step's
@@ -109,12 +106,11 @@ Outcome observations(const Plan& plan, double& steps_per_second) {
   }
   steps_per_second = steps / std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (outside > 0) {
-    const std::string_view id = probe.spec().id;
-    const bool as_gymnasium =
-        std::find(std::begin(kExceedBounds), std::end(kExceedBounds), id) != std::end(kExceedBounds);
-    return {as_gymnasium ? Verdict::warn : Verdict::fail,
+    // A warning where the spec says its observations may leave the box (as Gymnasium's LunarLander's do).
+    const bool declared = probe.spec().observations_may_leave_box;
+    return {declared ? Verdict::warn : Verdict::fail,
             fmt::format("{} values outside the declared bounds, first {}{}", outside, first,
-                        as_gymnasium ? fmt::format(" ({} in Gymnasium exceeds them too)", id) : "")};
+                        declared ? " (its spec says they may leave them)" : "")};
   }
   return {Verdict::pass, fmt::format("{} steps, every value finite and within the bounds", steps)};
 }

@@ -48,7 +48,7 @@ class CommandLine {
   std::vector<Command> commands_;
 };
 
-// "rle 0.2.0, SDK 0.2.0, plugin ABI 2": what `engine --version` and `engine plugins` begin with.
+// "rle 0.2.0, SDK 0.2.0, plugin ABI 3": what `engine --version` and `engine plugins` begin with.
 std::string versions();
 
 // Options several commands take, each declared here once.

@@ -224,9 +224,9 @@ the pairs of those experiments. Writes OUT/report.json and CSVs for every figure
 draws them).)",
               o, run_report);
   add_positionals(command, options.inputs, "DIR...");
-  std::string taus;
-  for (const auto& [env, tau] : default_tau()) taus += (taus.empty() ? "" : ", ") + fmt::format("{} {}", env, tau);
-  add_repeatable(command, "--tau", o->taus, "ENV=T", "target score of an environment (default: " + taus + ")");
+  add_repeatable(command, "--tau", o->taus, "ENV=T",
+                 "target score of an environment (default: its spec's score target or reward threshold, as its "
+                 "runs' summary.json records it; the paper's logs: targets.csv beside them)");
   add_count(command, "--reps", options.reps, 1, "N", "bootstrap replications");
   add_count(command, "--seed", options.seed, 0, "S", "seed of the bootstrap");
   options.jobs = allowed_cores();

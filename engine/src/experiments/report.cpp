@@ -7,6 +7,7 @@
 #include <set>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include "errors.hpp"
 #include "experiments/run_eval.hpp"
@@ -28,15 +29,6 @@ using stats::ScoreMatrix;
 constexpr Metric kMetrics[] = {Metric::median, Metric::iqm, Metric::mean, Metric::optimality_gap};
 constexpr const char* kMetricNames[] = {"median", "iqm", "mean", "optimality_gap"};
 
-// The default targets tau: the paper's, and Gymnasium's reward thresholds for the other
-// environments; Pendulum-v1 has none, so about what rl-baselines3-zoo's best agents score (docs/statistics.md).
-const std::map<std::string, double> kDefaultTau = {{"CartPole-v1", 500},
-                                                   {"Acrobot-v1", -100},
-                                                   {"LunarLander-v2", 200},
-                                                   {"MountainCar-v0", -110},
-                                                   {"MountainCarContinuous-v0", 90},
-                                                   {"Pendulum-v1", -150}};
-
 // One seed of one experiment on one environment.
 struct RunData {
   std::vector<double> episode_returns;                  // training episodes, in order
@@ -45,12 +37,17 @@ struct RunData {
   std::optional<double> score;                          // standard protocol: mean greedy return
 };
 
-using Key = std::pair<std::string, std::string>;  // environment, experiment
+using Key = std::pair<std::string, std::string>;          // environment, experiment
+using Targets = std::map<std::string, std::set<double>>;  // environment -> the target scores its data names
 
 double mean_of(const std::vector<double>& v) { return std::accumulate(v.begin(), v.end(), 0.0) / v.size(); }
 
-void load_run(const RunFiles& files, const ReportOptions& options, std::map<Key, std::vector<RunData>>& data) {
+void load_run(const RunFiles& files, const ReportOptions& options, std::map<Key, std::vector<RunData>>& data,
+              Targets& targets) {
   const Summary summary = read_summary(files.summary());
+  // A run's target score: its environment's (summary.json), or an older engine's run's reward threshold.
+  if (const double target = summary.score_target.value_or(summary.reward_threshold); std::isfinite(target))
+    targets[summary.env].insert(target);
   const double total = static_cast<double>(summary.total_timesteps);
   RunData run;
   for (const auto& e : read_rows<EpisodeRow>(files.episodes())) {
@@ -71,11 +68,15 @@ void load_run(const RunFiles& files, const ReportOptions& options, std::map<Key,
   data[{summary.env, summary.experiment_label()}].push_back(std::move(run));
 }
 
-// The paper's logs: ENV_NET_episodes.csv (io/run_files.hpp's PaperEpisodeRow).
-void load_paper_logs(const fs::path& file, std::map<Key, std::vector<RunData>>& data) {
+// The paper's logs: ENV_NET_episodes.csv (io/run_files.hpp's PaperEpisodeRow), with the paper's
+// target scores in targets.csv beside them, if it is there.
+void load_paper_logs(const fs::path& file, std::map<Key, std::vector<RunData>>& data, Targets& targets) {
   const std::string stem = file.filename().string();
   const auto first = stem.find('_'), second = stem.find('_', first + 1);
   const Key key{stem.substr(0, first), stem.substr(first + 1, second - first - 1)};
+  if (const fs::path paper = file.parent_path() / kPaperTargets; fs::exists(paper))
+    for (const auto& row : read_rows<PaperTargetRow>(paper))
+      if (row.env == key.first) targets[row.env].insert(row.tau);
   std::map<std::int64_t, RunData> seeds;
   for (const auto& row : read_rows<PaperEpisodeRow>(file)) seeds[row.seed].episode_returns.push_back(row.score);
   for (auto& [seed, run] : seeds) data[key].push_back(std::move(run));
@@ -363,12 +364,11 @@ void check_compare(const std::map<Key, std::vector<RunData>>& data, const Report
 
 }  // namespace
 
-const std::map<std::string, double>& default_tau() { return kDefaultTau; }
-
 void report(const ReportOptions& given) {
   ReportOptions options = given;
   if (options.inputs.empty()) throw BadInput("engine report: expected at least one run, sweep or paper-log directory");
   std::map<Key, std::vector<RunData>> data;
+  Targets targets;
   for (const auto& input : options.inputs) {
     if (!fs::exists(input)) throw BadInput(input.string() + ": no such file or directory");
     std::vector<fs::path> runs, logs;
@@ -386,16 +386,26 @@ void report(const ReportOptions& given) {
     }
     std::sort(runs.begin(), runs.end());
     std::sort(logs.begin(), logs.end());
-    for (const auto& r : runs) load_run(RunFiles(r), options, data);
-    for (const auto& l : logs) load_paper_logs(l, data);
+    for (const auto& r : runs) load_run(RunFiles(r), options, data, targets);
+    for (const auto& l : logs) load_paper_logs(l, data, targets);
   }
   if (data.empty()) throw BadInput("engine report: no runs (summary.json) or paper logs (ENV_NET_episodes.csv) found");
-  for (const auto& [key, runs] : data)
-    if (!options.tau.count(key.first)) {
-      if (!kDefaultTau.count(key.first))
-        throw BadInput("engine report: no target score for " + key.first + "; give one with --tau " + key.first + "=T");
-      options.tau[key.first] = kDefaultTau.at(key.first);
-    }
+  for (const auto& [key, runs] : data) {
+    const std::string& env = key.first;
+    if (options.tau.count(env)) continue;
+    const auto& named = targets[env];
+    if (named.empty())
+      throw BadInput("engine report: no target score for " + env +
+                     " (its spec has neither a score target nor a "
+                     "reward threshold); give one with --tau " +
+                     env + "=T");
+    if (named.size() > 1)
+      throw BadInput(
+          fmt::format("engine report: the runs of {} name different target scores ({}); give one with "
+                      "--tau {}=T",
+                      env, fmt::join(named, ", "), env));
+    options.tau[env] = *named.begin();
+  }
 
   check_compare(data, options);
   Writer w;

@@ -22,7 +22,9 @@ namespace rle::engine {
 
 struct ReportOptions {
   std::vector<std::filesystem::path> inputs;  // run or sweep directories, or directories of paper logs
-  std::map<std::string, double> tau;          // per environment; defaults: the paper's targets
+  // Per environment; by default the one its runs name (EnvSpec::score_target in summary.json, or
+  // an older run's reward threshold) or the paper's logs' targets.csv names.
+  std::map<std::string, double> tau;
   std::size_t reps = 50'000;
   std::uint64_t seed = 0;
   int jobs = 1;  // threads for the bootstrap; the numbers do not depend on it
@@ -33,9 +35,6 @@ struct ReportOptions {
   std::vector<std::filesystem::path> plugin_paths;
   std::FILE* output = stdout;  // where the tables are printed
 };
-
-// The target score tau of each environment the engine knows (the paper's for its three).
-const std::map<std::string, double>& default_tau();
 
 // Prints the tables, writes OUT/report.json and one CSV per figure.
 void report(const ReportOptions& options);

@@ -22,17 +22,12 @@ namespace fs = std::filesystem;
 namespace rle::engine {
 namespace {
 
-// The paper's Table 2 (greedy play of each seed's best model, 20 episodes x 20 seeds).
-struct PaperRow {
-  const char* env;
-  const char* experiment;  // as the paper's configs are labelled
-  double mean, best;
-};
-constexpr PaperRow kPaperTable[] = {
-    {"Acrobot-v1", "DQN", -91.99, -61},        {"CartPole-v1", "DQN", 77.54, 281.00},
-    {"LunarLander-v2", "DQN", 151.88, 317.45}, {"Acrobot-v1", "TQN", -490.26, -72},
-    {"CartPole-v1", "TQN", 38.03, 500},        {"LunarLander-v2", "TQN", 46.3, 322.74},
-};
+// The paper's Table 2 (greedy play of each seed's best model, 20 episodes x 20 seeds), as
+// data/paper/table2.csv installs it beside the engine; none if it is not there.
+std::vector<PaperTableRow> paper_table() {
+  const fs::path file = share_directory() / "paper" / kPaperTable;
+  return fs::exists(file) ? read_rows<PaperTableRow>(file) : std::vector<PaperTableRow>{};
+}
 
 constexpr std::size_t kTableReps = 10'000;
 
@@ -85,6 +80,7 @@ void print_table(const fs::path& sweep_dir, std::int64_t episodes, const std::st
     std::vector<std::vector<double>> run_means;  // one row per run: its mean return (stats::ScoreMatrix)
   };
   std::map<std::pair<std::string, std::string>, Group> groups;
+  const std::vector<PaperTableRow> paper = paper_table();
   for (const auto& dir : run_dirs) {
     const RunFiles files(dir);
     const Summary summary = read_summary(files.summary());
@@ -111,7 +107,7 @@ void print_table(const fs::path& sweep_dir, std::int64_t episodes, const std::st
     double sum = 0, best = -INFINITY;
     for (double r : group.returns) sum += r, best = std::max(best, r);
     std::string paper_mean = "-", paper_best = "-";
-    for (const auto& row : kPaperTable)
+    for (const auto& row : paper)
       if (key.first == row.env && key.second == row.experiment)
         paper_mean = fmt::format("{:.2f}", row.mean), paper_best = fmt::format("{:.2f}", row.best);
     // Every run plays the same number of episodes, so R_mean is the mean of the runs' means.

@@ -156,7 +156,7 @@ void tee(const fs::path& file, Print print) {
 
 // tools/plot beside the engine: share/rle/plot of its prefix (installed, and in the build tree).
 std::optional<fs::path> plot_script() {
-  const fs::path script = fs::read_symlink("/proc/self/exe").parent_path() / ".." / "share" / "rle" / "plot";
+  const fs::path script = share_directory() / "plot";
   if (fs::is_regular_file(script)) return script.lexically_normal();
   return std::nullopt;
 }

@@ -60,4 +60,8 @@ void cut_back(const fs::path& path, std::int64_t size) {
   if (ec) throw BadInput(path.string() + ": cannot cut back to the checkpoint: " + ec.message());
 }
 
+fs::path share_directory() {
+  return (fs::read_symlink("/proc/self/exe").parent_path() / ".." / "share" / "rle").lexically_normal();
+}
+
 }  // namespace rle::engine

@@ -35,8 +35,9 @@ std::string summary_json(const Summary& s) {
       .field("mean", s.mean_return)
       .field("last", s.last_return)
       .field("best", s.best_return)
-      .field("reward_threshold", s.reward_threshold)
-      .end_object();
+      .field("reward_threshold", s.reward_threshold);
+  if (s.score_target) json.field("score_target", *s.score_target);
+  json.end_object();
   const auto& b = s.best_model;
   json.begin_object("best_model").field("file", b.file).field("rule", b.rule);
   if (b.eval_mean_return) json.field("step", b.step).field("eval_mean_return", *b.eval_mean_return);
@@ -115,6 +116,7 @@ Summary read_summary(const std::filesystem::path& path) {
     const Json& r = j.at("returns");
     s.mean_return = number(r.at("mean")), s.last_return = number(r.at("last"));
     s.best_return = number(r.at("best")), s.reward_threshold = number(r.at("reward_threshold"));
+    if (r.contains("score_target")) s.score_target = number(r.at("score_target"));
     const Json& b = j.at("best_model");
     s.best_model.file = b.at("file").get<std::string>();
     s.best_model.rule = b.at("rule").get<std::string>();

@@ -131,6 +131,28 @@ struct PaperEpisodeRow {
   }
 };
 
+// targets.csv beside the paper's logs: the target score tau of each environment in the paper's
+// statistics (engine report).
+inline constexpr const char* kPaperTargets = "targets.csv";
+struct PaperTargetRow {
+  std::string env;
+  double tau = 0;
+  static constexpr auto columns() {
+    return std::tuple{column("env", &PaperTargetRow::env), column("tau", &PaperTargetRow::tau)};
+  }
+};
+
+// table2.csv beside them: the paper's Table 2, one environment and network a row.
+inline constexpr const char* kPaperTable = "table2.csv";
+struct PaperTableRow {
+  std::string env, experiment;  // the network, as the paper's configs are labelled
+  double mean = 0, best = 0;
+  static constexpr auto columns() {
+    return std::tuple{column("env", &PaperTableRow::env), column("experiment", &PaperTableRow::experiment),
+                      column("mean", &PaperTableRow::mean), column("best", &PaperTableRow::best)};
+  }
+};
+
 // summary.json. Numbers that are not finite are written as null and read back as NaN.
 struct Summary {
   struct Plugin {
@@ -171,6 +193,9 @@ struct Summary {
   std::string env;  // the environment's id, "Acrobot-v1"
   std::int64_t total_timesteps = 0, episodes = 0, updates = 0, skipped_updates = 0, parameter_count = 0;
   double mean_return = 0, last_return = 0, best_return = 0, reward_threshold = 0;
+  // The return that normalises to 1 in engine report (EnvSpec::score_target, else the reward
+  // threshold; NaN: neither); absent in runs of engines before it.
+  std::optional<double> score_target;
   BestModel best_model;
   std::optional<Evaluations> evaluations;
   FinalEval eval;

@@ -67,6 +67,7 @@ void write_summary(const fs::path& file, const RunSummary& run) {
   s.parameter_count = run.parameter_count;
   s.mean_return = c.episode ? c.return_sum / c.episode : std::nan(""), s.last_return = c.last_return;
   s.best_return = c.best_return, s.reward_threshold = run.spec.reward_threshold.value_or(std::nan(""));
+  s.score_target = run.spec.score_target ? *run.spec.score_target : s.reward_threshold;
   s.best_model.rule = agent.best_model;
   if (agent.best_by_eval()) {
     s.best_model.step = c.best_eval_step, s.best_model.eval_mean_return = c.best_eval;

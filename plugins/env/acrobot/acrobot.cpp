@@ -23,8 +23,13 @@ class Acrobot final : public rle::Environment {
 
   explicit Acrobot(const rle::ConfigView&) {
     const float v1 = max_vel_1, v2 = max_vel_2;
-    spec_ = {"Acrobot-v1", {{6}, {-1, -1, -1, -1, -v1, -v2}, {1, 1, 1, 1, v1, v2}}, {3}, -100.0, 500, screen_dim,
-             screen_dim};
+    spec_ = {.id = "Acrobot-v1",
+             .observation = {.shape = {6}, .low = {-1, -1, -1, -1, -v1, -v2}, .high = {1, 1, 1, 1, v1, v2}},
+             .action = {.n = 3},
+             .reward_threshold = -100.0,
+             .max_episode_steps = 500,
+             .frame_width = screen_dim,
+             .frame_height = screen_dim};
   }
 
   const rle::EnvSpec& spec() const override { return spec_; }

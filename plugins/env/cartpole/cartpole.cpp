@@ -24,8 +24,14 @@ class CartPole final : public rle::Environment {
   explicit CartPole(const rle::ConfigView&) {
     constexpr float inf = std::numeric_limits<float>::max();
     const float x = x_threshold * 2, theta = theta_threshold_radians * 2;
-    spec_ = {"CartPole-v1", {{4}, {-x, -inf, -theta, -inf}, {x, inf, theta, inf}}, {2}, 475.0, 500, screen_width,
-             screen_height};
+    spec_ = {.id = "CartPole-v1",
+             .observation = {.shape = {4}, .low = {-x, -inf, -theta, -inf}, .high = {x, inf, theta, inf}},
+             .action = {.n = 2},
+             .reward_threshold = 475.0,
+             .max_episode_steps = 500,
+             .frame_width = screen_width,
+             .frame_height = screen_height,
+             .score_target = 500.0};  // the paper's: a whole episode's return
   }
 
   const rle::EnvSpec& spec() const override { return spec_; }
@@ -106,6 +112,6 @@ class CartPole final : public rle::Environment {
 
 }  // namespace
 
-RLE_PLUGIN("cartpole", "1.1.0",
-           rle::environment<CartPole>("cartpole", "1.1.0",
+RLE_PLUGIN("cartpole", "1.2.0",
+           rle::environment<CartPole>("cartpole", "1.2.0",
                                       "CartPole-v1: balance a pole on a cart (Gymnasium, bit-exact)"))

@@ -134,13 +134,16 @@ class LunarLander final : public rle::Environment {
   explicit LunarLander(const rle::ConfigView& config)
       : rebuild_world_(config.get_int("version") == 3), gravity_(config.get_double("gravity")) {
     constexpr float pi = static_cast<float>(M_PI);
-    spec_ = {"LunarLander-v2",
-             {{8}, {-1.5f, -1.5f, -5, -5, -pi, -5, -0.0f, -0.0f}, {1.5f, 1.5f, 5, 5, pi, 5, 1, 1}},
-             {4},
-             200.0,
-             1000,
-             static_cast<int>(VIEWPORT_W),
-             static_cast<int>(VIEWPORT_H)};
+    spec_ = {.id = "LunarLander-v2",
+             .observation = {.shape = {8},
+                             .low = {-1.5f, -1.5f, -5, -5, -pi, -5, -0.0f, -0.0f},
+                             .high = {1.5f, 1.5f, 5, 5, pi, 5, 1, 1}},
+             .action = {.n = 4},
+             .reward_threshold = 200.0,
+             .max_episode_steps = 1000,
+             .frame_width = static_cast<int>(VIEWPORT_W),
+             .frame_height = static_cast<int>(VIEWPORT_H),
+             .observations_may_leave_box = true};  // positions and speeds while it flies off, as Gymnasium's
   }
 
   const rle::EnvSpec& spec() const override { return spec_; }
@@ -422,7 +425,7 @@ class LunarLander final : public rle::Environment {
 
 }  // namespace
 
-RLE_PLUGIN(RLE_LUNAR_LANDER, "1.1.0",
+RLE_PLUGIN(RLE_LUNAR_LANDER, "1.2.0",
            rle::environment<LunarLander>(
-               RLE_LUNAR_LANDER, "1.1.0",
+               RLE_LUNAR_LANDER, "1.2.0",
                "LunarLander-v2, discrete: land on the pad (Gymnasium on " RLE_LUNAR_LANDER_PHYSICS ")"))

@@ -76,8 +76,12 @@ class MountainCarTrack : public Environment {
   MountainCarTrack(std::string id, double reward_threshold, std::int64_t max_episode_steps, double goal_position)
       : goal_(goal_position) {
     const float x0 = min_position, x1 = max_position, v = max_speed;
-    spec_ = {std::move(id), {{2}, {x0, -v}, {x1, v}}, {}, reward_threshold, max_episode_steps, screen_width,
-             screen_height};
+    spec_ = {.id = std::move(id),
+             .observation = {.shape = {2}, .low = {x0, -v}, .high = {x1, v}},
+             .reward_threshold = reward_threshold,
+             .max_episode_steps = max_episode_steps,
+             .frame_width = screen_width,
+             .frame_height = screen_height};
   }
 
   static constexpr int screen_width = 600, screen_height = 400;

@@ -32,7 +32,13 @@ class Pendulum final : public rle::Environment {
 
   explicit Pendulum(const rle::ConfigView& config) : bins_(config, -max_torque, max_torque) {
     const float v = max_speed;
-    spec_ = {"Pendulum-v1", {{3}, {-1, -1, -v}, {1, 1, v}}, {bins_.size()}, std::nullopt, 200, screen_dim, screen_dim};
+    spec_ = {.id = "Pendulum-v1",
+             .observation = {.shape = {3}, .low = {-1, -1, -v}, .high = {1, 1, v}},
+             .action = {.n = bins_.size()},
+             .max_episode_steps = 200,
+             .frame_width = screen_dim,
+             .frame_height = screen_dim,
+             .score_target = -150.0};  // no reward threshold: about what rl-baselines3-zoo's best agents score
   }
 
   const rle::EnvSpec& spec() const override { return spec_; }

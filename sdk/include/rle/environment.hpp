@@ -18,8 +18,9 @@ namespace rle {
 
 // A box of float32 observations (Gymnasium's spaces.Box).
 struct Box {
-  std::vector<std::int64_t> shape;
-  std::vector<float> low, high;  // flattened, one entry per element
+  // Every field has a default initialiser, so that a designated initialiser may leave any out.
+  std::vector<std::int64_t> shape{};
+  std::vector<float> low{}, high{};  // flattened, one entry per element
   std::int64_t size() const {
     std::int64_t n = 1;
     for (auto d : shape) n *= d;
@@ -33,14 +34,20 @@ struct Discrete {
 };
 
 struct EnvSpec {
-  std::string id;  // e.g. "CartPole-v1"
-  Box observation;
-  Discrete action;
-  std::optional<double> reward_threshold;  // Gymnasium's "solved" return, if it has one
-  std::int64_t max_episode_steps = 0;      // Gymnasium's TimeLimit default
+  std::string id{};  // e.g. "CartPole-v1"
+  Box observation{};
+  Discrete action{};
+  std::optional<double> reward_threshold{};  // Gymnasium's "solved" return, if it has one
+  std::int64_t max_episode_steps = 0;        // Gymnasium's TimeLimit default
   // The native frame of render() in pixels (Gymnasium's default screen size); 0 x 0: the
   // environment does not render.
   int frame_width = 0, frame_height = 0;
+  // The return that scores 1 when engine report normalises returns (rliable's tau, the worst
+  // return seen scoring 0); unset: the reward threshold.
+  std::optional<double> score_target{};
+  // Whether its own observations may leave `observation`'s box (Gymnasium's LunarLander's do
+  // while the lander flies off): engine check then warns about them instead of failing.
+  bool observations_may_leave_box = false;
 };
 
 struct Step {

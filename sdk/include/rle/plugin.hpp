@@ -14,7 +14,7 @@
 #include "rle/version.hpp"
 
 // Bumped whenever a manifest, factory or interface layout changes.
-#define RLE_ABI_VERSION 2u
+#define RLE_ABI_VERSION 3u
 
 #define RLE_STRINGIFY_(x) #x
 #define RLE_STRINGIFY(x) RLE_STRINGIFY_(x)
