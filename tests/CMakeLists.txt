@@ -114,6 +114,10 @@ add_test(NAME integration_slurm_sweep COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/integ
   "$<TARGET_FILE:engine>" "${PROJECT_SOURCE_DIR}/configs")
 set_tests_properties(integration_slurm_sweep PROPERTIES LABELS integration TIMEOUT 300)
 rle_test(integration_report LABEL integration TIMEOUT 600 SOURCES integration/test_report.cpp)
+# Every command line of README.md and docs/ is one the engine takes (its command and options).
+add_test(NAME docs_command_lines COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/integration/doc_commands.py"
+  "$<TARGET_FILE:engine>" "${PROJECT_SOURCE_DIR}")
+set_tests_properties(docs_command_lines PROPERTIES LABELS integration TIMEOUT 120)
 # tools/plot on a tiny sweep and on the paper's logs (installs python3-matplotlib as root if missing).
 add_test(NAME integration_plot_figures COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/integration/plot_figures.sh"
   "$<TARGET_FILE:engine>" "${PROJECT_SOURCE_DIR}/configs" "${RLE_DATA_DIR}" "${PROJECT_SOURCE_DIR}/tools/plot")
