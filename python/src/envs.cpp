@@ -61,12 +61,12 @@ Stepper::Stepper(const Plan& plan, bool time_limit)
 
 std::span<const float> Stepper::checked(std::span<const float> observation, const char* what) const {
   engine::require(engine::observation_violation(observation, spec_.observation.size()),
-                  PluginCall{"environment", name_, what});
+                  PluginCall{Kind::environment, name_, what});
   return observation;
 }
 
 std::span<const float> Stepper::reset(std::optional<std::uint64_t> seed) {
-  const PluginCall call{"environment", name_, "reset()"};
+  const PluginCall call{Kind::environment, name_, "reset()"};
   const auto observation = checked(engine::plugin_call(call, [&] { return env_->reset(seed); }), "reset()");
   elapsed_ = 0;
   reset_ = true;
@@ -78,7 +78,7 @@ Transition Stepper::step(std::int64_t action) {
   if (action < 0 || action >= spec_.action.n)
     throw engine::BadInput(
         fmt::format("rle.make('{}'): action {} is not in Discrete({})", name_, action, spec_.action.n));
-  const PluginCall call{"environment", name_, "step()"};
+  const PluginCall call{Kind::environment, name_, "step()"};
   const Step s = engine::plugin_call(call, [&] { return env_->step(action); });
   engine::require(engine::reward_violation(s.reward), call);
   ++elapsed_;

@@ -65,7 +65,8 @@ struct Run {
                                               replay_plugin + "\"\nbuffer_size = 64\n")) {
     auto env = make_environment(plan);
     const EnvSpec spec = env->spec();
-    online = make_network(plan, spec), target = make_network(plan, spec);
+    online = make_network(plan, spec);
+    target = make_network(plan, spec);
     optimizer = std::make_unique<Adam>(online->parameters(), 1e-3, 1e-8);
     replay = make_replay(plan, ReplayContext{spec.observation.size(), 0.99, 1000});
     identity = checkpoint_identity(plan, plan.time_limit(spec));
@@ -113,10 +114,12 @@ struct Run {
       if (s.terminated || truncated) {
         const auto first = env.reset(std::nullopt);
         current.assign(first.begin(), first.end());
-        counters.episode_length = 0, ++counters.episode;
+        counters.episode_length = 0;
+        ++counters.episode;
       }
     }
-    counters.t = kSteps, counters.obs = current;
+    counters.t = kSteps;
+    counters.obs = current;
     optimizer->zero_grad();
     online->forward(torch::ones({4, 4})).sum().backward();
     optimizer->step();

@@ -45,7 +45,9 @@ inline Gif read_gif(const std::filesystem::path& path) {
       for (int x = 0; x < d.Width; ++x) {
         const GifColorType c = map->Colors[image.RasterBits[y * d.Width + x]];
         std::uint8_t* p = &screen.rgb[3 * (std::size_t(d.Top + y) * gif.width + d.Left + x)];
-        p[0] = c.Red, p[1] = c.Green, p[2] = c.Blue;
+        p[0] = c.Red;
+        p[1] = c.Green;
+        p[2] = c.Blue;
       }
     gif.frames.push_back(screen);
     gif.areas.push_back(d.Width * d.Height);

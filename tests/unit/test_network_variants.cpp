@@ -207,10 +207,12 @@ TEST_CASE("greedy evaluation plays a noisy network with its mean weights") {
     return true;
   };
   CHECK_FALSE(noisy_free());
-  const auto first = engine::evaluate_greedy(*net, *env, {"acrobot", "mlp"}, 1, 7, 30);
+  const auto first =
+      engine::evaluate_greedy(*net, *env, {"acrobot", "mlp"}, {.episodes = 1, .seed = 7, .max_episode_steps = 30});
   CHECK(noisy_free());
   net->resample_noise();  // new noise: the evaluation drops it again and plays the same episode
-  const auto again = engine::evaluate_greedy(*net, *env, {"acrobot", "mlp"}, 1, 7, 30);
+  const auto again =
+      engine::evaluate_greedy(*net, *env, {"acrobot", "mlp"}, {.episodes = 1, .seed = 7, .max_episode_steps = 30});
   CHECK(noisy_free());
   CHECK(again[0].max_q == first[0].max_q);
 }

@@ -100,7 +100,8 @@ class Update {
   Update(const Component& component, const std::map<std::string, Value>& keys)
       : online_(make(component, keys)), target_(make(component, keys)), adam_(online_->parameters(), 6.3e-4, 1e-8) {
     torch::manual_seed(0);
-    obs_ = torch::randn({128, 6}), next_ = torch::randn({128, 6});
+    obs_ = torch::randn({128, 6});
+    next_ = torch::randn({128, 6});
     actions_ = torch::randint(3, {128, 1}, torch::kInt64);
     target_->eval();
   }

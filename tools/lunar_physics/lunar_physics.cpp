@@ -48,7 +48,7 @@ class Lander {
  public:
   Lander(const Options& options, const Registry& registry) : name_(options.env) {
     const auto& component = registry.find(Kind::environment, name_);
-    const PluginCall build{"environment", name_, "", Stage::build};
+    const PluginCall build{Kind::environment, name_, "", Stage::build};
     env_ = plugin_call(build, [&] {
       return factory<rle::EnvironmentFactory>(component).make(rle::ConfigView("env", keys_of(component), {}));
     });
@@ -61,13 +61,13 @@ class Lander {
              build);
   }
   std::span<const float> reset(std::optional<std::uint64_t> seed) {
-    const PluginCall call{"environment", name_, "reset()"};
+    const PluginCall call{Kind::environment, name_, "reset()"};
     const auto obs = plugin_call(call, [&] { return env_->reset(seed); });
     require(observation_violation(obs, 8), call);
     return obs;
   }
   rle::Step step(std::int64_t action, std::int64_t t) {
-    const PluginCall call{"environment", name_, "step()", Stage::run, t};
+    const PluginCall call{Kind::environment, name_, "step()", Stage::run, t};
     const auto s = plugin_call(call, [&] { return env_->step(action); });
     require(observation_violation(s.observation, 8), call);
     require(reward_violation(s.reward), call);

@@ -38,11 +38,11 @@ class Probe {
   std::int64_t episode_cap() const { return spec_.max_episode_steps > 0 ? spec_.max_episode_steps : kEpisodeCap; }
 
   std::vector<float> reset(std::optional<std::uint64_t> seed) {
-    const PluginCall call{"environment", name_, "reset()"};
+    const PluginCall call{Kind::environment, name_, "reset()"};
     return checked(plugin_call(call, [&] { return env_->reset(seed); }), call);
   }
   Step step(std::int64_t action, std::vector<float>& observation) {
-    const PluginCall call{"environment", name_, "step()"};
+    const PluginCall call{Kind::environment, name_, "step()"};
     const Step s = plugin_call(call, [&] { return env_->step(action); });
     observation = checked(s.observation, call);
     require(reward_violation(s.reward), call);
@@ -210,10 +210,10 @@ Outcome state_round_trip(const Plan& plan) {
     if (a.step(static_cast<std::int64_t>(actions.below(a.spec().action.n)), obs_a).terminated)
       obs_a = a.reset(std::nullopt);
   const std::string name = plan.env.component->name;
-  const auto state = plugin_call({"environment", name, "state()"}, [&] { return a.raw().state(); });
+  const auto state = plugin_call({Kind::environment, name, "state()"}, [&] { return a.raw().state(); });
   if (state.empty()) return {Verdict::skip, "state() is not offered"};
   b.reset(kCheckSeed + 1);
-  const PluginCall set{"environment", name, "set_state()"};
+  const PluginCall set{Kind::environment, name, "set_state()"};
   std::span<const float> restored;
   try {
     restored = b.raw().set_state(state);

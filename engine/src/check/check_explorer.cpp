@@ -30,13 +30,13 @@ class Probe {
   std::int64_t act(std::int64_t step, Generator& rng, Generator& q_rng) {
     for (auto& q : q_) q = static_cast<float>(q_rng.uniform(-1, 1));
     const QValues q_values = [&] { return std::span<const float>(q_); };
-    const PluginCall call{"explorer", name_, "act()"};
+    const PluginCall call{Kind::explorer, name_, "act()"};
     const auto action = plugin_call(call, [&] { return explorer_->act(q_values, step, rng); });
     require(action_violation(action, n_actions_), call);
     return action;
   }
   double value(std::int64_t step) const {
-    const PluginCall call{"explorer", name_, "value()"};
+    const PluginCall call{Kind::explorer, name_, "value()"};
     const double v = plugin_call(call, [&] { return explorer_->value(step); });
     require(schedule_violation(v), call);
     return v;

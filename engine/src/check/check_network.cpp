@@ -29,7 +29,8 @@ class Probe {
  public:
   explicit Probe(const Plan& plan) : name_(plan.network.component->name) {
     const EnvSpec spec = make_environment(plan)->spec();
-    obs_size_ = spec.observation.size(), n_actions_ = spec.action.n;
+    obs_size_ = spec.observation.size();
+    n_actions_ = spec.action.n;
     torch::manual_seed(kCheckSeed);
     net_ = make_network(plan, spec);
   }
@@ -37,7 +38,7 @@ class Probe {
   QNetwork& net() { return *net_; }
   std::int64_t obs_size() const { return obs_size_; }
   std::int64_t n_actions() const { return n_actions_; }
-  PluginCall call(std::string_view what) const { return {"network", name_, what}; }
+  PluginCall call(std::string_view what) const { return {Kind::network, name_, what}; }
 
   torch::Tensor forward(const torch::Tensor& observations) {
     const PluginCall forward = call("forward()");

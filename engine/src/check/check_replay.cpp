@@ -35,7 +35,7 @@ class Probe {
         n_actions_(n_actions) {}
 
   ReplayBuffer& raw() { return *replay_; }
-  PluginCall call(std::string_view what) const { return {"replay", name_, what}; }
+  PluginCall call(std::string_view what) const { return {Kind::replay, name_, what}; }
 
   void feed(std::int64_t count) {
     for (std::int64_t k = 0; k < count; ++k, ++fed_) {

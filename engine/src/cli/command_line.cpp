@@ -43,9 +43,11 @@ std::string wrapped(const std::string& text, std::size_t first_column, std::size
       out += "\n" + std::string(indent, ' ');
       column = indent;
     } else if (column > indent) {
-      out += " ", ++column;
+      out += " ";
+      ++column;
     }
-    out += word, column += word.size();
+    out += word;
+    column += word.size();
     start = end + 1;
   }
   return out;

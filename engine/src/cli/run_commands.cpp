@@ -104,8 +104,8 @@ int render(const RenderOptions& o) {
     throw BadInput("environment plugin '" + plan.env.component->name + "' (" + env->spec().id + ") does not render");
   const std::uint64_t seed = in.seed ? static_cast<std::uint64_t>(*in.seed) : plan.seed();
   const std::string& name = plan.env.component->name;
-  plugin_call({"environment", name, "reset()"}, [&] { return env->reset(seed); });
-  write_png(plugin_call({"environment", name, "render()"}, [&] { return render_frame(*env); }), o.out);
+  plugin_call({Kind::environment, name, "reset()"}, [&] { return env->reset(seed); });
+  write_png(plugin_call({Kind::environment, name, "render()"}, [&] { return render_frame(*env); }), o.out);
   std::cout << fmt::format("{} after reset(seed={}) -> {}\n", env->spec().id, seed, o.out);
   return 0;
 }

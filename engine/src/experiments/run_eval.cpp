@@ -56,11 +56,12 @@ RunEvaluation evaluate_run(const fs::path& run_dir, const std::string& model, st
   auto env = make_environment(plan);
   auto network = make_network(plan, env->spec());
   load_model(*network, files.model(model));
-  const auto max_steps = plan.time_limit(env->spec());
-  RunEvaluation result{
-      env->spec().id, plan.network.component->name,
-      evaluate_greedy(*network, *env, {plan.env.component->name, plan.network.component->name}, episodes,
-                      seed.value_or(eval_seed(plan.seed())), max_steps, /*fast_act=*/true, observer)};
+  RunEvaluation result{env->spec().id, plan.network.component->name,
+                       evaluate_greedy(*network, *env, {plan.env.component->name, plan.network.component->name},
+                                       {.episodes = episodes,
+                                        .seed = seed.value_or(eval_seed(plan.seed())),
+                                        .max_episode_steps = plan.time_limit(env->spec()),
+                                        .observer = observer})};
   write_eval_csv(files.eval(model), result.episodes);
   write_trace_csv(files.trace(model), result.episodes);
   return result;

@@ -114,8 +114,10 @@ Summary read_summary(const std::filesystem::path& path) {
     s.skipped_updates = j.contains("skipped_updates") ? integer(j.at("skipped_updates")) : 0;
     s.parameter_count = integer(j.at("parameter_count"));
     const Json& r = j.at("returns");
-    s.mean_return = number(r.at("mean")), s.last_return = number(r.at("last"));
-    s.best_return = number(r.at("best")), s.reward_threshold = number(r.at("reward_threshold"));
+    s.mean_return = number(r.at("mean"));
+    s.last_return = number(r.at("last"));
+    s.best_return = number(r.at("best"));
+    s.reward_threshold = number(r.at("reward_threshold"));
     if (r.contains("score_target")) s.score_target = number(r.at("score_target"));
     const Json& b = j.at("best_model");
     s.best_model.file = b.at("file").get<std::string>();

@@ -51,7 +51,9 @@ Frame CairoImage::frame() const {
   for (int y = 0; y < height; ++y) {
     const std::uint32_t* in = row(surface_, y);
     for (int x = 0; x < width; ++x, out += 3) {
-      out[0] = in[x] >> 16 & 0xff, out[1] = in[x] >> 8 & 0xff, out[2] = in[x] & 0xff;
+      out[0] = in[x] >> 16 & 0xff;
+      out[1] = in[x] >> 8 & 0xff;
+      out[2] = in[x] & 0xff;
     }
   }
   return frame;

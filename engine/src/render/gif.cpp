@@ -90,7 +90,8 @@ Rect changed(const Frame& frame, const std::vector<std::uint8_t>& previous) {
   for (int y = 0; y < frame.height; ++y) {
     const std::uint8_t *a = &frame.rgb[y * row], *b = &previous[y * row];
     if (std::equal(a, a + row, b)) continue;
-    y0 = std::min(y0, y), y1 = y;
+    y0 = std::min(y0, y);
+    y1 = y;
     for (int x = 0; x < frame.width; ++x)
       if (!std::equal(a + 3 * x, a + 3 * x + 3, b + 3 * x)) x0 = std::min(x0, x), x1 = std::max(x1, x);
   }

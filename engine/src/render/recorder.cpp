@@ -30,7 +30,7 @@ void FrameRecorder::begin(const Environment& env, const std::string& env_plugin)
 
 void FrameRecorder::observe(const Environment& env, std::int64_t episode, std::int64_t step) {
   if (step % options_.every != 0) return;
-  const Frame frame = plugin_call({"environment", env_plugin_, "render()"}, [&] { return render_frame(env); });
+  const Frame frame = plugin_call({Kind::environment, env_plugin_, "render()"}, [&] { return render_frame(env); });
   if (options_.frames_dir) {
     write_png(frame, *options_.frames_dir / fmt::format("episode_{:03}_step_{:04}.png", episode, step));
     ++pngs_;

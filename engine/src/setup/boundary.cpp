@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 
 #include "errors.hpp"
+#include "setup/registry.hpp"
 
 namespace rle::engine {
 namespace {
@@ -15,7 +16,7 @@ std::string first_line(std::string_view message) { return std::string(message.su
 }  // namespace
 
 std::string describe(const PluginCall& call) {
-  const std::string who = fmt::format("{} plugin '{}'", call.kind, call.plugin);
+  const std::string who = fmt::format("{} plugin '{}'", kind_name(call.kind), call.plugin);
   const std::string named = call.what.empty() ? who : fmt::format("{} {}", who, call.what);
   return call.step > 0 ? fmt::format("step {}: {}", call.step, named) : named;
 }
@@ -36,8 +37,9 @@ void rethrow_from_plugin(const PluginCall& call) {
   } catch (...) {
     message = "it threw something that is not a std::exception";
   }
-  const std::string prefix = call.what.empty() ? fmt::format("{} plugin '{}' failed to build", call.kind, call.plugin)
-                                               : describe(call) + " failed";
+  const std::string prefix = call.what.empty()
+                                 ? fmt::format("{} plugin '{}' failed to build", kind_name(call.kind), call.plugin)
+                                 : describe(call) + " failed";
   if (call.stage == Stage::build) throw BadInput(prefix + ": " + message);
   throw RunFailure(prefix + ": " + message);
 }

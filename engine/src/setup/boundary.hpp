@@ -9,12 +9,16 @@
 #include <string_view>
 #include <utility>
 
+#include "rle/plugin.hpp"
+
 namespace rle::engine {
+
+using rle::Kind;
 
 enum class Stage { build, run };
 
 struct PluginCall {
-  std::string_view kind;  // "environment", "network", "replay", "explorer"
+  Kind kind;  // its name in messages: kind_name() (setup/registry.hpp)
   const std::string& plugin;
   std::string_view what;  // "step()", "sample()", ... ("" for a factory)
   Stage stage = Stage::run;

@@ -55,7 +55,7 @@ std::string_view kind_name(Kind kind) {
 }
 
 Keys keys_of(const Component& component) {
-  return plugin_call({kind_name(component.kind), component.name, "keys()", Stage::build},
+  return plugin_call({component.kind, component.name, "keys()", Stage::build},
                      [&] { return component.factory->keys(); });
 }
 

@@ -72,7 +72,7 @@ void write_checkpoint(const fs::path& file, const std::string& identity, const T
   out.put_string(kMagic);
   out.put_string(identity);
   const std::int64_t step = state.counters.t;  // the checkpoint is written at the end of this step
-  const PluginCall save_network{"network", state.plan.network.component->name, "save()", Stage::run, step};
+  const PluginCall save_network{Kind::network, state.plan.network.component->name, "save()", Stage::run, step};
   plugin_call(save_network, [&] {
     out.put_string(archive_bytes([&](OutputArchive& a) { state.online.save(a); }));
     out.put_string(archive_bytes([&](OutputArchive& a) { state.target.save(a); }));
@@ -82,7 +82,7 @@ void write_checkpoint(const fs::path& file, const std::string& identity, const T
   out.put_string(archive_bytes([&](OutputArchive& a) { a.write("state", torch_rng); }));
   for (const Generator* g : {&state.explore_stream, &state.replay_stream}) out.put(g->state());
   ByteWriter replay;
-  plugin_call({"replay", state.plan.replay.component->name, "save()", Stage::run, step},
+  plugin_call({Kind::replay, state.plan.replay.component->name, "save()", Stage::run, step},
               [&] { state.replay.save(replay); });
   out.put_string(replay.bytes());
   state.counters.save(out);
@@ -103,7 +103,7 @@ void read_checkpoint(const fs::path& file, const std::string& identity, const Tr
     throw BadInput(file.string() + ": written for another config or plugin version; checkpoint: " + written +
                    "; now: " + identity);
   const std::string from = "load() of " + file.string();
-  plugin_call({"network", state.plan.network.component->name, from, Stage::build}, [&] {
+  plugin_call({Kind::network, state.plan.network.component->name, from, Stage::build}, [&] {
     try {
       read_networks(in, state);
     } catch (const c10::Error& e) {
@@ -113,7 +113,7 @@ void read_checkpoint(const fs::path& file, const std::string& identity, const Tr
   for (Generator* g : {&state.explore_stream, &state.replay_stream}) g->set_state(in.get<Pcg64::State>());
   const std::string replay = in.get_string();
   ByteReader replay_in(replay, file.string() + " (replay)");
-  plugin_call({"replay", state.plan.replay.component->name, from, Stage::build}, [&] {
+  plugin_call({Kind::replay, state.plan.replay.component->name, from, Stage::build}, [&] {
     state.replay.load(replay_in);
     replay_in.finish();
   });

@@ -18,19 +18,23 @@
 namespace rle::engine {
 
 std::vector<EvalEpisode> evaluate_greedy(QNetwork& network, Environment& env, const EvalPlugins& names,
-                                         std::int64_t episodes, std::uint64_t seed, std::int64_t max_episode_steps,
-                                         bool fast_act, EvalObserver* observer) {
+                                         const EvalOptions& options) {
+  // Plain copies, not a structured binding: the lambdas below capture them (clang 14 cannot).
+  const std::int64_t episodes = options.episodes, max_episode_steps = options.max_episode_steps;
+  const std::uint64_t seed = options.seed;
+  const bool fast_act = options.fast_act;
+  EvalObserver* const observer = options.observer;
   const std::string& env_name = names.environment;
-  const PluginCall reset{"environment", env_name, "reset() in evaluation"};
-  const PluginCall step{"environment", env_name, "step() in evaluation"};
-  const PluginCall act{"network", names.network, "act() in evaluation"};
-  const EnvSpec spec = plugin_call({"environment", env_name, "spec()"}, [&] { return env.spec(); });
+  const PluginCall reset{Kind::environment, env_name, "reset() in evaluation"};
+  const PluginCall step{Kind::environment, env_name, "step() in evaluation"};
+  const PluginCall act{Kind::network, names.network, "act() in evaluation"};
+  const EnvSpec spec = plugin_call({Kind::environment, env_name, "spec()"}, [&] { return env.spec(); });
   const auto obs_size = spec.observation.size();
   std::vector<EvalEpisode> results;
   std::vector<float> obs;
   ActingQValues q_values(spec.action.n);
   network.eval();
-  plugin_call({"network", names.network, "clear_noise()"}, [&] { network.clear_noise(); });  // the mean weights
+  plugin_call({Kind::network, names.network, "clear_noise()"}, [&] { network.clear_noise(); });  // the mean weights
   if (observer) observer->begin(env, env_name);
   for (std::int64_t e = 0; e < episodes; ++e) {
     auto first =

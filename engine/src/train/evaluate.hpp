@@ -37,12 +37,20 @@ struct EvalPlugins {
   std::string environment, network;
 };
 
-// The first episode resets with `seed`, the others continue the environment's stream; the
-// network runs in eval mode, without parameter noise. RunFailure naming the plugin if one breaks
-// its contract.
+// What an evaluation plays: `episodes` episodes of at most `max_episode_steps` steps, the first
+// reset with `seed` and the others continuing the environment's stream.
+struct EvalOptions {
+  std::int64_t episodes = 1;
+  std::uint64_t seed = 0;
+  std::int64_t max_episode_steps = 0;
+  bool fast_act = true;  // the network's batch-1 fast path (QNetwork::act) where it has one
+  EvalObserver* observer = nullptr;
+};
+
+// The network runs in eval mode, without parameter noise. RunFailure naming the plugin if one
+// breaks its contract.
 std::vector<EvalEpisode> evaluate_greedy(QNetwork& network, Environment& env, const EvalPlugins& plugins,
-                                         std::int64_t episodes, std::uint64_t seed, std::int64_t max_episode_steps,
-                                         bool fast_act = true, EvalObserver* observer = nullptr);
+                                         const EvalOptions& options);
 
 // The default evaluation seed of a run: an engine stream of its seed, apart from training's.
 std::uint64_t eval_seed(std::uint64_t run_seed);

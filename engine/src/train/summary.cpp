@@ -61,18 +61,28 @@ void write_summary(const fs::path& file, const RunSummary& run) {
   const ExperimentConfig experiment = plan.experiment_config();
   const AgentConfig agent = plan.agent_config();
   Summary s;
-  s.experiment = plan.name(), s.label = plan.label(), s.seed = plan.seed(), s.env = run.spec.id;
+  s.experiment = plan.name();
+  s.label = plan.label();
+  s.seed = plan.seed();
+  s.env = run.spec.id;
   s.total_timesteps = experiment.total_timesteps;
-  s.episodes = c.episode, s.updates = c.update, s.skipped_updates = c.skipped_updates;
+  s.episodes = c.episode;
+  s.updates = c.update;
+  s.skipped_updates = c.skipped_updates;
   s.parameter_count = run.parameter_count;
-  s.mean_return = c.episode ? c.return_sum / c.episode : std::nan(""), s.last_return = c.last_return;
-  s.best_return = c.best_return, s.reward_threshold = run.spec.reward_threshold.value_or(std::nan(""));
+  s.mean_return = c.episode ? c.return_sum / c.episode : std::nan("");
+  s.last_return = c.last_return;
+  s.best_return = c.best_return;
+  s.reward_threshold = run.spec.reward_threshold.value_or(std::nan(""));
   s.score_target = run.spec.score_target ? *run.spec.score_target : s.reward_threshold;
   s.best_model.rule = agent.best_model;
   if (agent.best_by_eval()) {
-    s.best_model.step = c.best_eval_step, s.best_model.eval_mean_return = c.best_eval;
+    s.best_model.step = c.best_eval_step;
+    s.best_model.eval_mean_return = c.best_eval;
   } else {
-    s.best_model.step = c.best_step, s.best_model.episode = c.best_episode, s.best_model.episode_return = c.best_return;
+    s.best_model.step = c.best_step;
+    s.best_model.episode = c.best_episode;
+    s.best_model.episode_return = c.best_return;
   }
   if (experiment.eval_freq > 0)
     s.evaluations = Summary::Evaluations{.count = c.evaluations, .best_mean_return = c.best_eval};

@@ -133,7 +133,7 @@ class Trainer::Impl {
     replay_ = make_replay(plan_, ReplayContext{obs_size_, agent_.gamma, experiment_.total_timesteps});
     explorer_ = make_explorer(plan_, ExplorerContext{experiment_.total_timesteps, n_actions_});
     value_name_ = explorer_->value_name();  // checked by make_explorer
-    uses_priorities_ = plugin_call({"replay", plan_.replay.component->name, "uses_priorities()", Stage::build},
+    uses_priorities_ = plugin_call({Kind::replay, plan_.replay.component->name, "uses_priorities()", Stage::build},
                                    [&] { return replay_->uses_priorities(); });
   }
 
@@ -167,16 +167,16 @@ class Trainer::Impl {
  private:
   // A call into the plugin of `role` while taking the current step.
   template <class Call>
-  decltype(auto) call(std::string_view kind, const Role& role, std::string_view what, Call f) {
+  decltype(auto) call(Kind kind, const Role& role, std::string_view what, Call f) {
     return plugin_call(site(kind, role, what), f);
   }
-  PluginCall site(std::string_view kind, const Role& role, std::string_view what) const {
+  PluginCall site(Kind kind, const Role& role, std::string_view what) const {
     return {kind, role.component->name, what, Stage::run, step_};
   }
 
   double schedule_value() {
-    const double value = call("explorer", plan_.explorer, "value()", [&] { return explorer_->value(counters_.t); });
-    require(schedule_violation(value), site("explorer", plan_.explorer, "value()"));
+    const double value = call(Kind::explorer, plan_.explorer, "value()", [&] { return explorer_->value(counters_.t); });
+    require(schedule_violation(value), site(Kind::explorer, plan_.explorer, "value()"));
     return value;
   }
 
@@ -186,7 +186,7 @@ class Trainer::Impl {
   // A network that does not map [B, obs] to [B, n_actions] is refused before training.
   void check_network_output() {
     torch::NoGradGuard no_grad;
-    const PluginCall forward{"network", plan_.network.component->name, "forward()", Stage::build};
+    const PluginCall forward{Kind::network, plan_.network.component->name, "forward()", Stage::build};
     const auto out = plugin_call(forward, [&] { return q_->forward(torch::zeros({2, obs_size_})); });
     require(output_violation(out.sizes(), 2, n_actions_), forward);
   }
@@ -196,19 +196,19 @@ class Trainer::Impl {
   }
 
   void check_observation(std::span<const float> obs, const char* call) const {
-    require(observation_violation(obs, obs_size_), site("environment", plan_.env, call));
+    require(observation_violation(obs, obs_size_), site(Kind::environment, plan_.env, call));
   }
 
   // An environment step, held to the environment's contract.
   Step checked_step(std::int64_t action) {
-    const Step s = call("environment", plan_.env, "step()", [&] { return env_->step(action); });
+    const Step s = call(Kind::environment, plan_.env, "step()", [&] { return env_->step(action); });
     check_observation(s.observation, "step()");
-    require(reward_violation(s.reward), site("environment", plan_.env, "step()"));
+    require(reward_violation(s.reward), site(Kind::environment, plan_.env, "step()"));
     return s;
   }
 
   void reset_environment(std::optional<std::uint64_t> seed) {
-    const auto obs = call("environment", plan_.env, "reset()", [&] { return env_->reset(seed); });
+    const auto obs = call(Kind::environment, plan_.env, "reset()", [&] { return env_->reset(seed); });
     check_observation(obs, "reset()");
     counters_.obs.assign(obs.begin(), obs.end());
   }
@@ -235,14 +235,14 @@ class Trainer::Impl {
 
   // Replays every action since the first reset: deterministic environments end where they were.
   void restore_environment() {
-    call("environment", plan_.env, "reset()", [&] { return env_->reset(plan_.seed()); });
+    call(Kind::environment, plan_.env, "reset()", [&] { return env_->reset(plan_.seed()); });
     std::int64_t length = 0;
     std::span<const float> obs;
     for (const auto action : counters_.actions) {
       const Step s = checked_step(action);
       obs = s.observation;
       if (s.terminated || ++length >= max_steps_)
-        obs = call("environment", plan_.env, "reset()", [&] { return env_->reset(std::nullopt); }), length = 0;
+        obs = call(Kind::environment, plan_.env, "reset()", [&] { return env_->reset(std::nullopt); }), length = 0;
     }
     const auto& saved = counters_.obs;
     if (length != counters_.episode_length ||
@@ -256,19 +256,19 @@ class Trainer::Impl {
   // parameter noise acts with new noise at every step.
   std::int64_t act() {
     const auto timed = profile_.time(Profile::acting);
-    call("network", plan_.network, "resample_noise()", [&] { q_->resample_noise(); });
+    call(Kind::network, plan_.network, "resample_noise()", [&] { q_->resample_noise(); });
     const QValues q_of_obs = [&] { return q_values(counters_.obs); };
-    const std::int64_t action = call("explorer", plan_.explorer, "act()",
+    const std::int64_t action = call(Kind::explorer, plan_.explorer, "act()",
                                      [&] { return explorer_->act(q_of_obs, counters_.t, streams_.explore); });
-    require(action_violation(action, n_actions_), site("explorer", plan_.explorer, "act()"));
+    require(action_violation(action, n_actions_), site(Kind::explorer, plan_.explorer, "act()"));
     return action;
   }
 
   // Q(s, .) of the online network for the current observation.
   std::span<const float> q_values(std::span<const float> obs) {
     q_->train(!agent_.eval_mode);
-    const auto values = call("network", plan_.network, "act()", [&] { return acting_(*q_, obs, agent_.fast_act); });
-    require(q_values_violation(values, n_actions_), site("network", plan_.network, "act()"));
+    const auto values = call(Kind::network, plan_.network, "act()", [&] { return acting_(*q_, obs, agent_.fast_act); });
+    require(q_values_violation(values, n_actions_), site(Kind::network, plan_.network, "act()"));
     return values;
   }
 
@@ -281,14 +281,16 @@ class Trainer::Impl {
   bool store(std::int64_t action, const Step& s) {
     const auto timed = profile_.time(Profile::replay);
     Counters& c = counters_;
-    ++c.t, ++c.episode_length, c.episode_return += s.reward;
+    ++c.t;
+    ++c.episode_length;
+    c.episode_return += s.reward;
     c.actions.push_back(static_cast<std::int32_t>(action));
     const bool truncated = c.episode_length >= max_steps_;
     // `terminated`, or a truncation treated as terminal, stops bootstrapping.
     const Transition transition{
         c.obs,    action, s.reward, s.observation, s.terminated || (truncated && !agent_.bootstrap_on_truncation),
         truncated};
-    call("replay", plan_.replay, "add()", [&] { replay_->add(transition); });
+    call(Kind::replay, plan_.replay, "add()", [&] { replay_->add(transition); });
     c.obs.assign(s.observation.begin(), s.observation.end());
     return truncated;
   }
@@ -308,10 +310,13 @@ class Trainer::Impl {
         c.best_return = c.episode_return, c.best_episode = c.episode, c.best_step = c.t;
         if (!agent_.best_by_eval()) c.best_model_sha256 = save_model(*q_, files_.model("best"));
       }
-      c.return_sum += c.episode_return, c.last_return = c.episode_return;
+      c.return_sum += c.episode_return;
+      c.last_return = c.episode_return;
       c.recent.push_back(c.episode_return);
       if (c.recent.size() > 20) c.recent.erase(c.recent.begin());
-      ++c.episode, c.episode_return = 0, c.episode_length = 0;
+      ++c.episode;
+      c.episode_return = 0;
+      c.episode_length = 0;
     }
     const auto timed = profile_.time(Profile::environment);
     reset_environment(std::nullopt);
@@ -325,7 +330,7 @@ class Trainer::Impl {
     const std::int64_t n = agent_.gradient_steps < 0 ? agent_.train_freq : agent_.gradient_steps;
     for (std::int64_t g = 0; g < n; ++g) {
       const std::string what = fmt::format("update {}", c.update);
-      const UpdateStats stats = call("network", plan_.network, what, [&] { return gradient_step(); });
+      const UpdateStats stats = call(Kind::network, plan_.network, what, [&] { return gradient_step(); });
       const auto timed = profile_.time(Profile::records);
       records.updates.add({counters_.update++, c.t, stats.loss, stats.q_mean, explore_value});
       records.tensorboard.scalar("charts/loss", c.t, stats.loss);
@@ -357,7 +362,7 @@ class Trainer::Impl {
     optimize();
     if (uses_priorities_) {
       auto td_error = (loss.predicted - td_target).abs().contiguous();
-      call("replay", plan_.replay, "update_priorities()", [&] {
+      call(Kind::replay, plan_.replay, "update_priorities()", [&] {
         replay_->update_priorities(batch_.indices, {td_error.data_ptr<float>(), static_cast<std::size_t>(batch_.size)});
       });
     }
@@ -366,9 +371,9 @@ class Trainer::Impl {
 
   BatchTensors sample_batch() {
     const auto timed = profile_.time(Profile::replay);
-    call("replay", plan_.replay, "sample()", [&] { replay_->sample(agent_.batch_size, streams_.replay, batch_); });
+    call(Kind::replay, plan_.replay, "sample()", [&] { replay_->sample(agent_.batch_size, streams_.replay, batch_); });
     require(batch_violation(batch_, {agent_.batch_size, obs_size_, n_actions_, uses_priorities_}),
-            site("replay", plan_.replay, "sample()"));
+            site(Kind::replay, plan_.replay, "sample()"));
     const auto B = batch_.size;
     return {as_tensor(batch_.observations, B),
             as_tensor(batch_.next_observations, B),
@@ -383,7 +388,7 @@ class Trainer::Impl {
   torch::Tensor forward(QNetwork& network, const torch::Tensor& observations) {
     auto out = network.forward(observations);
     require(output_violation(out.sizes(), observations.size(0), n_actions_),
-            site("network", plan_.network, "forward()"));
+            site(Kind::network, plan_.network, "forward()"));
     return out;
   }
 
@@ -435,20 +440,25 @@ class Trainer::Impl {
     const auto timed = profile_.time(Profile::evaluation);
     Counters& c = counters_;
     if (!eval_env_) eval_env_ = build_environment();
-    const auto episodes = evaluate_greedy(*q_, *eval_env_, eval_plugins(), experiment_.eval_freq_episodes,
-                                          training_eval_seed(plan_.seed(), c.evaluations), max_steps_, agent_.fast_act);
+    const auto episodes = evaluate_greedy(*q_, *eval_env_, eval_plugins(),
+                                          {.episodes = experiment_.eval_freq_episodes,
+                                           .seed = training_eval_seed(plan_.seed(), c.evaluations),
+                                           .max_episode_steps = max_steps_,
+                                           .fast_act = agent_.fast_act});
     double mean = 0, square = 0, length = 0;
     for (const auto& e : episodes)
       mean += e.episode_return, square += e.episode_return * e.episode_return, length += e.length;
     const double n = static_cast<double>(episodes.size());
-    mean /= n, length /= n;
+    mean /= n;
+    length /= n;
     const double std = std::sqrt(std::max(0.0, square / n - mean * mean));
     records.evals->add({c.evaluations, c.t, mean, std, length});
     records.tensorboard.scalar("eval/mean_return", c.t, static_cast<float>(mean));
     records.flush();
     ++c.evaluations;
     if (mean > c.best_eval) {
-      c.best_eval = mean, c.best_eval_step = c.t;
+      c.best_eval = mean;
+      c.best_eval_step = c.t;
       if (agent_.best_by_eval()) c.best_model_sha256 = save_model(*q_, files_.model("best"));
     }
   }
@@ -489,7 +499,8 @@ class Trainer::Impl {
     const auto timed = profile_.time(Profile::checkpoints);
     Counters& c = counters_;
     records.flush();
-    c.episodes_csv_size = records.episodes.size(), c.updates_csv_size = records.updates.size();
+    c.episodes_csv_size = records.episodes.size();
+    c.updates_csv_size = records.updates.size();
     c.evals_csv_size = records.evals ? records.evals->size() : 0;
     c.tensorboard_size = records.tensorboard.flushed_size();
     c.train_seconds += segment_seconds();
@@ -527,8 +538,11 @@ class Trainer::Impl {
     c.train_seconds += segment_seconds();
     const std::string final_sha256 = save_model(*q_, files_.model("final"));
     auto eval_env = build_environment();
-    const auto eval = evaluate_greedy(*q_, *eval_env, eval_plugins(), experiment_.eval_episodes, streams_.eval_env_seed,
-                                      max_steps_, agent_.fast_act);
+    const auto eval = evaluate_greedy(*q_, *eval_env, eval_plugins(),
+                                      {.episodes = experiment_.eval_episodes,
+                                       .seed = streams_.eval_env_seed,
+                                       .max_episode_steps = max_steps_,
+                                       .fast_act = agent_.fast_act});
     write_eval_csv(files_.final_eval(), eval);
     write_summary(files_.summary(), {plan_, spec_, c, parameter_count(*q_), eval, streams_.eval_env_seed, threads_,
                                      profile_, final_sha256});

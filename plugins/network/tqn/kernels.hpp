@@ -227,11 +227,14 @@ class Layer : public torch::autograd::Function<Layer> {
       const float *pw = in.in_proj_weight.data_ptr<float>(), *pb = in.in_proj_bias.data_ptr<float>();
       if (a == 0) {
         projected = k.linear_small(input, pw, pb, 3 * E, Layout::columns);
-        q = projected.narrow(0, 0, E), keys = projected.narrow(0, E, E), values = projected.narrow(0, 2 * E, E);
+        q = projected.narrow(0, 0, E);
+        keys = projected.narrow(0, E, E);
+        values = projected.narrow(0, 2 * E, E);
       } else {
         projected = q = k.linear_small(input, pw, pb, E, Layout::columns);
         kv = k.linear_small(memory, pw + E * E, pb + E, 2 * E, Layout::columns);
-        keys = kv.narrow(0, 0, E), values = kv.narrow(0, E, E);
+        keys = kv.narrow(0, 0, E);
+        values = kv.narrow(0, E, E);
       }
       AttendTape* attend_tape = t ? &t->attend : nullptr;
       const auto attended = form.sequences ? k.attend_sequences(q, keys, values, form.heads, form.sequences,
@@ -284,7 +287,8 @@ class Layer : public torch::autograd::Function<Layer> {
       const auto options = t.x.options().requires_grad(false);
       // The out-projection's, then the attention's, then the projections' gradients.
       auto d_attended = torch::zeros({S, E}, options);
-      d.out_proj_weight = torch::empty({E, E}, options), d.out_proj_bias = torch::empty({E}, options);
+      d.out_proj_weight = torch::empty({E, E}, options);
+      d.out_proj_bias = torch::empty({E}, options);
       k.linear_backward_columns(rle::inference::transpose_rows(step.dr).data_ptr<float>(), E, S, t.attended,
                                 in.out_proj_weight, d.out_proj_weight.data_ptr<float>(),
                                 d.out_proj_bias.data_ptr<float>(), d_attended.data_ptr<float>());
@@ -292,7 +296,8 @@ class Layer : public torch::autograd::Function<Layer> {
       auto d_projected = torch::zeros({(a == 0 ? 3 : 1) * E, S}, options);
       auto d_kv = a == 0 ? d_projected.narrow(0, E, 2 * E) : torch::zeros({2 * E, t.memory.size(0)}, options);
       auto dq = d_projected.narrow(0, 0, E), dk = d_kv.narrow(0, 0, E), dv = d_kv.narrow(0, E, E);
-      d.in_proj_weight = torch::empty({3 * E, E}, options), d.in_proj_bias = torch::empty({3 * E}, options);
+      d.in_proj_weight = torch::empty({3 * E, E}, options);
+      d.in_proj_bias = torch::empty({3 * E}, options);
       float *pw = d.in_proj_weight.data_ptr<float>(), *pb = d.in_proj_bias.data_ptr<float>();
       const torch::Tensor queries = a == 0 ? t.projected.narrow(0, 0, E) : t.projected,
                           kv = a == 0 ? t.projected.narrow(0, E, 2 * E) : t.kv;
@@ -317,7 +322,8 @@ class Layer : public torch::autograd::Function<Layer> {
                                   d_memory.data_ptr<float>());
       }
       dx = form.norm_first ? through_norm(step, d_input, in.norm_weight, t.residual) : d_input;
-      d.norm_weight = step.dw, d.norm_bias = step.db;
+      d.norm_weight = step.dw;
+      d.norm_bias = step.db;
     }
     torch::autograd::tensor_list out{dx, d_memory};
     const auto flat = dw.flat();
@@ -356,7 +362,8 @@ class Layer : public torch::autograd::Function<Layer> {
   static torch::Tensor through_norm(AddNormGrads& step, const torch::Tensor& d_input, const torch::Tensor& weight,
                                     const ResidualTape& tape) {
     const auto norm = kernels().add_norm_backward(d_input, weight, tape.norm);
-    step.dw = norm.dw, step.db = norm.db;
+    step.dw = norm.dw;
+    step.db = norm.db;
     return step.dx + norm.dx;
   }
 };

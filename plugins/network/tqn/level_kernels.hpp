@@ -137,7 +137,8 @@ inline torch::Tensor attend(const torch::Tensor& qt, const torch::Tensor& kt, co
   if (n.D == 1)
     for (std::int64_t h = 0; h < heads; ++h) {
       const auto [low, high] = std::minmax_element(n.k(h), n.k(h) + n.L);
-      k_range[2 * h] = *low, k_range[2 * h + 1] = *high;
+      k_range[2 * h] = *low;
+      k_range[2 * h + 1] = *high;
     }
   // The rows, compiled with dropout and without, storing e and not: GCC kept the test of dropout
   // in the hot loops, reloaded and tested per vector (perf annotate).
@@ -152,7 +153,8 @@ inline torch::Tensor attend(const torch::Tensor& qt, const torch::Tensor& kt, co
         const float* scores = pe;
         float top;
         if (n.D == 1) {
-          qc = n.q(h)[i] / n.root, scores = n.k(h);
+          qc = n.q(h)[i] / n.root;
+          scores = n.k(h);
           top = head_max(qc, k_range[2 * h], k_range[2 * h + 1]);
         } else {
           std::fill(pe, pe + n.L, 0.0f);
@@ -375,7 +377,8 @@ inline torch::Tensor attend_sequences(const torch::Tensor& qt, const torch::Tens
           F stored = e, weight = e;
           if (drop) {
             const auto keep = keeps_strided<F>(mask, ((n * H + h) * S + i) * L + j, H * S * L);
-            stored = select(keep, e, -e), weight = select(keep, e, F{});
+            stored = select(keep, e, -e);
+            weight = select(keep, e, F{});
           }
           store(kept.data() + 16 * j, weight);
           if (tape) store(e0 + ((h * S + i) * L + j) * N + n, stored);
@@ -542,7 +545,8 @@ inline AddNormGrads add_norm_backward(const torch::Tensor& dy_in, const torch::T
       unroll<n>([&](auto r) RLE_LAMBDA {
         const std::int64_t e = (i + r) * E + j;
         const double gj = static_cast<double>(g[e]) * w[j];
-        mean_g[r] += gj, mean_gn[r] += gj * pn[e];
+        mean_g[r] += gj;
+        mean_gn[r] += gj * pn[e];
         sum_w[j] += static_cast<double>(g[e]) * pn[e], sum_b[j] += g[e];
       });
     unroll<n>([&](auto r) RLE_LAMBDA { mean_g[r] /= static_cast<double>(E), mean_gn[r] /= static_cast<double>(E); });

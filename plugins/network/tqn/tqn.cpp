@@ -107,12 +107,15 @@ class AttentionImpl : public torch::nn::Module {
     torch::Tensor q, k, v;
     if (self) {
       auto qkv = affine(query, in_proj_weight, in_proj_bias).chunk(3, -1);
-      q = qkv[0], k = qkv[1], v = qkv[2];
+      q = qkv[0];
+      k = qkv[1];
+      v = qkv[2];
     } else {
       q = affine(query, in_proj_weight.narrow(0, 0, embed_), in_proj_bias.narrow(0, 0, embed_));
       auto kv = affine(memory, in_proj_weight.narrow(0, embed_, 2 * embed_), in_proj_bias.narrow(0, embed_, 2 * embed_))
                     .chunk(2, -1);
-      k = kv[0], v = kv[1];
+      k = kv[0];
+      v = kv[1];
     }
     // [N, T, E] -> [N heads, T, D]
     auto split = [&](const torch::Tensor& t, std::int64_t T) {
@@ -156,7 +159,8 @@ class AttentionImpl : public torch::nn::Module {
         for (std::size_t j = 0; j < L; ++j) {
           double score = 0;
           for (std::size_t c = h * D; c < (h + 1) * D; ++c) score += q[i][c] / root * k[j][c];
-          weights[j] = score, top = std::max(top, score);
+          weights[j] = score;
+          top = std::max(top, score);
         }
         for (auto& w : weights) sum += w = std::exp(w - top);
         for (std::size_t j = 0; j < L; ++j) {

@@ -36,7 +36,8 @@ struct Batch {
   std::vector<std::int64_t> indices;
 
   void resize(std::int64_t batch_size, std::int64_t obs_size) {
-    size = batch_size, observation_size = obs_size;
+    size = batch_size;
+    observation_size = obs_size;
     observations.resize(batch_size * obs_size), next_observations.resize(batch_size * obs_size);
     actions.resize(batch_size), rewards.resize(batch_size), discounts.resize(batch_size);
     weights.resize(batch_size), indices.resize(batch_size);
