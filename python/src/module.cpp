@@ -378,23 +378,19 @@ PYBIND11_MODULE(_rle, m) {
   });
   m.attr("version") = RLE_SDK_VERSION;
 
-  const auto request = [](const std::string& name, const py::dict& keys, const std::vector<fs::path>& plugin_path,
-                          const fs::path& own_plugins,
-                          bool time_limit) { return request_of(name, keys, plugin_path, own_plugins, time_limit); };
   py::class_<Env>(m, "Env")
-      .def(py::init([request](const std::string& name, const py::dict& keys, const std::vector<fs::path>& plugin_path,
-                              const fs::path& own_plugins, bool time_limit) {
-             return Env(request(name, keys, plugin_path, own_plugins, time_limit));
-           }),
+      .def(py::init([](const std::string& name, const py::dict& keys, const std::vector<fs::path>& plugin_path,
+                       const fs::path& own_plugins,
+                       bool time_limit) { return Env(request_of(name, keys, plugin_path, own_plugins, time_limit)); }),
            py::arg("name"), py::arg("keys"), py::arg("plugin_path"), py::arg("own_plugins"), py::arg("time_limit"))
       .def("spec", &Env::spec)
       .def("reset", &Env::reset, py::arg("seed"))
       .def("step", &Env::step, py::arg("action"))
       .def("render", &Env::render, py::arg("width") = py::none(), py::arg("height") = py::none());
   py::class_<VecEnv>(m, "VecEnv")
-      .def(py::init([request](const std::string& name, std::int64_t num_envs, const py::dict& keys,
-                              const std::vector<fs::path>& plugin_path, const fs::path& own_plugins, bool time_limit) {
-             return VecEnv(request(name, keys, plugin_path, own_plugins, time_limit), num_envs);
+      .def(py::init([](const std::string& name, std::int64_t num_envs, const py::dict& keys,
+                       const std::vector<fs::path>& plugin_path, const fs::path& own_plugins, bool time_limit) {
+             return VecEnv(request_of(name, keys, plugin_path, own_plugins, time_limit), num_envs);
            }),
            py::arg("name"), py::arg("num_envs"), py::arg("keys"), py::arg("plugin_path"), py::arg("own_plugins"),
            py::arg("time_limit"))
