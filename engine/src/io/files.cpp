@@ -60,8 +60,12 @@ void cut_back(const fs::path& path, std::int64_t size) {
   if (ec) throw BadInput(path.string() + ": cannot cut back to the checkpoint: " + ec.message());
 }
 
-fs::path share_directory() {
-  return (fs::read_symlink("/proc/self/exe").parent_path() / ".." / "share" / "rle").lexically_normal();
+fs::path engine_directory() {
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  return ec ? fs::path() : exe.parent_path();
 }
+
+fs::path share_directory() { return (engine_directory() / ".." / "share" / "rle").lexically_normal(); }
 
 }  // namespace rle::engine

@@ -27,8 +27,9 @@ std::size_t write_fully(int fd, std::string_view data);
 // The whole of a file; BadInput if it cannot be read.
 std::string read_file(const std::filesystem::path& path);
 
-// The running engine's share/rle (beside its bin/, in the build tree as when installed): tools/plot
-// and the paper's data that commands read.
+// The running engine's directory (its bin/; empty if /proc cannot say), and share/rle beside it
+// (in the build tree as when installed): tools/plot and the paper's data that commands read.
+std::filesystem::path engine_directory();
 std::filesystem::path share_directory();
 
 // Cuts `path` back to its first `size` bytes (what a checkpoint recorded of it), for a resumed

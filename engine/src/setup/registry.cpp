@@ -9,6 +9,7 @@
 #include <cstring>
 #include <set>
 
+#include "io/files.hpp"
 #include "rle/config.hpp"
 #include "rle/error.hpp"
 #include "rle/plugin.hpp"
@@ -18,12 +19,6 @@ namespace fs = std::filesystem;
 
 namespace rle::engine {
 namespace {
-
-fs::path engine_directory() {
-  std::error_code ec;
-  fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-  return ec ? fs::path() : exe.parent_path();
-}
 
 std::vector<fs::path> split_path_list(const char* list) {
   std::vector<fs::path> out;
