@@ -196,7 +196,10 @@ std::optional<std::string> closest_match(std::string_view name, const std::vecto
   std::size_t best_distance = std::max<std::size_t>(2, name.size() / 3) + 1;
   for (const auto& c : candidates) {
     std::size_t d = edit_distance(name, c);
-    if (d < best_distance) best_distance = d, best = c;
+    if (d < best_distance) {
+      best_distance = d;
+      best = c;
+    }
   }
   return best;
 }

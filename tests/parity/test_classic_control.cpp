@@ -107,8 +107,10 @@ void replay_seeded(const std::string& env_name, const std::string& dir, const st
     CAPTURE(episode);
     CAPTURE(t);
     if (t == 0) {
-      if (seed + config_key(steps, row) != current)
-        env = make_env(env_name, config_of(steps, row)), current = seed + config_key(steps, row);
+      if (seed + config_key(steps, row) != current) {
+        env = make_env(env_name, config_of(steps, row));
+        current = seed + config_key(steps, row);
+      }
       auto obs = episode == 0 ? env->reset(std::stoull(seed)) : env->reset(std::nullopt);
       check_obs(steps, row, obs, reset_obs_ulps);
       ++episodes;

@@ -116,7 +116,10 @@ TEST_CASE("LunarLander: seeded episodes within 1e-2 up to the first contact") {
     while (end < steps.size() && steps.integer(end, "t") != 0) ++end;
     const auto seed = steps.at(first, "seed");
     CAPTURE(seed);
-    if (seed != current_seed) env = make_env("lunar_lander"), current_seed = seed;
+    if (seed != current_seed) {
+      env = make_env("lunar_lander");
+      current_seed = seed;
+    }
     auto obs = steps.integer(first, "episode") == 0 ? env->reset(std::stoull(seed)) : env->reset(std::nullopt);
     worst = std::max(worst, compare_until_contact(steps, first, end, *env, obs));
     ++episodes;

@@ -35,7 +35,10 @@ class HostileEnv final : public rle::Environment {
              .action = {.n = 2},
              .max_episode_steps = 50,
              .observations_may_leave_box = config.get_bool("may_leave_box")};
-    if (mode_ == "bad_bounds") spec_.observation.low = {-1, -1}, spec_.observation.high = {1, 1};
+    if (mode_ == "bad_bounds") {
+      spec_.observation.low = {-1, -1};
+      spec_.observation.high = {1, 1};
+    }
     if (mode_ == "inverted_bounds") spec_.observation.low[2] = 2;
   }
   const rle::EnvSpec& spec() const override { return spec_; }

@@ -43,8 +43,10 @@ TEST_CASE("uniform replay: discounts, ring overwrite and reproducible sampling")
   CHECK(buffer->size() == 3);
   bool saw_zero = false, saw_three = false;
   buffer->sample(256, rng, batch);
-  for (std::int64_t b = 0; b < 256; ++b)
-    saw_zero |= batch.observations[2 * b] == 0, saw_three |= batch.observations[2 * b] == 3;
+  for (std::int64_t b = 0; b < 256; ++b) {
+    saw_zero |= batch.observations[2 * b] == 0;
+    saw_three |= batch.observations[2 * b] == 3;
+  }
   CHECK_FALSE(saw_zero);
   CHECK(saw_three);
 

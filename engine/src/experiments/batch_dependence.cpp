@@ -64,7 +64,10 @@ BatchDependence measure_batch_dependence(const fs::path& run_dir, std::int64_t m
     const std::int64_t action = explorer->act(q_of_state, experiment.total_timesteps, stream);
     const Step step = env->step(action);
     observation = step.observation;
-    if (step.terminated || ++length >= limit) observation = env->reset(std::nullopt), length = 0;
+    if (step.terminated || ++length >= limit) {
+      observation = env->reset(std::nullopt);
+      length = 0;
+    }
   }
   // Alone, and in minibatches of the shuffled states.
   const auto alone = q_values(*network, states, 1);

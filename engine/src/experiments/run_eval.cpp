@@ -109,8 +109,10 @@ void print_table(const fs::path& sweep_dir, std::int64_t episodes, const std::st
     for (double r : group.returns) sum += r, best = std::max(best, r);
     std::string paper_mean = "-", paper_best = "-";
     for (const auto& row : paper)
-      if (key.first == row.env && key.second == row.experiment)
-        paper_mean = fmt::format("{:.2f}", row.mean), paper_best = fmt::format("{:.2f}", row.best);
+      if (key.first == row.env && key.second == row.experiment) {
+        paper_mean = fmt::format("{:.2f}", row.mean);
+        paper_best = fmt::format("{:.2f}", row.best);
+      }
     // Every run plays the same number of episodes, so R_mean is the mean of the runs' means.
     const auto ci = stats::interval_estimate(stats::ScoreMatrix::from_runs(group.run_means), stats::Metric::mean,
                                              {.reps = kTableReps, .seed = 0});

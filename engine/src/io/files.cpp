@@ -36,7 +36,10 @@ void write_file_atomic(const fs::path& path, std::string_view content) {
   if (fd < 0) throw cannot_open(tmp, "cannot create");
   bool written = write_fully(fd, content) == content.size() && ::fsync(fd) == 0;
   int error = errno;
-  if (::close(fd) != 0 && written) written = false, error = errno;
+  if (::close(fd) != 0 && written) {
+    written = false;
+    error = errno;
+  }
   if (!written) {
     ::unlink(tmp.c_str());
     errno = error;

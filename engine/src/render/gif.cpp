@@ -93,7 +93,10 @@ Rect changed(const Frame& frame, const std::vector<std::uint8_t>& previous) {
     y0 = std::min(y0, y);
     y1 = y;
     for (int x = 0; x < frame.width; ++x)
-      if (!std::equal(a + 3 * x, a + 3 * x + 3, b + 3 * x)) x0 = std::min(x0, x), x1 = std::max(x1, x);
+      if (!std::equal(a + 3 * x, a + 3 * x + 3, b + 3 * x)) {
+        x0 = std::min(x0, x);
+        x1 = std::max(x1, x);
+      }
   }
   if (y1 < 0) return {0, 0, 1, 1};
   return {x0, y0, x1 - x0 + 1, y1 - y0 + 1};

@@ -292,9 +292,11 @@ class LunarLander final : public rle::Environment {
     reward -= m_power * 0.30;  // fuel
     reward -= s_power * 0.03;
 
-    bool terminated = false;
-    if (game_over_ || std::abs(state[0]) >= 1.0) terminated = true, reward = -100;
-    if (!lander_->IsAwake()) terminated = true, reward = +100;
+    // Gymnasium's order: a crash or leaving the screen, then coming to rest, which overrides it.
+    const bool crashed = game_over_ || std::abs(state[0]) >= 1.0, at_rest = !lander_->IsAwake();
+    if (crashed) reward = -100;
+    if (at_rest) reward = +100;
+    const bool terminated = crashed || at_rest;
     for (std::size_t i = 0; i < state.size(); ++i) obs_[i] = static_cast<float>(state[i]);
     return {obs_, reward, terminated};
   }

@@ -28,37 +28,41 @@ namespace tqn {
 // An attention block's parameters (PyTorch's names: self_attn or multihead_attn, and its norm).
 struct AttentionParams {
   torch::Tensor in_proj_weight, in_proj_bias, out_proj_weight, out_proj_bias, norm_weight, norm_bias;
+  // The order of autograd's flat parameter list (LayerParams), the one place that knows it.
+  static constexpr std::array fields{&AttentionParams::in_proj_weight,  &AttentionParams::in_proj_bias,
+                                     &AttentionParams::out_proj_weight, &AttentionParams::out_proj_bias,
+                                     &AttentionParams::norm_weight,     &AttentionParams::norm_bias};
 };
 // The feed-forward block's: linear1, linear2 and the layer's last norm.
 struct FeedForwardParams {
   torch::Tensor linear1_weight, linear1_bias, linear2_weight, linear2_bias, norm_weight, norm_bias;
+  static constexpr std::array fields{&FeedForwardParams::linear1_weight, &FeedForwardParams::linear1_bias,
+                                     &FeedForwardParams::linear2_weight, &FeedForwardParams::linear2_bias,
+                                     &FeedForwardParams::norm_weight,    &FeedForwardParams::norm_bias};
 };
 // A layer's: the self-attention, for a decoder layer the cross-attention, and the feed-forward
-// block. Autograd takes parameters as one flat list: flat() and the constructor from one are
-// the only two places that know its order.
+// block. Autograd takes parameters as one flat list, each block's in its `fields` order.
 struct LayerParams {
   std::vector<AttentionParams> attentions;
   FeedForwardParams feed_forward;
 
   LayerParams() = default;
   explicit LayerParams(torch::TensorList flat) {
-    auto at = [&](std::size_t i) { return flat[i]; };
-    const std::size_t blocks = flat.size() / 6;
-    for (std::size_t a = 0; a + 1 < blocks; ++a) {
-      const std::size_t b = 6 * a;
-      attentions.push_back({at(b), at(b + 1), at(b + 2), at(b + 3), at(b + 4), at(b + 5)});
-    }
-    const std::size_t f = 6 * (blocks - 1);
-    feed_forward = {at(f), at(f + 1), at(f + 2), at(f + 3), at(f + 4), at(f + 5)};
+    std::size_t next = 0;
+    auto fill = [&](auto& block) {
+      for (auto field : block.fields) block.*field = flat[next++];
+    };
+    attentions.resize(flat.size() / FeedForwardParams::fields.size() - 1);
+    for (auto& a : attentions) fill(a);
+    fill(feed_forward);
   }
   std::vector<torch::Tensor> flat() const {
     std::vector<torch::Tensor> out;
-    for (const auto& a : attentions)
-      out.insert(out.end(),
-                 {a.in_proj_weight, a.in_proj_bias, a.out_proj_weight, a.out_proj_bias, a.norm_weight, a.norm_bias});
-    const auto& f = feed_forward;
-    out.insert(out.end(),
-               {f.linear1_weight, f.linear1_bias, f.linear2_weight, f.linear2_bias, f.norm_weight, f.norm_bias});
+    auto append = [&](const auto& block) {
+      for (auto field : block.fields) out.push_back(block.*field);
+    };
+    for (const auto& a : attentions) append(a);
+    append(feed_forward);
     return out;
   }
 };
@@ -94,7 +98,8 @@ struct LayerTape : torch::CustomClassHolder {
 };
 
 struct AddNormGrads {
-  torch::Tensor dx, dr, dw, db;  // to the residual, to the block, to the norm's weight and bias
+  // To the residual, to the block, to the norm's weight and bias (none without a norm).
+  torch::Tensor dx, dr, dw = {}, db = {};
 };
 struct FeedForwardGrads {
   torch::Tensor dx, dw1, db1, dw2, db2;
@@ -242,9 +247,13 @@ class Layer : public torch::autograd::Function<Layer> {
                                            : k.attend(q, keys, values, form.heads, DropoutMask::draw(p), attend_tape);
       const auto r = k.linear_small(attended, in.out_proj_weight.data_ptr<float>(), in.out_proj_bias.data_ptr<float>(),
                                     E, Layout::rows);
-      if (t)
-        t->x = input, t->memory = a == 0 ? torch::Tensor() : memory, t->projected = projected, t->kv = kv,
+      if (t) {
+        t->x = input;
+        t->memory = a == 0 ? torch::Tensor() : memory;
+        t->projected = projected;
+        t->kv = kv;
         t->attended = attended;
+      }
       x = residual(x, r, in.norm_weight, in.norm_bias, form, p, t ? &t->residual : nullptr);
     }
     const auto& ff = w.feed_forward;
@@ -252,7 +261,10 @@ class Layer : public torch::autograd::Function<Layer> {
     const auto input = block_input(x, ff.norm_weight, ff.norm_bias, form, t ? &t->residual : nullptr);
     const auto mask = DropoutMask::draw(p);
     const auto r = k.feed_forward(input, ff, mask, t ? &t->dropped : nullptr);
-    if (t) t->x = input, t->mask = mask;
+    if (t) {
+      t->x = input;
+      t->mask = mask;
+    }
     return residual(x, r, ff.norm_weight, ff.norm_bias, form, p, t ? &t->residual : nullptr);
   }
 
@@ -276,7 +288,12 @@ class Layer : public torch::autograd::Function<Layer> {
     const auto d_ff = k.feed_forward_backward(step.dr, ff.x, w.feed_forward, ff.mask, ff.dropped);
     torch::Tensor dx =
         form.norm_first ? through_norm(step, d_ff.dx, w.feed_forward.norm_weight, ff.residual) : step.dx.add_(d_ff.dx);
-    dw.feed_forward = {d_ff.dw1, d_ff.db1, d_ff.dw2, d_ff.db2, step.dw, step.db};
+    dw.feed_forward = {.linear1_weight = d_ff.dw1,
+                       .linear1_bias = d_ff.db1,
+                       .linear2_weight = d_ff.dw2,
+                       .linear2_bias = d_ff.db2,
+                       .norm_weight = step.dw,
+                       .norm_bias = step.db};
 
     for (std::size_t a = w.attentions.size(); a-- > 0;) {
       const auto& t = tape->attentions[a];
@@ -355,7 +372,7 @@ class Layer : public torch::autograd::Function<Layer> {
   static AddNormGrads residual_backward(const torch::Tensor& dy, const torch::Tensor& weight, LayerForm form,
                                         const ResidualTape& tape) {
     if (!form.norm_first) return kernels().add_norm_backward(dy, weight, tape.norm);
-    return {dy, kernels().dropout_backward(dy, tape.residual), {}, {}};
+    return {.dx = dy, .dr = kernels().dropout_backward(dy, tape.residual)};
   }
   // Pre-norm: x's whole gradient, the residual's dx plus the block input's gradient d_input through
   // the input's norm, whose dw and db go into `step`.

@@ -561,8 +561,11 @@ inline AddNormGrads add_norm_backward(const torch::Tensor& dy_in, const torch::T
   for (; i < S; ++i) rows(std::integral_constant<int, 1>{}, i);
   if (const DropoutMask mask = tape.mask; mask.active()) apply(mask, px, pr, 0, S * E);
   else std::copy(px, px + S * E, pr);
-  for (std::int64_t j = 0; j < E; ++j) pw[j] = static_cast<float>(sum_w[j]), pb[j] = static_cast<float>(sum_b[j]);
-  return {dx, dr, dw, db};
+  for (std::int64_t j = 0; j < E; ++j) {
+    pw[j] = static_cast<float>(sum_w[j]);
+    pb[j] = static_cast<float>(sum_b[j]);
+  }
+  return {.dx = dx, .dr = dr, .dw = dw, .db = db};
 }
 
 // How many rows the feed-forward block takes at a time, and how many rows and columns its dot
@@ -707,7 +710,7 @@ inline FeedForwardGrads feed_forward_backward(const torch::Tensor& dy_in, const 
   float* pdw1 = dw1.data_ptr<float>();
   for (std::int64_t f = 0; f < F; ++f)
     for (std::int64_t e = 0; e < E; ++e) pdw1[f * E + e] = dw1t.data()[e * F + f];
-  return {dx, dw1, db1, dw2, db2};
+  return {.dx = dx, .dw1 = dw1, .db1 = db1, .dw2 = dw2, .db2 = db2};
 }
 
 // The gradients of y^T = W x^T + b from dL/dy in column layout (kernels.hpp): dW = dyt x into

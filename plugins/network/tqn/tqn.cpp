@@ -44,12 +44,21 @@ using tqn::fast_dropout;
 // one observation's features.
 enum class AttendOver { batch, sample, features };
 
+// Built field by field (designated initialisers): no two of the same type can swap unseen.
 struct Options {
-  std::int64_t d_model, heads, feedforward, encoder_layers, decoder_layers, max_positions;
-  double dropout;
-  AttendOver attend_over;
+  std::int64_t d_model = 0;
+  std::int64_t heads = 0;
+  std::int64_t feedforward = 0;
+  std::int64_t encoder_layers = 0;
+  std::int64_t decoder_layers = 0;
+  std::int64_t max_positions = 0;
+  double dropout = 0;
+  AttendOver attend_over = AttendOver::batch;
   std::string positions;  // "none", "sinusoidal" or "learned"
-  bool embedding, norm_first, share_layers, fused;
+  bool embedding = false;
+  bool norm_first = false;
+  bool share_layers = false;
+  bool fused = false;
 };
 
 // One sequence's tokens in double, each d_model (or a block's width) wide: the acting fast path's.
@@ -225,13 +234,22 @@ class LayerImpl : public torch::nn::Module {
     const auto x = sequences.reshape({N * S, E}), memory = memory_sequences.reshape({-1, E});
     tqn::LayerParams params;
     auto attention = [&](Attention& a, torch::nn::LayerNorm& norm) {
-      params.attentions.push_back(
-          {a->in_proj_weight, a->in_proj_bias, a->out_proj->weight, a->out_proj->bias, norm->weight, norm->bias});
+      params.attentions.push_back({.in_proj_weight = a->in_proj_weight,
+                                   .in_proj_bias = a->in_proj_bias,
+                                   .out_proj_weight = a->out_proj->weight,
+                                   .out_proj_bias = a->out_proj->bias,
+                                   .norm_weight = norm->weight,
+                                   .norm_bias = norm->bias});
     };
     attention(self_attn, norm1);
     if (multihead_attn) attention(multihead_attn, norm2);
     const auto& last = multihead_attn ? norm3 : norm2;
-    params.feed_forward = {linear1->weight, linear1->bias, linear2->weight, linear2->bias, last->weight, last->bias};
+    params.feed_forward = {.linear1_weight = linear1->weight,
+                           .linear1_bias = linear1->bias,
+                           .linear2_weight = linear2->weight,
+                           .linear2_bias = linear2->bias,
+                           .norm_weight = last->weight,
+                           .norm_bias = last->bias};
     const tqn::LayerForm form{.heads = self_attn->heads(), .sequences = over_batch_ ? 0 : N, .norm_first = norm_first_};
     const auto y = torch::GradMode::is_enabled()
                        ? tqn::Layer::apply(x, multihead_attn ? c10::optional<torch::Tensor>(memory) : c10::nullopt,
@@ -466,19 +484,19 @@ class Tqn final : public rle::QNetwork {
     if (config.get_int("encoder_layers") + config.get_int("decoder_layers") == 0)
       throw rle::ConfigError("network.encoder_layers",
                              "network.encoder_layers and network.decoder_layers are both 0: the TQN needs a layer");
-    return {d_model,
-            heads,
-            config.get_int("dim_feedforward"),
-            config.get_int("encoder_layers"),
-            config.get_int("decoder_layers"),
-            config.get_int("max_positions"),
-            config.get_double("dropout"),
-            attend_over,
-            config.get_string("positional_encoding"),
-            embedding,
-            config.get_bool("norm_first"),
-            config.get_bool("share_layers"),
-            config.get_bool("fused")};
+    return {.d_model = d_model,
+            .heads = heads,
+            .feedforward = config.get_int("dim_feedforward"),
+            .encoder_layers = config.get_int("encoder_layers"),
+            .decoder_layers = config.get_int("decoder_layers"),
+            .max_positions = config.get_int("max_positions"),
+            .dropout = config.get_double("dropout"),
+            .attend_over = attend_over,
+            .positions = config.get_string("positional_encoding"),
+            .embedding = embedding,
+            .norm_first = config.get_bool("norm_first"),
+            .share_layers = config.get_bool("share_layers"),
+            .fused = config.get_bool("fused")};
   }
 
   // The observations [B, obs] as sequences [N, S, d_model]: [1, B, d] (the minibatch), [B, 1, d]
