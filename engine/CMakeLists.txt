@@ -16,7 +16,7 @@ target_link_libraries(rle_io PUBLIC rle::sdk fmt::fmt nlohmann_json::nlohmann_js
 # checked, acting through a network), train (the DQN), check (`engine check`), runtime (threads, BLAS,
 # memory), io (files the engine writes and reads) and experiments (sweeps, evaluation, statistics).
 add_library(rle_engine STATIC
-  src/contracts/acting.cpp src/contracts/components.cpp src/contracts/validate.cpp
+  src/contracts/acting.cpp src/contracts/checked_environment.cpp src/contracts/components.cpp src/contracts/validate.cpp
   src/check/checklist.cpp src/check/check_environment.cpp src/check/check_network.cpp src/check/check_replay.cpp
   src/check/check_explorer.cpp
   src/setup/boundary.cpp src/setup/config.cpp src/setup/engine_tables.cpp src/setup/load.cpp src/setup/registry.cpp

@@ -5,9 +5,7 @@
 #include <fmt/format.h>
 
 #include "contracts/components.hpp"
-#include "contracts/validate.hpp"
 #include "errors.hpp"
-#include "setup/boundary.hpp"
 #include "setup/registry.hpp"
 
 namespace fs = std::filesystem;
@@ -16,7 +14,6 @@ namespace rle::python {
 namespace {
 
 using engine::Plan;
-using engine::PluginCall;
 using engine::RawConfig;
 using engine::Registry;
 
@@ -54,35 +51,26 @@ std::vector<std::string> environment_names(const EnvRequest& search) {
   return names;
 }
 
-Stepper::Stepper(const Plan& plan, bool time_limit)
-    : env_(engine::make_environment(plan)), spec_(env_->spec()), name_(plan.env.component->name) {
-  limit_ = time_limit ? plan.time_limit(spec_) : 0;
-}
-
-std::span<const float> Stepper::checked(std::span<const float> observation, const char* what) const {
-  engine::require(engine::observation_violation(observation, spec_.observation.size()),
-                  PluginCall{Kind::environment, name_, what});
-  return observation;
+Stepper::Stepper(const Plan& plan, bool time_limit) : env_(engine::make_environment(plan), plan.env.component->name) {
+  limit_ = time_limit ? plan.time_limit(env_.spec()) : 0;
 }
 
 std::span<const float> Stepper::reset(std::optional<std::uint64_t> seed) {
-  const PluginCall call{Kind::environment, name_, "reset()"};
-  const auto observation = checked(engine::plugin_call(call, [&] { return env_->reset(seed); }), "reset()");
+  const auto observation = env_.reset(seed);
   elapsed_ = 0;
   reset_ = true;
   return observation;
 }
 
 Transition Stepper::step(std::int64_t action) {
-  if (!reset_) throw engine::BadInput(fmt::format("rle.make('{}'): step() before reset()", name_));
-  if (action < 0 || action >= spec_.action.n)
+  const std::string& name = env_.name();
+  if (!reset_) throw engine::BadInput(fmt::format("rle.make('{}'): step() before reset()", name));
+  if (action < 0 || action >= spec().action.n)
     throw engine::BadInput(
-        fmt::format("rle.make('{}'): action {} is not in Discrete({})", name_, action, spec_.action.n));
-  const PluginCall call{Kind::environment, name_, "step()"};
-  const Step s = engine::plugin_call(call, [&] { return env_->step(action); });
-  engine::require(engine::reward_violation(s.reward), call);
+        fmt::format("rle.make('{}'): action {} is not in Discrete({})", name, action, spec().action.n));
+  const Step s = env_.step(action);
   ++elapsed_;
-  return {checked(s.observation, "step()"), s.reward, s.terminated, limit_ > 0 && elapsed_ >= limit_};
+  return {s.observation, s.reward, s.terminated, limit_ > 0 && elapsed_ >= limit_};
 }
 
 }  // namespace rle::python

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "contracts/checked_environment.hpp"
 #include "rle/config.hpp"
 #include "rle/environment.hpp"
 #include "setup/config.hpp"
@@ -42,21 +43,17 @@ struct Transition {
 class Stepper {
  public:
   explicit Stepper(const engine::Plan& plan, bool time_limit);
-  const EnvSpec& spec() const { return spec_; }
+  const EnvSpec& spec() const { return env_.spec(); }
   std::int64_t time_limit() const { return limit_; }
-  const Environment& environment() const { return *env_; }
-  const std::string& name() const { return name_; }
+  const Environment& environment() const { return env_.plugin(); }
+  const std::string& name() const { return env_.name(); }
 
   std::span<const float> reset(std::optional<std::uint64_t> seed);
   // BadInput for an action outside the action space or a step before the first reset.
   Transition step(std::int64_t action);
 
  private:
-  std::span<const float> checked(std::span<const float> observation, const char* what) const;
-
-  std::unique_ptr<Environment> env_;
-  EnvSpec spec_;
-  std::string name_;
+  engine::CheckedEnvironment env_;
   std::int64_t limit_ = 0, elapsed_ = 0;
   bool reset_ = false;
 };

@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "../../plugins/env/lunar_lander/heuristic.hpp"
+#include "contracts/checked_environment.hpp"
 #include "contracts/components.hpp"
 #include "contracts/validate.hpp"
 #include "errors.hpp"
@@ -46,37 +47,29 @@ using namespace rle::engine;
 // would: whatever it throws or returns wrong ends the tool with one line naming it.
 class Lander {
  public:
-  Lander(const Options& options, const Registry& registry) : name_(options.env) {
-    const auto& component = registry.find(Kind::environment, name_);
-    const PluginCall build{Kind::environment, name_, "", Stage::build};
-    env_ = plugin_call(build, [&] {
-      return factory<rle::EnvironmentFactory>(component).make(rle::ConfigView("env", keys_of(component), {}));
-    });
-    if (!env_) refuse("failed to build: its factory returned nothing", build);
-    const auto& spec = plugin_call(build, [&]() -> const rle::EnvSpec& { return env_->spec(); });
-    require(spec_violation(spec), build);
+  Lander(const Options& options, const Registry& registry) : env_(build(options.env, registry), options.env) {
+    const auto& spec = env_.spec();
     if (spec.observation.size() != 8 || spec.action.n != 4)
       refuse(fmt::format("is no LunarLander: {} observations and {} actions, not 8 and 4", spec.observation.size(),
                          spec.action.n),
-             build);
+             {Kind::environment, env_.name(), "", Stage::build});
   }
-  std::span<const float> reset(std::optional<std::uint64_t> seed) {
-    const PluginCall call{Kind::environment, name_, "reset()"};
-    const auto obs = plugin_call(call, [&] { return env_->reset(seed); });
-    require(observation_violation(obs, 8), call);
-    return obs;
-  }
-  rle::Step step(std::int64_t action, std::int64_t t) {
-    const PluginCall call{Kind::environment, name_, "step()", Stage::run, t};
-    const auto s = plugin_call(call, [&] { return env_->step(action); });
-    require(observation_violation(s.observation, 8), call);
-    require(reward_violation(s.reward), call);
-    return s;
-  }
+  std::span<const float> reset(std::optional<std::uint64_t> seed) { return env_.reset(seed); }
+  rle::Step step(std::int64_t action, std::int64_t t) { return env_.step(action, t); }
 
  private:
-  std::string name_;
-  std::unique_ptr<rle::Environment> env_;
+  static std::unique_ptr<rle::Environment> build(const std::string& name, const Registry& registry) {
+    const auto& component = registry.find(Kind::environment, name);
+    const PluginCall call{Kind::environment, name, "", Stage::build};
+    auto env = plugin_call(call, [&] {
+      return factory<rle::EnvironmentFactory>(component).make(rle::ConfigView("env", keys_of(component), {}));
+    });
+    if (!env) refuse("failed to build: its factory returned nothing", call);
+    require(spec_violation(plugin_call(call, [&]() -> const rle::EnvSpec& { return env->spec(); })), call);
+    return env;
+  }
+
+  CheckedEnvironment env_;
 };
 
 bool contact(std::span<const float> obs) { return obs[6] != 0 || obs[7] != 0; }
@@ -217,8 +210,10 @@ int replay(const Options& options, const std::filesystem::path& reference) {
       identical += same;
       touched = touched || contact(e.obs[t]);
       compare(t);
-      if (!ended && s.terminated) ended = t, end = ending(s.reward, s.observation);
-      if (!ended && e.truncated[t]) ended = t, end = "limit";
+      if (!ended && (s.terminated || e.truncated[t])) {
+        ended = t;
+        end = s.terminated ? ending(s.reward, s.observation) : "limit";
+      }
     }
     out += fmt::format("{},{},{},{},{},{},{},{},{},{},{:.9g}\n", options.env, e.source, e.id, e.obs.size() - 1,
                        reference_ending(e), first_contact(e.obs), ended ? std::to_string(*ended) : "", end,

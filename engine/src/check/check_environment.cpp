@@ -9,8 +9,8 @@
 #include <fmt/format.h>
 
 #include "check/check.hpp"
+#include "contracts/checked_environment.hpp"
 #include "contracts/components.hpp"
-#include "contracts/validate.hpp"
 #include "rle/environment.hpp"
 #include "rle/random.hpp"
 #include "setup/boundary.hpp"
@@ -30,22 +30,19 @@ struct Played {
 // One environment, every call at the boundary and every value validated.
 class Probe {
  public:
-  explicit Probe(const Plan& plan)
-      : env_(make_environment(plan)), name_(plan.env.component->name), spec_(env_->spec()) {}
+  explicit Probe(const Plan& plan) : env_(make_environment(plan), plan.env.component->name) {}
 
-  const EnvSpec& spec() const { return spec_; }
-  Environment& raw() { return *env_; }
-  std::int64_t episode_cap() const { return spec_.max_episode_steps > 0 ? spec_.max_episode_steps : kEpisodeCap; }
+  const EnvSpec& spec() const { return env_.spec(); }
+  Environment& raw() { return env_.plugin(); }
+  std::int64_t episode_cap() const { return spec().max_episode_steps > 0 ? spec().max_episode_steps : kEpisodeCap; }
 
   std::vector<float> reset(std::optional<std::uint64_t> seed) {
-    const PluginCall call{Kind::environment, name_, "reset()"};
-    return checked(plugin_call(call, [&] { return env_->reset(seed); }), call);
+    const auto obs = env_.reset(seed);
+    return {obs.begin(), obs.end()};
   }
   Step step(std::int64_t action, std::vector<float>& observation) {
-    const PluginCall call{Kind::environment, name_, "step()"};
-    const Step s = plugin_call(call, [&] { return env_->step(action); });
-    observation = checked(s.observation, call);
-    require(reward_violation(s.reward), call);
+    const Step s = env_.step(action);
+    observation.assign(s.observation.begin(), s.observation.end());
     return s;
   }
 
@@ -56,22 +53,17 @@ class Probe {
     p.observations.push_back(reset(seed));
     for (std::int64_t t = 0; t < episode_cap(); ++t) {
       std::vector<float> obs;
-      const Step s = step(static_cast<std::int64_t>(actions.below(spec_.action.n)), obs);
-      p.observations.push_back(std::move(obs)), p.rewards.push_back(s.reward), p.terminated.push_back(s.terminated);
+      const Step s = step(static_cast<std::int64_t>(actions.below(spec().action.n)), obs);
+      p.observations.push_back(std::move(obs));
+      p.rewards.push_back(s.reward);
+      p.terminated.push_back(s.terminated);
       if (s.terminated) break;
     }
     return p;
   }
 
  private:
-  std::vector<float> checked(std::span<const float> obs, const PluginCall& call) const {
-    require(observation_violation(obs, spec_.observation.size()), call);
-    return {obs.begin(), obs.end()};
-  }
-
-  std::unique_ptr<Environment> env_;
-  std::string name_;
-  EnvSpec spec_;
+  CheckedEnvironment env_;
 };
 
 Outcome spec(const Plan& plan) {

@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "contracts/acting.hpp"
+#include "contracts/checked_environment.hpp"
 #include "contracts/validate.hpp"
 #include "errors.hpp"
 #include "io/files.hpp"
@@ -25,11 +26,9 @@ std::vector<EvalEpisode> evaluate_greedy(QNetwork& network, Environment& env, co
   const bool fast_act = options.fast_act;
   EvalObserver* const observer = options.observer;
   const std::string& env_name = names.environment;
-  const PluginCall reset{Kind::environment, env_name, "reset() in evaluation"};
-  const PluginCall step{Kind::environment, env_name, "step() in evaluation"};
+  CheckedEnvironment checked(env, env_name, "in evaluation");
   const PluginCall act{Kind::network, names.network, "act() in evaluation"};
-  const EnvSpec spec = plugin_call({Kind::environment, env_name, "spec()"}, [&] { return env.spec(); });
-  const auto obs_size = spec.observation.size();
+  const EnvSpec& spec = checked.spec();
   std::vector<EvalEpisode> results;
   std::vector<float> obs;
   ActingQValues q_values(spec.action.n);
@@ -37,9 +36,7 @@ std::vector<EvalEpisode> evaluate_greedy(QNetwork& network, Environment& env, co
   plugin_call({Kind::network, names.network, "clear_noise()"}, [&] { network.clear_noise(); });  // the mean weights
   if (observer) observer->begin(env, env_name);
   for (std::int64_t e = 0; e < episodes; ++e) {
-    auto first =
-        plugin_call(reset, [&] { return env.reset(e == 0 ? std::optional<std::uint64_t>(seed) : std::nullopt); });
-    require(observation_violation(first, obs_size), reset);
+    const auto first = checked.reset(e == 0 ? std::optional<std::uint64_t>(seed) : std::nullopt);
     obs.assign(first.begin(), first.end());
     if (observer) observer->observe(env, e, 0);
     EvalEpisode& episode = results.emplace_back();
@@ -48,11 +45,10 @@ std::vector<EvalEpisode> evaluate_greedy(QNetwork& network, Environment& env, co
       require(q_values_violation(values, spec.action.n), act);
       const auto action = std::max_element(values.begin(), values.end()) - values.begin();
       episode.max_q.push_back(values[action]);
-      const Step s = plugin_call(step, [&] { return env.step(action); });
-      require(observation_violation(s.observation, obs_size), step);
-      require(reward_violation(s.reward), step);
+      const Step s = checked.step(action);
       episode.rewards.push_back(s.reward);
-      episode.episode_return += s.reward, ++episode.length;
+      episode.episode_return += s.reward;
+      ++episode.length;
       obs.assign(s.observation.begin(), s.observation.end());
       if (observer) observer->observe(env, e, episode.length);
       if (s.terminated || episode.length >= max_episode_steps) break;

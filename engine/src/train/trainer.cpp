@@ -12,6 +12,7 @@
 #include <fmt/ranges.h>
 
 #include "contracts/acting.hpp"
+#include "contracts/checked_environment.hpp"
 #include "contracts/components.hpp"
 #include "contracts/validate.hpp"
 #include "errors.hpp"
@@ -115,7 +116,7 @@ class Trainer::Impl {
         experiment_(plan_.experiment_config()),
         streams_(plan_.seed()),
         env_(build_environment()),
-        spec_(env_->spec()),
+        spec_(env_.spec()),
         obs_size_(spec_.observation.size()),
         n_actions_(spec_.action.n),
         max_steps_(plan_.time_limit(spec_)),
@@ -180,7 +181,7 @@ class Trainer::Impl {
     return value;
   }
 
-  std::unique_ptr<Environment> build_environment() { return make_environment(plan_); }
+  CheckedEnvironment build_environment() { return {make_environment(plan_), plan_.env.component->name}; }
   EvalPlugins eval_plugins() const { return {plan_.env.component->name, plan_.network.component->name}; }
 
   // A network that does not map [B, obs] to [B, n_actions] is refused before training.
@@ -195,21 +196,8 @@ class Trainer::Impl {
     throw RunFailure(fmt::format("step {}: {}", step_, what));
   }
 
-  void check_observation(std::span<const float> obs, const char* call) const {
-    require(observation_violation(obs, obs_size_), site(Kind::environment, plan_.env, call));
-  }
-
-  // An environment step, held to the environment's contract.
-  Step checked_step(std::int64_t action) {
-    const Step s = call(Kind::environment, plan_.env, "step()", [&] { return env_->step(action); });
-    check_observation(s.observation, "step()");
-    require(reward_violation(s.reward), site(Kind::environment, plan_.env, "step()"));
-    return s;
-  }
-
   void reset_environment(std::optional<std::uint64_t> seed) {
-    const auto obs = call(Kind::environment, plan_.env, "reset()", [&] { return env_->reset(seed); });
-    check_observation(obs, "reset()");
+    const auto obs = env_.reset(seed, step_);
     counters_.obs.assign(obs.begin(), obs.end());
   }
 
@@ -235,14 +223,16 @@ class Trainer::Impl {
 
   // Replays every action since the first reset: deterministic environments end where they were.
   void restore_environment() {
-    call(Kind::environment, plan_.env, "reset()", [&] { return env_->reset(plan_.seed()); });
+    env_.reset(plan_.seed(), step_);
     std::int64_t length = 0;
     std::span<const float> obs;
     for (const auto action : counters_.actions) {
-      const Step s = checked_step(action);
+      const Step s = env_.step(action, step_);
       obs = s.observation;
-      if (s.terminated || ++length >= max_steps_)
-        obs = call(Kind::environment, plan_.env, "reset()", [&] { return env_->reset(std::nullopt); }), length = 0;
+      if (s.terminated || ++length >= max_steps_) {
+        obs = env_.reset(std::nullopt, step_);
+        length = 0;
+      }
     }
     const auto& saved = counters_.obs;
     if (length != counters_.episode_length ||
@@ -274,7 +264,7 @@ class Trainer::Impl {
 
   Step step_environment(std::int64_t action) {
     const auto timed = profile_.time(Profile::environment);
-    return checked_step(action);
+    return env_.step(action, step_);
   }
 
   // Counts the step and stores its transition; returns whether the time limit truncated the episode.
@@ -307,7 +297,9 @@ class Trainer::Impl {
       records.tensorboard.scalar("charts/" + value_name_, c.t, static_cast<float>(explore_value));
       records.flush();
       if (c.episode_return > c.best_return) {  // the paper saves the best training episode's model
-        c.best_return = c.episode_return, c.best_episode = c.episode, c.best_step = c.t;
+        c.best_return = c.episode_return;
+        c.best_episode = c.episode;
+        c.best_step = c.t;
         if (!agent_.best_by_eval()) c.best_model_sha256 = save_model(*q_, files_.model("best"));
       }
       c.return_sum += c.episode_return;
@@ -439,7 +431,7 @@ class Trainer::Impl {
   void evaluate(Records& records) {
     const auto timed = profile_.time(Profile::evaluation);
     Counters& c = counters_;
-    if (!eval_env_) eval_env_ = build_environment();
+    if (!eval_env_) eval_env_ = make_environment(plan_);
     const auto episodes = evaluate_greedy(*q_, *eval_env_, eval_plugins(),
                                           {.episodes = experiment_.eval_freq_episodes,
                                            .seed = training_eval_seed(plan_.seed(), c.evaluations),
@@ -537,7 +529,7 @@ class Trainer::Impl {
     progress.finish();
     c.train_seconds += segment_seconds();
     const std::string final_sha256 = save_model(*q_, files_.model("final"));
-    auto eval_env = build_environment();
+    const auto eval_env = make_environment(plan_);
     const auto eval = evaluate_greedy(*q_, *eval_env, eval_plugins(),
                                       {.episodes = experiment_.eval_episodes,
                                        .seed = streams_.eval_env_seed,
@@ -560,7 +552,8 @@ class Trainer::Impl {
   AgentConfig agent_;
   ExperimentConfig experiment_;
   Streams streams_;
-  std::unique_ptr<Environment> env_, eval_env_;  // eval_env_: for evaluations during training
+  CheckedEnvironment env_;
+  std::unique_ptr<Environment> eval_env_;  // for evaluations during training
   EnvSpec spec_;
   std::int64_t obs_size_, n_actions_, max_steps_;
   ActingQValues acting_;
