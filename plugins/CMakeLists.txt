@@ -16,6 +16,15 @@ rle_add_plugin(NAME tqn SOURCES network/tqn/tqn.cpp TORCH)
 # The fused attention's exp and selects vectorize only when the compiler may evaluate both sides
 # of a float select; no code here reads FP exception flags, so results are the same.
 target_compile_options(rle_tqn PRIVATE -fno-trapping-math)
+# Sanitized builds (tools/sanitize, tools/fuzz): the kernels' register tiles (rle/kernels, the
+# TQN's) are small arrays scoped inside loops, which AddressSanitizer's use-after-scope check
+# poisons and unpoisons at every iteration: they stay on the stack, and a training step ran five
+# times slower than with every other check. The networks go without that one check.
+if(CMAKE_CXX_FLAGS MATCHES "-fsanitize=[^ ]*address")
+  foreach(network mlp tqn)
+    target_compile_options(rle_${network} PRIVATE -fno-sanitize-address-use-after-scope)
+  endforeach()
+endif()
 find_package(box2d 2.4 REQUIRED)
 rle_add_plugin(NAME lunar_lander SOURCES env/lunar_lander/lunar_lander.cpp LIBRARIES box2d::box2d)
 

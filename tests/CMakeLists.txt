@@ -59,9 +59,7 @@ rle_test(unit_engine LABEL unit TIMEOUT 120 SOURCES unit/test_engine_config.cpp 
 rle_test(unit_statistics LABEL unit TIMEOUT 60 SOURCES unit/test_stats.cpp LIBRARIES rle_statistics rle_io)
 rle_test(parity_classic_control LABEL parity TIMEOUT 120 SOURCES parity/test_classic_control.cpp)
 rle_test(integration_cli LABEL integration TIMEOUT 600 SOURCES integration/test_cli.cpp)
-# integration_runs and integration_reliability: 2700 s, for tools/sanitize (about 1,300 and 1,700 s
-# there on this 2-core machine), where they are the longest.
-rle_test(integration_runs LABEL integration TIMEOUT 2700 SOURCES integration/test_runs.cpp)
+rle_test(integration_runs LABEL integration TIMEOUT 900 SOURCES integration/test_runs.cpp)
 rle_test(learning_cartpole LABEL learning TIMEOUT 1200 SOURCES integration/test_learning.cpp)
 rle_test(learning_mountaincar LABEL learning TIMEOUT 1200 SOURCES integration/test_learning_mountaincar.cpp)
 
@@ -105,7 +103,7 @@ rle_test(integration_render LABEL integration TIMEOUT 300 SOURCES render/test_re
 target_link_libraries(integration_render PRIVATE rle_render GIF::GIF)
 rle_test(parity_lunar_lander LABEL parity TIMEOUT 300 SOURCES parity/test_lunar_lander.cpp)
 rle_test(integration_paper_configs LABEL integration TIMEOUT 600 SOURCES integration/test_paper_configs.cpp)
-rle_test(integration_reliability LABEL integration TIMEOUT 2700 SOURCES integration/test_reliability.cpp LIBRARIES rle_io)
+rle_test(integration_reliability LABEL integration TIMEOUT 900 SOURCES integration/test_reliability.cpp LIBRARIES rle_io)
 rle_test(integration_check LABEL integration TIMEOUT 1800 SOURCES integration/test_check.cpp)
 rle_test(integration_resume LABEL integration TIMEOUT 900 SOURCES integration/test_resume.cpp)
 rle_test(integration_run_lock LABEL integration TIMEOUT 600 SOURCES integration/test_run_lock.cpp)
@@ -132,3 +130,16 @@ if(RLE_PYTHON)
   set_tests_properties(python_module PROPERTIES LABELS python TIMEOUT 300 ENVIRONMENT
     "PYTHONPATH=${CMAKE_BINARY_DIR}/python;RLE_TEST_ENGINE=$<TARGET_FILE:engine>;RLE_TEST_REFERENCE_DIR=${RLE_DATA_DIR}/gymnasium;RLE_TEST_CONFIG_DIR=${PROJECT_SOURCE_DIR}/configs")
 endif()
+
+# Each TIMEOUT above is the test's budget in a release build; a slower build scales them all
+# (tools/sanitize: its sanitized code runs several times slower).
+set(RLE_TEST_TIMEOUT_SCALE 1 CACHE STRING "factor applied to every test's TIMEOUT")
+get_property(rle_tests DIRECTORY PROPERTY TESTS)
+foreach(test IN LISTS rle_tests)
+  get_test_property(${test} TIMEOUT timeout)
+  if(NOT timeout)
+    message(FATAL_ERROR "test ${test} has no TIMEOUT")
+  endif()
+  math(EXPR timeout "${timeout} * ${RLE_TEST_TIMEOUT_SCALE}")
+  set_tests_properties(${test} PROPERTIES TIMEOUT ${timeout})
+endforeach()

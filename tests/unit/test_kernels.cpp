@@ -58,9 +58,18 @@ struct Kernel {
   int scalar_bound;
 };
 
+// A sanitized build's kernels are its instrumented -O1 code, not what ships: their instructions
+// are not the property these tests hold (tools/test runs them in the release build).
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kSanitized = true;
+#else
+constexpr bool kSanitized = false;
+#endif
+
 }  // namespace
 
-TEST_CASE("every vector level of the kernels holds packed fused multiply-adds, scalar ones only in the tails") {
+TEST_CASE("every vector level of the kernels holds packed fused multiply-adds, scalar ones only in the tails" *
+          doctest::skip(kSanitized)) {
   const std::string plugins = RLE_TEST_PLUGIN_DIR;
   const std::vector<Kernel> kernels{
       {"rle_tqn.so", "tqn::LEVEL::attend(", 300},         {"rle_tqn.so", "tqn::LEVEL::attend_backward(", 120},
@@ -87,7 +96,8 @@ TEST_CASE("every vector level of the kernels holds packed fused multiply-adds, s
     }
 }
 
-TEST_CASE("the baseline level calls no fmaf: its multiply-adds are packed SSE multiplies and adds") {
+TEST_CASE("the baseline level calls no fmaf: its multiply-adds are packed SSE multiplies and adds" *
+          doctest::skip(kSanitized)) {
   const std::string plugins = RLE_TEST_PLUGIN_DIR;
   for (const auto& [library, name] : {std::pair<std::string, std::string>{"rle_tqn.so", "tqn::baseline::attend("},
                                       {"rle_tqn.so", "tqn::baseline::attend_sequences("},
