@@ -12,6 +12,14 @@ foreach(bad wrong_abi wrong_fingerprint no_entry keys_throw)
   list(APPEND RLE_TEST_PLUGINS rle_${bad})
 endforeach()
 
+# A plugin written against SDK 0.1, naming its kinds by the deprecated RLE_KIND_* (on purpose, so
+# without the warning), which must still build and load.
+add_library(rle_sdk01_kinds MODULE plugins/sdk01_kinds.cpp)
+target_link_libraries(rle_sdk01_kinds PRIVATE rle::sdk)
+target_compile_options(rle_sdk01_kinds PRIVATE -Wno-deprecated-declarations)
+set_target_properties(rle_sdk01_kinds PROPERTIES PREFIX "" LIBRARY_OUTPUT_DIRECTORY "${RLE_BAD_PLUGIN_DIR}/sdk01_kinds")
+list(APPEND RLE_TEST_PLUGINS rle_sdk01_kinds)
+
 # Plugins that misbehave on purpose, outside the engine's plugin directory.
 set(RLE_HOSTILE_PLUGIN_DIR "${CMAKE_CURRENT_BINARY_DIR}/hostile_plugins")
 add_library(rle_hostile MODULE plugins/hostile.cpp)

@@ -83,6 +83,14 @@ TEST_CASE("engine plugins lists components and rejected files; --describe shows 
   CHECK(pendulum.out.find("(one of endpoints, centers)") != std::string::npos);
 }
 
+TEST_CASE("a plugin written against SDK 0.1, its kinds named RLE_KIND_*, builds and loads as what it names") {
+  const auto r = run_engine({"plugins", "--plugin-path", kBadPlugins + "/sdk01_kinds"});
+  CHECK(r.code == 0);
+  CHECK(r.out.find("environment  sdk01_still") != std::string::npos);
+  CHECK(r.out.find("explorer     sdk01_first") != std::string::npos);
+  CHECK(r.out.find("rejected:") == std::string::npos);
+}
+
 TEST_CASE("engine validate accepts every shipped config, engine study --dry-run every shipped study") {
   for (const auto& entry : fs::recursive_directory_iterator(kConfigs)) {
     if (entry.path().extension() != ".toml") continue;

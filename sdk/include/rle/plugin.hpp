@@ -39,6 +39,16 @@ enum class Kind : std::uint32_t { environment = 1, network = 2, replay = 3, expl
 
 extern "C" {
 
+// SDK 0.1's names of the kinds, each equal to its rle::Kind: kept, deprecated, so that plugins
+// written against 0.1 still compile (CHANGELOG.md: deprecated names stay at least until the next
+// major version).
+enum rle_kind : std::uint32_t {
+  RLE_KIND_ENVIRONMENT [[deprecated("use rle::Kind::environment")]] = 1,
+  RLE_KIND_NETWORK [[deprecated("use rle::Kind::network")]] = 2,
+  RLE_KIND_REPLAY [[deprecated("use rle::Kind::replay")]] = 3,
+  RLE_KIND_EXPLORER [[deprecated("use rle::Kind::explorer")]] = 4,
+};
+
 struct rle_component {
   std::uint32_t kind;  // an rle::Kind
   const char* name;    // what a config's `plugin = "..."` names
@@ -104,6 +114,13 @@ template <class Made, class Impl, class... Context>
 constexpr rle_component component(Kind kind, const char* name, const char* version, const char* description) {
   return {static_cast<std::uint32_t>(kind), name, version, description,
           static_cast<const ComponentFactory*>(&factory_of<Made, Impl, Context...>)};
+}
+
+// SDK 0.1's form, with a kind of rle_kind (deprecated).
+template <class Made, class Impl, class... Context>
+[[deprecated("pass an rle::Kind")]] constexpr rle_component component(rle_kind kind, const char* name,
+                                                                      const char* version, const char* description) {
+  return component<Made, Impl, Context...>(static_cast<Kind>(kind), name, version, description);
 }
 
 }  // namespace rle
