@@ -116,17 +116,16 @@ class Trainer::Impl {
         experiment_(plan_.experiment_config()),
         streams_(plan_.seed()),
         env_(build_environment()),
-        spec_(env_.spec()),
-        obs_size_(spec_.observation.size()),
-        n_actions_(spec_.action.n),
-        max_steps_(plan_.time_limit(spec_)),
+        obs_size_(env_.spec().observation.size()),
+        n_actions_(env_.spec().action.n),
+        max_steps_(plan_.time_limit(env_.spec())),
         acting_(n_actions_) {
     if (max_steps_ <= 0) throw BadInput("env.max_episode_steps: the environment has no default time limit; set one");
     if (agent_.best_by_eval() && experiment_.eval_freq == 0)
       throw BadInput("agent.best_model = \"eval\" needs evaluations during training: set experiment.eval_freq");
     torch::manual_seed(streams_.network_init);
-    q_ = make_network(plan_, spec_);
-    q_target_ = make_network(plan_, spec_);
+    q_ = make_network(plan_, env_.spec());
+    q_target_ = make_network(plan_, env_.spec());
     check_network_output();
     update_target(1.0);
     q_target_->train(!agent_.eval_mode);
@@ -536,8 +535,8 @@ class Trainer::Impl {
                                        .max_episode_steps = max_steps_,
                                        .fast_act = agent_.fast_act});
     write_eval_csv(files_.final_eval(), eval);
-    write_summary(files_.summary(), {plan_, spec_, c, parameter_count(*q_), eval, streams_.eval_env_seed, threads_,
-                                     profile_, final_sha256});
+    write_summary(files_.summary(), {plan_, env_.spec(), c, parameter_count(*q_), eval, streams_.eval_env_seed,
+                                     threads_, profile_, final_sha256});
     std::error_code ec;
     fs::remove(files_.checkpoint(), ec);  // a finished run has its summary; the checkpoint is spent
     fmt::print(stderr, "{} seed {}: {} episodes, last return {}, best {}, eval mean {} ({:.0f} steps/s) -> {}\n",
@@ -552,9 +551,8 @@ class Trainer::Impl {
   AgentConfig agent_;
   ExperimentConfig experiment_;
   Streams streams_;
-  CheckedEnvironment env_;
+  CheckedEnvironment env_;                 // its spec: the run's
   std::unique_ptr<Environment> eval_env_;  // for evaluations during training
-  EnvSpec spec_;
   std::int64_t obs_size_, n_actions_, max_steps_;
   ActingQValues acting_;
   std::shared_ptr<QNetwork> q_, q_target_;

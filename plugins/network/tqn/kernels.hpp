@@ -52,7 +52,7 @@ struct LayerParams {
     auto fill = [&](auto& block) {
       for (auto field : block.fields) block.*field = flat[next++];
     };
-    attentions.resize(flat.size() / FeedForwardParams::fields.size() - 1);
+    attentions.resize((flat.size() - FeedForwardParams::fields.size()) / AttentionParams::fields.size());
     for (auto& a : attentions) fill(a);
     fill(feed_forward);
   }
